@@ -1,0 +1,167 @@
+#pragma once
+/// Boxes inside a polytope: the two ways the core turns joint limits into modal limits.
+///
+/// Both work on `A b <= c` with `A >= 0` entrywise and `c > 0`, the form every
+/// modal-limit question takes (NOTES.md §3): a symmetric modal box of half-widths `b`
+/// maps into a joint box iff `|Q| b <= c`.
+///
+/// - `scale_box`: the largest uniform scaling `k L` of a given box `L` (paper Alg. 1
+///   in closed form), `k = min(1, min_k c_k / (A L)_k)`.
+/// - `MaxVolumeBox`: the box of maximal volume, `max sum_i log b_i` (Mansfeld et al.
+///   2016), by a primal-dual interior-point method. Every iterate is strictly
+///   feasible, so the result is a valid box even if the iteration limit is reached.
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "modalbrake/types.hpp"
+
+namespace modalbrake {
+
+/// Largest k in (0, 1] with A (k L) <= c. Real-time safe.
+template <class DerivedA, class DerivedC, class DerivedL>
+[[nodiscard]] double scale_box(const Eigen::MatrixBase<DerivedA>& A, const Eigen::MatrixBase<DerivedC>& c,
+                               const Eigen::MatrixBase<DerivedL>& L) noexcept {
+  double k = 1.0;
+  for (Index r = 0; r < A.rows(); ++r) {
+    const double load = A.row(r).dot(L);
+    if (load > 0.0 && k * load > c[r]) k = c[r] / load;
+  }
+  return k;
+}
+
+/// Settings of the interior-point method. The stop test is a certified duality gap:
+/// at exit the log-volume sum log b is within `gap_tolerance` of the optimum.
+struct MaxVolumeSettings {
+  int max_iterations = 60;
+  double sigma = 0.1;            ///< fixed centring (adaptive centring failed often here)
+  double gap_tolerance = 1e-12;  ///< bound on log-volume below the optimum at exit
+  double step_to_boundary = 0.99;
+};
+
+/// Volume-maximal box `max sum log b  s.t.  A b <= c` for up to `R` rows and `N`
+/// variables (`R`, `N` fixed or dynamic; rows used per call may be fewer than `R`).
+template <int N, int R>
+class MaxVolumeBox {
+ public:
+  using VectorN = Vector<N>;
+  using MatrixN = Matrix<N>;
+  using VectorR = Eigen::Matrix<double, R, 1>;
+  using MatrixRN = Eigen::Matrix<double, R, N>;
+
+  /// Allocates the workspace for `max_rows` rows and `dofs` variables. Not real-time safe.
+  MaxVolumeBox(Index max_rows, Index dofs, MaxVolumeSettings settings = {})
+      : settings_(settings), A_(max_rows, dofs), c_(max_rows), s_(max_rows), lambda_(max_rows),
+        ds_(max_rows), dlambda_(max_rows), w_(max_rows), d_(dofs), u_(dofs), du_(dofs), trial_(dofs),
+        rhs_(dofs), H_(dofs, dofs), llt_(dofs) {}
+
+  /// Row block the caller fills before `solve()`: `A()` (entries >= 0) and `c()` (> 0).
+  MatrixRN& A() noexcept { return A_; }
+  VectorR& c() noexcept { return c_; }
+
+  /// Solves with the first `rows` rows of A and c into `b`. Returns the number of
+  /// iterations (>= 0), or -1 if the data were not of the required form (a negative
+  /// entry of A, a non-positive c, or a variable no row bounds). Real-time safe.
+  int solve(Index rows, VectorN& b) noexcept {
+    const Index n = u_.size();
+    auto A = A_.topRows(rows);
+    auto c = c_.head(rows);
+    if ((A.array() < 0.0).any() || !(c.array() > 0.0).all()) return -1;
+    // Scale rows to c = 1 and columns to unit maximum: the optimum is invariant to
+    // both, and the scaled problem is well conditioned whatever the units.
+    for (Index r = 0; r < rows; ++r) A.row(r) /= c[r];
+    d_ = A.colwise().maxCoeff().transpose();
+    if (!(d_.array() > 0.0).all()) return -1;
+    for (Index i = 0; i < n; ++i) A.col(i) /= d_[i];
+
+    auto s = s_.head(rows);
+    auto lambda = lambda_.head(rows);
+    auto ds = ds_.head(rows);
+    auto dlambda = dlambda_.head(rows);
+    auto w = w_.head(rows);
+
+    u_.setConstant(0.5 / (A.rowwise().sum().maxCoeff()));
+    s.noalias() = -(A * u_);
+    s.array() += 1.0;
+    lambda.setConstant(1.0 / double(rows));
+
+    int it = 0;
+    for (; it < settings_.max_iterations; ++it) {
+      const double mu = lambda.dot(s) / double(rows);
+      rhs_.noalias() = A.transpose() * lambda;  // A^T lambda
+      if (duality_gap(rhs_, mu * double(rows)) < settings_.gap_tolerance) break;
+
+      // Newton step on  -1/u + A^T lambda = 0,  lambda s = sigma mu,  s = 1 - A u:
+      // (diag(1/u^2) + A^T diag(lambda/s) A) du = 1/u - sigma mu A^T (1/s).
+      w = lambda.cwiseQuotient(s);
+      H_.noalias() = (A.transpose() * w.asDiagonal()).lazyProduct(A);  // lazy: no temporary
+      H_.diagonal() += u_.cwiseInverse().cwiseAbs2();
+      w = s.cwiseInverse();
+      rhs_.noalias() = A.transpose() * w;
+      rhs_ = u_.cwiseInverse() - (settings_.sigma * mu) * rhs_;
+      llt_.compute(H_);
+      if (llt_.info() != Eigen::Success) break;  // keep the current (feasible) iterate
+      du_ = llt_.solve(rhs_);
+      if (!du_.allFinite()) break;
+      ds.noalias() = -(A * du_);
+      dlambda = ((settings_.sigma * mu) - lambda.array() * (s.array() + ds.array())) / s.array();
+
+      double alpha_p = settings_.step_to_boundary * std::min(1.0 / settings_.step_to_boundary,
+                                                             std::min(max_step(u_, du_), max_step(s, ds)));
+      const double alpha_d = settings_.step_to_boundary * std::min(1.0 / settings_.step_to_boundary,
+                                                                   max_step(lambda, dlambda));
+      // Recompute the slack from u (not s + ds) so that s is the true distance to the
+      // constraints; where rounding would put an iterate on the boundary, step back.
+      bool inside = false;
+      for (int halving = 0; halving < 40 && !inside; ++halving, alpha_p *= 0.5) {
+        trial_ = u_ + alpha_p * du_;
+        ds.noalias() = A * trial_;
+        inside = (trial_.array() > 0.0).all() && (ds.array() < 1.0).all();
+      }
+      if (!inside) break;
+      u_ = trial_;
+      s.array() = 1.0 - ds.array();
+      lambda += alpha_d * dlambda;
+    }
+    // Guarantee A u <= 1 exactly in floating point, then undo the column scaling.
+    s.noalias() = A * u_;
+    const double load = s.maxCoeff();
+    if (load > 1.0) u_ /= load;
+    b = u_.cwiseQuotient(d_);
+    return it;
+  }
+
+ private:
+  /// Certified gap f(u) - g(lambda) >= f(u) - f* of the scaled problem, with the dual
+  /// function g(lambda) = sum log(A^T lambda) + n - sum lambda. With r = u (A^T lambda) - 1
+  /// and lambda^T s = complementarity: gap = sum (r - log(1 + r)) + complementarity.
+  /// It is quadratic in r, so an inexact dual still certifies a tight box.
+  double duality_gap(const VectorN& At_lambda, double complementarity) const noexcept {
+    double gap = complementarity;
+    for (Index i = 0; i < u_.size(); ++i) {
+      const double r = u_[i] * At_lambda[i] - 1.0;
+      if (!(r > -1.0)) return 1e300;
+      gap += r - std::log1p(r);
+    }
+    return gap;
+  }
+
+  /// Largest alpha with x + alpha dx >= 0 (infinity if dx >= 0).
+  template <class X, class DX>
+  static double max_step(const X& x, const DX& dx) noexcept {
+    double alpha = 1e300;
+    for (Index i = 0; i < x.size(); ++i)
+      if (dx[i] < 0.0) alpha = std::min(alpha, -x[i] / dx[i]);
+    return alpha;
+  }
+
+  MaxVolumeSettings settings_;
+  MatrixRN A_;
+  VectorR c_, s_, lambda_, ds_, dlambda_, w_;
+  VectorN d_, u_, du_, trial_, rhs_;
+  MatrixN H_;
+  Eigen::LLT<MatrixN> llt_;
+};
+
+}  // namespace modalbrake

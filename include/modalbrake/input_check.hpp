@@ -1,0 +1,72 @@
+#pragma once
+/// Allocation-free checks of the numbers handed to the core. Each returns the first
+/// problem as an `InputError`, or an ok report.
+#include <cmath>
+#include <utility>
+
+#include <Eigen/Core>
+
+#include "modalbrake/result.hpp"
+
+namespace modalbrake {
+
+/// Relative tolerance of the symmetry check: |M_ij - M_ji| <= tol * max(1, max|M|).
+constexpr double kSymmetryTolerance = 1e-9;
+
+template <class Derived>
+[[nodiscard]] InputError check_size(const Eigen::DenseBase<Derived>& x, Eigen::Index n,
+                                    Field field) noexcept {
+  if (x.size() != n) return make_error(Result::ErrorWrongSize, field, -1, -1, double(x.size()), double(n));
+  return {};
+}
+
+template <class Derived>
+[[nodiscard]] InputError check_square(const Eigen::DenseBase<Derived>& A, Eigen::Index n,
+                                      Field field) noexcept {
+  if (A.rows() != n || A.cols() != n)
+    return make_error(Result::ErrorWrongSize, field, -1, -1, double(A.rows() * A.cols()), double(n * n));
+  return {};
+}
+
+template <class Derived>
+[[nodiscard]] InputError check_finite(const Eigen::DenseBase<Derived>& x, Field field) noexcept {
+  const bool matrix = x.cols() > 1;
+  for (Eigen::Index r = 0; r < x.rows(); ++r)  // row-major: report the upper triangle first
+    for (Eigen::Index c = 0; c < x.cols(); ++c)
+      if (!std::isfinite(x(r, c)))
+        return make_error(Result::ErrorNotFinite, field, int(r), matrix ? int(c) : -1, x(r, c), 0.0);
+  return {};
+}
+
+template <class Derived>
+[[nodiscard]] InputError check_positive(const Eigen::DenseBase<Derived>& x, Field field) noexcept {
+  for (Eigen::Index i = 0; i < x.size(); ++i)
+    if (!(x[i] > 0.0)) return make_error(Result::ErrorNonPositiveLimit, field, int(i), -1, x[i], 0.0);
+  return {};
+}
+
+template <class Derived>
+[[nodiscard]] InputError check_symmetric(const Eigen::DenseBase<Derived>& A, Field field) noexcept {
+  const double tol = kSymmetryTolerance * std::max(1.0, A.derived().cwiseAbs().maxCoeff());
+  for (Eigen::Index r = 0; r < A.rows(); ++r)
+    for (Eigen::Index c = r + 1; c < A.cols(); ++c)
+      if (std::abs(A(r, c) - A(c, r)) > tol)
+        return make_error(Result::ErrorNotSymmetric, field, int(r), int(c), A(r, c) - A(c, r), tol);
+  return {};
+}
+
+/// Size and finiteness of a square matrix in one call.
+template <class Derived>
+[[nodiscard]] InputError check_matrix(const Eigen::DenseBase<Derived>& A, Eigen::Index n, Field field) noexcept {
+  if (auto e = check_square(A, n, field); !e) return e;
+  return check_finite(A, field);
+}
+
+/// Size and finiteness of a vector in one call.
+template <class Derived>
+[[nodiscard]] InputError check_vector(const Eigen::DenseBase<Derived>& x, Eigen::Index n, Field field) noexcept {
+  if (auto e = check_size(x, n, field); !e) return e;
+  return check_finite(x, field);
+}
+
+}  // namespace modalbrake

@@ -1,0 +1,58 @@
+#pragma once
+/// Joint limits of paper eq. (5), one entry per (moving) joint, SI units.
+#include "modalbrake/input_check.hpp"
+#include "modalbrake/result.hpp"
+#include "modalbrake/types.hpp"
+
+namespace modalbrake {
+
+template <int N>
+struct JointLimits {
+  using VectorN = Vector<N>;
+
+  VectorN q_min;     ///< lower position limit [rad], < q_max
+  VectorN q_max;     ///< upper position limit [rad]
+  VectorN dq_max;    ///< velocity limit [rad/s], > 0 (symmetric)
+  VectorN ddq_max;   ///< acceleration limit [rad/s^2], > 0 (symmetric)
+  VectorN dddq_max;  ///< jerk limit [rad/s^3], > 0 (symmetric)
+  VectorN tau_min;   ///< lower motor torque [Nm], < tau_max (often -tau_max)
+  VectorN tau_max;   ///< upper motor torque [Nm]
+  VectorN dtau_max;  ///< torque-rate limit [Nm/s], > 0 (symmetric)
+
+  /// Allocates for `dofs` joints (for fixed N, `dofs` must equal N). Not real-time safe.
+  explicit JointLimits(Index dofs = (N == Dynamic ? 0 : N))
+      : q_min(dofs), q_max(dofs), dq_max(dofs), ddq_max(dofs), dddq_max(dofs),
+        tau_min(dofs), tau_max(dofs), dtau_max(dofs) {}
+
+  [[nodiscard]] Index dofs() const noexcept { return dq_max.size(); }
+};
+
+/// Checks sizes, finiteness, positivity of the symmetric limits, q_min < q_max and
+/// tau_min < 0 < tau_max. Real-time safe. First problem found is reported.
+template <int N>
+[[nodiscard]] InputError validate(const JointLimits<N>& L) noexcept {
+  const Index n = L.dofs();
+  const auto sized = [n](const auto& v, Field f) { return check_size(v, n, f); };
+  for (auto [v, f] : {std::pair{&L.q_min, Field::q_min}, {&L.q_max, Field::q_max},
+                      {&L.dq_max, Field::dq_max}, {&L.ddq_max, Field::ddq_max},
+                      {&L.dddq_max, Field::dddq_max}, {&L.tau_min, Field::tau_min},
+                      {&L.tau_max, Field::tau_max}, {&L.dtau_max, Field::dtau_max}}) {
+    if (auto e = sized(*v, f); !e) return e;
+    if (auto e = check_finite(*v, f); !e) return e;
+  }
+  for (auto [v, f] : {std::pair{&L.dq_max, Field::dq_max}, {&L.ddq_max, Field::ddq_max},
+                      {&L.dddq_max, Field::dddq_max}, {&L.tau_max, Field::tau_max},
+                      {&L.dtau_max, Field::dtau_max}}) {
+    if (auto e = check_positive(*v, f); !e) return e;
+  }
+  for (Index j = 0; j < n; ++j) {
+    if (!(L.q_min[j] < L.q_max[j]))
+      return make_error(Result::ErrorInvertedBounds, Field::q_min, int(j), -1, L.q_min[j], L.q_max[j]);
+    if (!(L.tau_min[j] < 0.0))
+      return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(j), -1,
+                        L.tau_min[j], 0.0);
+  }
+  return {};
+}
+
+}  // namespace modalbrake

@@ -1,0 +1,12 @@
+#pragma once
+/// modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
+/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits.
+#include "modalbrake/box_volume.hpp"
+#include "modalbrake/input_check.hpp"
+#include "modalbrake/limits.hpp"
+#include "modalbrake/modal.hpp"
+#include "modalbrake/modal_limits.hpp"
+#include "modalbrake/result.hpp"
+#include "modalbrake/types.hpp"
+#include "modalbrake/version.hpp"
+#include "modalbrake/instantiations.hpp"

@@ -1,0 +1,68 @@
+#pragma once
+/// Result codes and the input report of the real-time core.
+///
+/// Every real-time entry point returns an `InputError` (code plus the offending field,
+/// index, value and bound) instead of throwing. The report is a plain struct: filling
+/// it allocates nothing, so the caller learns *why* an input was refused even inside
+/// the control loop. `format_message()` writes a human-readable sentence into a caller
+/// buffer (also allocation-free); Python raises an exception with that sentence.
+#include <cstddef>
+#include <string>
+
+namespace modalbrake {
+
+/// Stable status codes. Negative values are errors; nothing is computed.
+enum class Result : int {
+  Ok = 0,
+  ErrorNotFinite = -100,                ///< a NaN or infinite entry
+  ErrorWrongSize = -101,                ///< a vector or matrix of the wrong size
+  ErrorNotSymmetric = -102,             ///< mass matrix not symmetric (to tolerance)
+  ErrorNotPositiveDefinite = -103,      ///< mass matrix not positive definite
+  ErrorNonPositiveLimit = -104,         ///< a limit that must be > 0 is not
+  ErrorInvertedBounds = -105,           ///< a lower bound not below its upper bound
+  ErrorTorqueBoundsExcludeZero = -106,  ///< compensated torque box [tau_min-n, tau_max-n] excludes 0
+  ErrorInfeasibleLimits = -110,         ///< no admissible modal box exists
+  ErrorNumerical = -120,                ///< a decomposition or solver failed numerically
+};
+
+/// The input a report refers to. Names are the paper's symbols.
+enum class Field : int {
+  None = 0,
+  q, dq, ddq, tau, M, Mdot, n,
+  q_min, q_max, dq_max, ddq_max, dddq_max, tau_min, tau_max, dtau_max,
+};
+
+/// What went wrong, without allocating. `index` is the joint (or matrix row), `column`
+/// the matrix column (-1 for vectors); `value` the offending number and `bound` the
+/// bound it broke (for a size error: the size found and the size expected).
+struct InputError {
+  Result code{Result::Ok};
+  Field field{Field::None};
+  int index{-1};
+  int column{-1};
+  double value{0.0};
+  double bound{0.0};
+
+  [[nodiscard]] constexpr bool ok() const noexcept { return code == Result::Ok; }
+  [[nodiscard]] constexpr explicit operator bool() const noexcept { return ok(); }
+};
+
+[[nodiscard]] constexpr InputError make_error(Result code, Field field, int index, int column,
+                                              double value, double bound) noexcept {
+  return InputError{code, field, index, column, value, bound};
+}
+
+/// Name of a result code, e.g. "ErrorNotFinite".
+const char* to_string(Result code) noexcept;
+/// Name of a field, e.g. "ddq_max".
+const char* to_string(Field field) noexcept;
+/// SI unit of a field, e.g. "rad/s^2".
+const char* unit(Field field) noexcept;
+
+/// Writes a sentence such as "ddq_max[3] = -2 must be > 0 [rad/s^2]" into `buffer`
+/// (always NUL-terminated). Real-time safe. Returns the snprintf length.
+int format_message(const InputError& error, char* buffer, std::size_t size) noexcept;
+/// Same sentence as a std::string (allocates; not for the control loop).
+std::string message(const InputError& error);
+
+}  // namespace modalbrake

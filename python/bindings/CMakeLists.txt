@@ -1,0 +1,13 @@
+find_package(Python 3.9 COMPONENTS Interpreter Development.Module REQUIRED)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+
+nanobind_add_module(_core NB_STATIC
+  module.cpp
+  bind_result.cpp
+  bind_modal_limits.cpp)
+target_link_libraries(_core PRIVATE modalbrake)
+target_compile_definitions(_core PRIVATE MODALBRAKE_VERSION_INFO="${PROJECT_VERSION}")
+install(TARGETS _core LIBRARY DESTINATION modalbrake)

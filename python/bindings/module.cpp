@@ -1,0 +1,11 @@
+// modalbrake._core: the real-time C++ core, bound for Python (dynamic DoF count).
+#include "bindings.hpp"
+
+namespace nb = nanobind;
+
+NB_MODULE(_core, m) {
+  m.doc() = "Real-time core of modalbrake (C++17 + Eigen), dynamic DoF count.";
+  m.attr("__version__") = MODALBRAKE_VERSION_INFO;
+  modalbrake::python::bind_result(m);
+  modalbrake::python::bind_modal_limits(m);
+}

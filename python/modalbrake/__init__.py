@@ -1,0 +1,22 @@
+"""modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
+
+Implements Hamad et al., "Fast yet predictable braking manoeuvres for real-time robot
+control": modal decoupling at the braking instant, modal limits, synchronised modal
+braking profiles, and prediction of the stopping trajectory.
+"""
+
+from . import _core
+from .errors import (InfeasibleLimitsError, InvalidInputError, ModalbrakeError, NotPositiveDefiniteError,
+                     NotSymmetricError, NumericalError, TorqueBoundsError)
+from .limits import Limits
+from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limits
+from .robot import Robot
+
+Result = _core.Result
+__version__ = _core.__version__
+
+__all__ = [
+    "InfeasibleLimitsError", "InvalidInputError", "Limits", "METHODS", "ModalLimits", "ModalbrakeError",
+    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Result", "Robot",
+    "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
+]

@@ -1,0 +1,255 @@
+"""Robot model on Pinocchio: URDF -> moving and locked joints, limits, dynamics, kinematics.
+
+The planner core sees only numbers (M, Mdot, n, state, limits); this module produces
+them. A :class:`Robot` wraps a Pinocchio model reduced to the *moving* joints: every
+other joint is locked at a fixed angle and its bodies are merged rigidly into their
+parent, so the reduced mass matrix equals the full one restricted to the moving rows
+and columns. All vectors are moving-joint vectors of size ``dofs``, SI units
+(rad, rad/s, rad/s^2, Nm, m).
+"""
+
+from __future__ import annotations
+
+import site
+import sys
+import sysconfig
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInputError
+from .limits import Limits
+
+#: Panda ready pose q0 [rad], joints 1-7 (NOTES.md §7); the default locked configuration.
+PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+
+_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "locked_configuration": "rad"}
+
+
+def example_robot_data_file(relative: str) -> Path:
+    """Path of a file shipped by the ``example-robot-data`` package.
+
+    ``relative`` is taken below ``cmeel.prefix/share/example-robot-data/robots`` in
+    site-packages, e.g. ``"panda_description/urdf/panda.urdf"``. Raises
+    FileNotFoundError if the package (or the file) is not installed.
+    """
+    roots = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages(),
+             site.getusersitepackages(), *sys.path]
+    for root in roots:
+        candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / relative
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"example-robot-data file {relative!r} not found in site-packages; "
+                            "install it with `pip install example-robot-data`")
+
+
+class Robot:
+    """A robot arm reduced to its moving joints, with its joint limits.
+
+    Attributes:
+        model, data: the reduced Pinocchio model (``nq == nv == dofs``) and its data.
+        moving_joints: 1-based joint numbers of the full model that move, increasing
+            (joints are numbered in URDF order of the actuated joints).
+        joint_names: names of the moving joints.
+        q_locked: full-model configuration (size ``nq`` of the full model) [rad] at
+            which the other joints are locked.
+        ee_frame: name of the end-effector frame.
+        name: robot name.
+    """
+
+    def __init__(self, model: pin.Model, limits: Optional[Limits] = None,
+                 moving_joints: Optional[Sequence[int]] = None,
+                 locked_configuration: Optional[Sequence[float]] = None,
+                 ee_frame: Optional[str] = None, name: Optional[str] = None):
+        """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`."""
+        joints = range(1, model.njoints)
+        arm = [j for j in joints if "finger" not in model.names[j]]
+        moving = tuple(int(j) for j in (arm if moving_joints is None else moving_joints))
+        _check_moving_joints(model, moving)
+        if locked_configuration is None:
+            q_locked = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+        else:
+            q_locked = _vector(locked_configuration, "locked_configuration", model.nq).copy()
+        q_locked.setflags(write=False)
+
+        self.moving_joints = moving
+        self.joint_names = tuple(model.names[j] for j in moving)
+        self.q_locked = q_locked
+        self.name = name or model.name or "robot"
+        self.model = pin.buildReducedModel(model, [j for j in joints if j not in moving], q_locked)
+        self.data = self.model.createData()
+        self._q_index = np.array([model.idx_qs[j] for j in moving])
+        self._limits = _moving_limits(model, limits, arm, moving)
+        self.ee_frame = ee_frame or _last_body_frame(self.model)
+        if not self.model.existFrame(self.ee_frame):
+            raise ValueError(f"ee_frame {self.ee_frame!r} is not a frame of {self.name}")
+        self._ee_id = self.model.getFrameId(self.ee_frame)
+
+    @classmethod
+    def from_urdf(cls, path, limits: Optional[Limits] = None, moving_joints: Optional[Sequence[int]] = None,
+                  locked_configuration: Optional[Sequence[float]] = None, ee_frame: Optional[str] = None,
+                  name: Optional[str] = None) -> "Robot":
+        """Loads a fixed-base robot from a URDF file.
+
+        Args:
+            path: URDF file.
+            limits: :class:`Limits` either for all arm joints (every joint whose name does
+                not contain "finger") or for the moving joints only; ``robot.limits`` is
+                sub-selected to the moving joints. Required: a URDF gives position,
+                velocity and effort limits but no acceleration, jerk or torque-rate limits.
+            moving_joints: 1-based, strictly increasing joint numbers (URDF order of the
+                actuated joints) of 1-DoF revolute or prismatic joints; default all arm joints.
+            locked_configuration: full-model configuration (size nq of the URDF model) [rad]
+                at which the other joints are locked; default the neutral configuration
+                clipped into the position limits.
+            ee_frame: end-effector frame name; default the last body frame of the model.
+            name: robot name; default the URDF robot name.
+        """
+        return cls(pin.buildModelFromUrdf(str(path)), limits, moving_joints, locked_configuration, ee_frame, name)
+
+    @classmethod
+    def panda(cls, moving_joints: Optional[Sequence[int]] = None,
+              locked_configuration: Optional[Sequence[float]] = None) -> "Robot":
+        """The Franka Emika Panda of ``example-robot-data`` (Gaz et al. 2019 inertias), FCI limits.
+
+        Args:
+            moving_joints: 1-based arm joints 1-7 that move (default all seven);
+                ``[1, 2, 4]`` is the paper's 3-DoF study robot.
+            locked_configuration: the 7 arm joint angles [rad] at which the other arm
+                joints are locked; default the ready pose :data:`PANDA_READY`. The fingers
+                are always locked, closed (0 m).
+        """
+        model = pin.buildModelFromUrdf(str(example_robot_data_file("panda_description/urdf/panda.urdf")))
+        if moving_joints is not None and not all(1 <= int(j) <= 7 for j in moving_joints):
+            raise ValueError(f"Robot.panda moves arm joints 1-7 only (the fingers are locked), "
+                             f"got moving_joints={list(moving_joints)}")
+        q_locked = np.zeros(model.nq)
+        q_locked[:7] = PANDA_READY if locked_configuration is None else _vector(
+            locked_configuration, "locked_configuration", 7)
+        ee_frame = "panda_hand_tcp" if model.existFrame("panda_hand_tcp") else "panda_link8"
+        return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda")
+
+    @property
+    def limits(self) -> Limits:
+        """Joint limits of the moving joints (size ``dofs`` each)."""
+        return self._limits
+
+    @property
+    def dofs(self) -> int:
+        """Number of moving joints (nv of the reduced model)."""
+        return int(self.model.nv)
+
+    def neutral(self) -> np.ndarray:
+        """The moving joints' part of ``q_locked`` (size dofs) [rad]."""
+        return self.q_locked[self._q_index]
+
+    def full_configuration(self, q) -> np.ndarray:
+        """``q_locked`` with the moving joints set to ``q`` (size dofs) [rad]; full-model size."""
+        full = self.q_locked.copy()
+        full[self._q_index] = _vector(q, "q", self.dofs)
+        return full
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space mass matrix M(q) (dofs x dofs) [kg m^2], symmetric positive definite.
+
+        CRBA (Pinocchio) computes the upper triangle; the lower one is mirrored from it.
+        """
+        M = pin.crba(self.model, self.data, _vector(q, "q", self.dofs))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def mass_matrix_dot(self, q, dq) -> np.ndarray:
+        """Time derivative dM/dt at (q [rad], dq [rad/s]) (dofs x dofs) [kg m^2/s].
+
+        Equals C + C^T for Pinocchio's Coriolis matrix C (Mdot - 2C is skew-symmetric).
+        """
+        C = pin.computeCoriolisMatrix(self.model, self.data, _vector(q, "q", self.dofs),
+                                      _vector(dq, "dq", self.dofs))
+        return C + C.T
+
+    def nonlinear_effects(self, q, dq) -> np.ndarray:
+        """Coriolis, centrifugal and gravity torques n = C(q, dq) dq + g(q) (size dofs) [Nm]."""
+        return np.array(pin.nonLinearEffects(self.model, self.data, _vector(q, "q", self.dofs),
+                                             _vector(dq, "dq", self.dofs)))
+
+    def gravity(self, q) -> np.ndarray:
+        """Gravity torques g(q) (size dofs) [Nm]."""
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, _vector(q, "q", self.dofs)))
+
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        """Joint torques tau = M(q) ddq + C(q, dq) dq + g(q) (size dofs) [Nm] (RNEA)."""
+        return np.array(pin.rnea(self.model, self.data, _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs),
+                                 _vector(ddq, "ddq", self.dofs)))
+
+    def ee_position(self, q) -> np.ndarray:
+        """World position of the end-effector frame (size 3) [m]."""
+        pin.forwardKinematics(self.model, self.data, _vector(q, "q", self.dofs))
+        return np.array(pin.updateFramePlacement(self.model, self.data, self._ee_id).translation)
+
+    def ee_jacobian(self, q) -> np.ndarray:
+        """Translational Jacobian J_v of the end-effector frame (3 x dofs) [m/rad].
+
+        Expressed in LOCAL_WORLD_ALIGNED: the frame origin's velocity in world axes is J_v dq.
+        """
+        J = pin.computeFrameJacobian(self.model, self.data, _vector(q, "q", self.dofs), self._ee_id,
+                                     pin.LOCAL_WORLD_ALIGNED)
+        return np.array(J[:3])
+
+    def ee_velocity(self, q, dq) -> np.ndarray:
+        """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
+        return self.ee_jacobian(q) @ _vector(dq, "dq", self.dofs)
+
+    def __repr__(self) -> str:
+        return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)})"
+
+
+def _vector(value, name: str, size: int) -> np.ndarray:
+    """``value`` as a float vector of ``size`` finite entries, else InvalidInputError naming it."""
+    x = np.ascontiguousarray(value, dtype=float)
+    if x.shape != (size,):
+        found = f"size {x.size}, expected {size}" if x.ndim == 1 else f"shape {x.shape}, expected ({size},)"
+        raise InvalidInputError(f"{name} has {found}", code=-101, field=name, value=float(x.size),
+                                bound=float(size))
+    bad = np.flatnonzero(~np.isfinite(x))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidInputError(f"{name}[{i}] = {x[i]:g} must be finite [{_UNITS.get(name, '')}]", code=-100,
+                                field=name, index=i, value=float(x[i]))
+    return x
+
+
+def _check_moving_joints(model: pin.Model, moving: tuple) -> None:
+    """Raises ValueError unless ``moving`` are increasing 1-DoF joints of ``model``."""
+    if not moving:
+        raise ValueError("moving_joints is empty: at least one joint must move")
+    if any(b <= a for a, b in zip(moving, moving[1:])):
+        raise ValueError(f"moving_joints must be strictly increasing, got {list(moving)}")
+    for j in moving:
+        if not 1 <= j < model.njoints:
+            raise ValueError(f"moving joint {j} does not exist: {model.name} has joints 1-{model.njoints - 1}")
+        if model.nqs[j] != 1 or model.nvs[j] != 1:
+            raise ValueError(f"moving joint {j} ({model.names[j]}) is not a 1-DoF revolute or prismatic joint "
+                             f"(nq = {model.nqs[j]}, nv = {model.nvs[j]})")
+
+
+def _moving_limits(model: pin.Model, limits: Optional[Limits], arm: list, moving: tuple) -> Limits:
+    """``limits`` (for the arm joints or the moving joints) sub-selected to the moving joints."""
+    if limits is None:
+        v = [model.idx_vs[j] for j in moving]
+        raise ValueError(
+            "limits must be given: the URDF gives q_min, q_max, dq_max and tau_max but not ddq_max, dddq_max "
+            "and dtau_max; pass limits=Limits(...) with all of them (URDF values for the moving joints: "
+            f"q_min={model.lowerPositionLimit[v].tolist()}, q_max={model.upperPositionLimit[v].tolist()}, "
+            f"dq_max={model.velocityLimit[v].tolist()}, tau_max={model.effortLimit[v].tolist()})")
+    if limits.dofs == len(moving):
+        return limits
+    if limits.dofs == len(arm) and all(j in arm for j in moving):
+        return limits.subset([arm.index(j) for j in moving])
+    raise ValueError(f"limits has {limits.dofs} joints; expected {len(arm)} (the arm joints) or "
+                     f"{len(moving)} (the moving joints {list(moving)})")
+
+
+def _last_body_frame(model: pin.Model) -> str:
+    """Name of the last BODY frame of ``model`` (the default end effector)."""
+    return [f.name for f in model.frames if f.type == pin.FrameType.BODY][-1]
