@@ -92,9 +92,9 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
                            e.value, e.bound, u);
     case Result::ErrorTorqueBoundsExcludeZero:
       return std::snprintf(buffer, size,
-                           "compensated torque bound %s - n[%d] = %g must be %s 0: the "
-                           "nonlinear torque n leaves no braking torque [%s]",
-                           where, e.index, e.value, e.field == Field::tau_min ? "<" : ">", u);
+                           "torque bound %s less the nonlinear torque n = %g must be %s 0, "
+                           "else no braking torque is left [%s]",
+                           where, e.value, e.field == Field::tau_min ? "<" : ">", u);
     case Result::ErrorInfeasibleLimits:
       return std::snprintf(buffer, size, "no admissible modal box: %s = %g, needed %g [%s]", where,
                            e.value, e.bound, u);

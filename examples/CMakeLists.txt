@@ -1,0 +1,5 @@
+add_executable(example_01_modal_limits 01_modal_limits.cpp)
+target_link_libraries(example_01_modal_limits PRIVATE modalbrake)
+if(MODALBRAKE_BUILD_TESTS)
+  add_test(NAME example_01_modal_limits COMMAND example_01_modal_limits)
+endif()

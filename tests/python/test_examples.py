@@ -1,0 +1,33 @@
+"""Every Python example runs and prints what it promises; so does the CLI."""
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+EXAMPLES = sorted((pathlib.Path(__file__).parents[2] / "examples").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
+def test_example_runs(path):
+    result = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "refused: ddq_max[0] = 0 must be > 0 [rad/s^2]" in result.stdout
+
+
+def test_cli_limits_prints_every_method_and_the_bounds():
+    result = subprocess.run([sys.executable, "-m", "modalbrake.cli", "limits"], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    for method in ("conservative", "optimized", "orthant"):
+        assert f"{method} modal limits" in result.stdout
+    assert "kinematic max|dq|/ddq_max = 0.1450 s" in result.stdout  # NOTES.md §7, state S1
+
+
+def test_cli_reports_bad_input_without_traceback():
+    result = subprocess.run([sys.executable, "-m", "modalbrake.cli", "limits", "--dq", "1,nan,2"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert "dq[1] = nan must be finite [rad/s]" in result.stderr
+    assert "Traceback" not in result.stderr
