@@ -86,21 +86,25 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
                            "%s is not positive definite: eigenvalue m[%d] = %g must be > %g [%s]",
                            f, e.index, e.value, e.bound, u);
     case Result::ErrorNonPositiveLimit:
-      return std::snprintf(buffer, size, "%s = %g must be > 0 [%s]", where, e.value, u);
+      return std::snprintf(buffer, size, "%s = %g must be > %g [%s]", where, e.value, e.bound, u);
     case Result::ErrorInvertedBounds:
       return std::snprintf(buffer, size, "%s = %g must be below its upper bound %g [%s]", where,
                            e.value, e.bound, u);
     case Result::ErrorTorqueBoundsExcludeZero:
       return std::snprintf(buffer, size,
-                           "torque bound %s less the nonlinear torque n = %g must be %s 0, "
-                           "else no braking torque is left [%s]",
+                           "torque bound %s (less the nonlinear torque n, where given) = %g must be "
+                           "%s 0, else no braking torque is left [%s]",
                            where, e.value, e.field == Field::tau_min ? "<" : ">", u);
     case Result::ErrorInfeasibleLimits:
-      return std::snprintf(buffer, size, "no admissible modal box: %s = %g, needed %g [%s]", where,
-                           e.value, e.bound, u);
+      return std::snprintf(buffer, size,
+                           "no admissible modal box: %s has %g left after the current motion "
+                           "(Mdot ddq, or the current acceleration), must be > 0 [%s]",
+                           where, e.value, u);
     case Result::ErrorNumerical:
-      return std::snprintf(buffer, size, "numerical failure on %s (value %g, bound %g)", where,
-                           e.value, e.bound);
+      return std::snprintf(buffer, size,
+                           "numerical failure computing the %s modal box (entry %g, needs a finite "
+                           "value >= %g): limits too extreme relative to each other",
+                           where, e.value, e.bound);
   }
   return std::snprintf(buffer, size, "unknown result code %d", static_cast<int>(e.code));
 }

@@ -6,7 +6,7 @@
 /// maps into a joint box iff `|Q| b <= c`.
 ///
 /// - `scale_box`: the largest uniform scaling `k L` of a given box `L` (paper Alg. 1
-///   in closed form), `k = min(1, min_k c_k / (A L)_k)`.
+///   in closed form), `k = min(1, min_r c_r / (A L)_r)`.
 /// - `MaxVolumeBox`: the box of maximal volume, `max sum_i log b_i` (Mansfeld et al.
 ///   2016), by a primal-dual interior-point method. Every iterate is strictly
 ///   feasible, so the result is a valid box even if the iteration limit is reached.
@@ -19,16 +19,20 @@
 
 namespace modalbrake {
 
-/// Largest k in (0, 1] with A (k L) <= c. Real-time safe.
-template <class DerivedA, class DerivedC, class DerivedL>
-[[nodiscard]] double scale_box(const Eigen::MatrixBase<DerivedA>& A, const Eigen::MatrixBase<DerivedC>& c,
-                               const Eigen::MatrixBase<DerivedL>& L) noexcept {
-  double k = 1.0;
+/// The box k L with the largest k in (0, 1] such that A (k L) <= c, written to `b`.
+/// Computed with L normalised by its largest entry, so that limits near the overflow
+/// threshold ("no limit" written as 1e308) give the right box, not an overflowed 0.
+/// Real-time safe.
+template <class DerivedA, class DerivedC, class DerivedL, class DerivedB>
+void scale_box(const Eigen::MatrixBase<DerivedA>& A, const Eigen::MatrixBase<DerivedC>& c,
+               const Eigen::MatrixBase<DerivedL>& L, Eigen::MatrixBase<DerivedB>& b) noexcept {
+  const double L_max = L.maxCoeff();
+  double k = L_max;  // k times L / L_max; k = L_max is the unscaled box
   for (Index r = 0; r < A.rows(); ++r) {
-    const double load = A.row(r).dot(L);
+    const double load = A.row(r).dot(L) / L_max;
     if (load > 0.0 && k * load > c[r]) k = c[r] / load;
   }
-  return k;
+  b = (L / L_max) * k;
 }
 
 /// Settings of the interior-point method. The stop test is a certified duality gap:
@@ -62,7 +66,8 @@ class MaxVolumeBox {
 
   /// Solves with the first `rows` rows of A and c into `b`. Returns the number of
   /// iterations (>= 0), or -1 if the data were not of the required form (a negative
-  /// entry of A, a non-positive c, or a variable no row bounds). Real-time safe.
+  /// entry of A, a non-positive c, a variable no row bounds) or so badly scaled that the
+  /// box is not representable (then `b` is unspecified). Real-time safe.
   int solve(Index rows, VectorN& b) noexcept {
     const Index n = u_.size();
     auto A = A_.topRows(rows);
@@ -72,7 +77,7 @@ class MaxVolumeBox {
     // both, and the scaled problem is well conditioned whatever the units.
     for (Index r = 0; r < rows; ++r) A.row(r) /= c[r];
     d_ = A.colwise().maxCoeff().transpose();
-    if (!(d_.array() > 0.0).all()) return -1;
+    if (!d_.allFinite() || !(d_.array() > 0.0).all()) return -1;  // overflow, or an unbounded variable
     for (Index i = 0; i < n; ++i) A.col(i) /= d_[i];
 
     auto s = s_.head(rows);
@@ -129,6 +134,7 @@ class MaxVolumeBox {
     const double load = s.maxCoeff();
     if (load > 1.0) u_ /= load;
     b = u_.cwiseQuotient(d_);
+    if (!b.allFinite() || !(b.array() > 0.0).all()) return -1;  // never hand out NaN or a zero box
     return it;
   }
 

@@ -1,7 +1,9 @@
 #pragma once
 /// Allocation-free checks of the numbers handed to the core. Each returns the first
 /// problem as an `InputError`, or an ok report.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <Eigen/Core>
@@ -40,8 +42,11 @@ template <class Derived>
 
 template <class Derived>
 [[nodiscard]] InputError check_positive(const Eigen::DenseBase<Derived>& x, Field field) noexcept {
+  // Subnormal limits count as non-positive: no box built from them is representable.
+  constexpr double tiny = std::numeric_limits<double>::min();
   for (Eigen::Index i = 0; i < x.size(); ++i)
-    if (!(x[i] > 0.0)) return make_error(Result::ErrorNonPositiveLimit, field, int(i), -1, x[i], 0.0);
+    if (!(x[i] >= tiny))
+      return make_error(Result::ErrorNonPositiveLimit, field, int(i), -1, x[i], x[i] > 0.0 ? tiny : 0.0);
   return {};
 }
 

@@ -32,13 +32,11 @@ struct JointLimits {
 template <int N>
 [[nodiscard]] InputError validate(const JointLimits<N>& L) noexcept {
   const Index n = L.dofs();
-  const auto sized = [n](const auto& v, Field f) { return check_size(v, n, f); };
   for (auto [v, f] : {std::pair{&L.q_min, Field::q_min}, {&L.q_max, Field::q_max},
                       {&L.dq_max, Field::dq_max}, {&L.ddq_max, Field::ddq_max},
                       {&L.dddq_max, Field::dddq_max}, {&L.tau_min, Field::tau_min},
                       {&L.tau_max, Field::tau_max}, {&L.dtau_max, Field::dtau_max}}) {
-    if (auto e = sized(*v, f); !e) return e;
-    if (auto e = check_finite(*v, f); !e) return e;
+    if (auto e = check_vector(*v, n, f); !e) return e;
   }
   for (auto [v, f] : {std::pair{&L.dq_max, Field::dq_max}, {&L.ddq_max, Field::ddq_max},
                       {&L.dddq_max, Field::dddq_max}, {&L.tau_max, Field::tau_max},

@@ -9,7 +9,9 @@
 ///   jerk          |Q| diag(m) b_j <= dtau_max - |Mdot Q| b_a,   |Q| b_j <= dddq_max
 /// (d/dt (M ddq) = Mdot ddq + M dddq: the torque rate left for jerk is what the Mdot
 /// term leaves over, worst case over the acceleration box.)
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/limits.hpp"
@@ -118,7 +120,7 @@ class ModalLimitsCalculator {
     // Velocity: |Q| b <= dq_max.
     box_.A().topRows(n) = absQ_;
     box_.c().head(n) = limits.dq_max;
-    if (auto e = choose_box(method, n, limits.dq_max, out.dq_max, out.iterations); !e) return e;
+    if (auto e = choose_box(method, n, limits.dq_max, Field::dq_max, out.dq_max, out.iterations); !e) return e;
 
     // Acceleration (and torque).
     if (method == LimitsMethod::Orthant) {
@@ -128,7 +130,8 @@ class ModalLimitsCalculator {
       box_.c().head(n) = hi_.cwiseMin(-lo_);
       box_.A().middleRows(n, n) = absQ_;
       box_.c().segment(n, n) = limits.ddq_max;
-      if (auto e = choose_box(method, 2 * n, limits.ddq_max, out.ddq_max, out.iterations); !e) return e;
+      if (auto e = choose_box(method, 2 * n, limits.ddq_max, Field::ddq_max, out.ddq_max, out.iterations); !e)
+        return e;
       out.ddq_min = -out.ddq_max;
     }
 
@@ -138,13 +141,14 @@ class ModalLimitsCalculator {
     mdot_ddq_.noalias() = work_.cwiseAbs().lazyProduct(b_);  // |Mdot Q| b_a: worst Mdot ddq [Nm/s]
     for (Index j = 0; j < n; ++j)
       if (!(mdot_ddq_[j] < limits.dtau_max[j]))
-        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1, limits.dtau_max[j],
-                          mdot_ddq_[j]);
+        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1,
+                          limits.dtau_max[j] - mdot_ddq_[j], 0.0);
     box_.A().topRows(n) = absQ_ * m.asDiagonal();
     box_.c().head(n) = limits.dtau_max - mdot_ddq_;
     box_.A().middleRows(n, n) = absQ_;
     box_.c().segment(n, n) = limits.dddq_max;
-    if (auto e = choose_box(method, 2 * n, limits.dddq_max, out.dddq_max, out.iterations); !e) return e;
+    if (auto e = choose_box(method, 2 * n, limits.dddq_max, Field::dddq_max, out.dddq_max, out.iterations); !e)
+      return e;
 
     out.tau_min = m.cwiseProduct(out.ddq_min);
     out.tau_max = m.cwiseProduct(out.ddq_max);
@@ -154,14 +158,25 @@ class ModalLimitsCalculator {
  private:
   /// The box for the rows already in box_: uniform scaling of `L` (Conservative) or
   /// volume-maximal.
-  InputError choose_box(LimitsMethod method, Index rows, const VectorN& L, VectorN& b, int& iterations) noexcept {
+  /// `field` names the limit the box is for, in the report if no usable box exists.
+  InputError choose_box(LimitsMethod method, Index rows, const VectorN& L, Field field, VectorN& b,
+                        int& iterations) noexcept {
     if (method == LimitsMethod::Conservative) {
-      b = scale_box(box_.A().topRows(rows), box_.c().head(rows), L) * L;
-      return {};
+      scale_box(box_.A().topRows(rows), box_.c().head(rows), L, b);
+    } else {
+      const int it = box_.solve(rows, b);
+      if (it < 0) return make_error(Result::ErrorNumerical, field, -1, -1, 0.0, 0.0);
+      iterations += it;
     }
-    const int it = box_.solve(rows, b);
-    if (it < 0) return make_error(Result::ErrorNumerical, Field::M, -1, -1, 0.0, 0.0);
-    iterations += it;
+    return usable(b, field);
+  }
+
+  /// A box every later division can use: finite, and no half-width below the smallest
+  /// normal double (extreme ratios between limits can underflow it).
+  static InputError usable(const VectorN& b, Field field) noexcept {
+    for (Index i = 0; i < b.size(); ++i)
+      if (!std::isfinite(b[i]) || !(b[i] >= std::numeric_limits<double>::min()))
+        return make_error(Result::ErrorNumerical, field, int(i), -1, b[i], std::numeric_limits<double>::min());
     return {};
   }
 
@@ -211,7 +226,8 @@ class ModalLimitsCalculator {
                             int((k - r0) % n), -1, c[k], 0.0);
     }
     const int it = box_.solve(4 * n, b_);
-    if (it < 0) return make_error(Result::ErrorNumerical, Field::M, -1, -1, 0.0, 0.0);
+    if (it < 0) return make_error(Result::ErrorNumerical, Field::ddq_max, -1, -1, 0.0, 0.0);
+    if (auto e = usable(b_, Field::ddq_max); !e) return e;
     out.iterations += it;
     for (Index i = 0; i < n; ++i) {
       const bool positive = sigma_[i] > 0.0;

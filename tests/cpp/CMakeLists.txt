@@ -4,7 +4,8 @@ add_executable(modalbrake_tests
   test_main.cpp
   test_validation.cpp
   test_modal.cpp
-  test_modal_limits.cpp)
+  test_modal_limits.cpp
+  test_profile.cpp)
 target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.

@@ -9,9 +9,6 @@ import pytest
 from modalbrake import InvalidInputError, Limits, Robot
 from modalbrake.robot import PANDA_READY, example_robot_data_file
 
-SEED = 20240611
-COUNT = 20  # random states per robot and test
-
 #: The FCI table (NOTES.md §2), written out independently of Limits.panda().
 FCI = dict(
     q_max=[2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
@@ -54,8 +51,8 @@ def robot(request):
     return request.getfixturevalue(request.param)
 
 
-def states(robot, count=COUNT, seed=SEED):
-    """``count`` seeded states (q, dq, ddq) uniform inside the robot's limits."""
+def states(robot, count, seed):
+    """``count`` seeded states (q, dq, ddq) uniform inside the robot's limits (``--count``, ``--seed``)."""
     rng = np.random.default_rng(seed)
     lim = robot.limits
     for _ in range(count):
@@ -90,13 +87,13 @@ def test_panda_3dof_selects_joints_and_limits(panda3):
     np.testing.assert_array_equal(panda3.full_configuration(q), [0.1, 0.2, 0, -1.0, 0, np.pi / 2, np.pi / 4, 0, 0])
 
 
-def test_locking_is_exact(panda7, panda3):
+def test_locking_is_exact(panda7, panda3, count, seed):
     """A locked joint is a rigid body: the 3-DoF M is the 7-DoF M restricted to rows/cols (0, 1, 3),
     at the ready pose and at random configurations of the moving joints (to 1e-12 kg m^2)."""
     rows = np.ix_([0, 1, 3], [0, 1, 3])
     M7 = panda7.mass_matrix(PANDA_READY)
     np.testing.assert_allclose(panda3.mass_matrix(panda3.neutral()), M7[rows], rtol=0, atol=1e-12)
-    for q, dq, _ in states(panda3):
+    for q, dq, _ in states(panda3, count, seed):
         q7 = panda3.full_configuration(q)[:7]
         np.testing.assert_allclose(panda3.mass_matrix(q), panda7.mass_matrix(q7)[rows], rtol=0, atol=1e-12)
         np.testing.assert_allclose(panda3.ee_position(q), panda7.ee_position(q7), rtol=0, atol=1e-12)
@@ -114,10 +111,10 @@ def test_from_urdf_subselects_arm_limits():
     np.testing.assert_array_equal(robot.neutral(), [0.0, 0.0])  # neutral clipped into [q_min, q_max]
 
 
-def test_ur5_loads_from_urdf(ur5):
+def test_ur5_loads_from_urdf(ur5, count, seed):
     assert ur5.dofs == 6 and ur5.name == "ur5" and ur5.ee_frame == "tool0"
     assert ur5.joint_names[0] == "shoulder_pan_joint"
-    for q, _, _ in states(ur5):
+    for q, _, _ in states(ur5, count, seed):
         M = ur5.mass_matrix(q)
         np.testing.assert_array_equal(M, M.T)
         assert np.linalg.eigvalsh(M).min() > 1e-6  # [kg m^2]
@@ -125,11 +122,11 @@ def test_ur5_loads_from_urdf(ur5):
 
 # --- dynamics against RNEA and finite differences ------------------------------------------------
 
-def test_mass_matrix_symmetric_positive_definite_and_equal_to_rnea_columns(robot):
+def test_mass_matrix_symmetric_positive_definite_and_equal_to_rnea_columns(robot, count, seed):
     """M is exactly symmetric, positive definite (smallest eigenvalue > 1e-6 kg m^2), and its
     columns are rnea(q, 0, e_i) - g(q) to 1e-10 kg m^2."""
     zero = np.zeros(robot.dofs)
-    for q, _, _ in states(robot):
+    for q, _, _ in states(robot, count, seed):
         M = robot.mass_matrix(q)
         assert M.shape == (robot.dofs, robot.dofs)
         np.testing.assert_array_equal(M, M.T)
@@ -139,9 +136,9 @@ def test_mass_matrix_symmetric_positive_definite_and_equal_to_rnea_columns(robot
         np.testing.assert_allclose(M, columns, rtol=0, atol=1e-10)
 
 
-def test_inverse_dynamics_equals_m_ddq_plus_n(robot):
+def test_inverse_dynamics_equals_m_ddq_plus_n(robot, count, seed):
     """tau = M ddq + n to 1e-9 Nm; n(q, 0) = g(q) to 1e-12 Nm."""
-    for q, dq, ddq in states(robot):
+    for q, dq, ddq in states(robot, count, seed):
         tau = robot.inverse_dynamics(q, dq, ddq)
         np.testing.assert_allclose(tau, robot.mass_matrix(q) @ ddq + robot.nonlinear_effects(q, dq), rtol=0,
                                    atol=1e-9)
@@ -149,20 +146,20 @@ def test_inverse_dynamics_equals_m_ddq_plus_n(robot):
                                    atol=1e-12)
 
 
-def test_mass_matrix_dot_equals_finite_differences(robot):
+def test_mass_matrix_dot_equals_finite_differences(robot, count, seed):
     """Mdot = (M(q + h dq) - M(q - h dq)) / 2h, h = 1e-6 s, to 1e-6 relative (max(1, |Mdot|))."""
     h = 1e-6
-    for q, dq, _ in states(robot):
+    for q, dq, _ in states(robot, count, seed):
         Mdot = robot.mass_matrix_dot(q, dq)
         fd = (robot.mass_matrix(q + h * dq) - robot.mass_matrix(q - h * dq)) / (2 * h)
         np.testing.assert_allclose(Mdot, fd, rtol=0, atol=1e-6 * max(1.0, np.abs(Mdot).max()))
         np.testing.assert_array_equal(Mdot, Mdot.T)
 
 
-def test_ee_jacobian_equals_finite_differences(robot):
+def test_ee_jacobian_equals_finite_differences(robot, count, seed):
     """J_v column i = d ee_position / d q_i (central, h = 1e-6 rad) to 1e-6 m/rad; v = J_v dq to 1e-12 m/s."""
     h = 1e-6
-    for q, dq, _ in states(robot):
+    for q, dq, _ in states(robot, count, seed):
         J = robot.ee_jacobian(q)
         assert J.shape == (3, robot.dofs)
         fd = np.column_stack([(robot.ee_position(q + h * e) - robot.ee_position(q - h * e)) / (2 * h)
