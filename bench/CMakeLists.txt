@@ -1,0 +1,5 @@
+# C++ benchmark of the modal decomposition and modal limits. Run it through
+# bench/modal_limits.py, which writes the states file and adds the SciPy comparison.
+add_executable(bench_modal_limits bench_modal_limits.cpp)
+target_link_libraries(bench_modal_limits PRIVATE modalbrake)
+target_compile_options(bench_modal_limits PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
