@@ -51,12 +51,13 @@ class MaxVolumeBox {
  public:
   using VectorN = Vector<N>;
   using MatrixN = Matrix<N>;
-  using VectorR = Eigen::Matrix<double, R, 1>;
-  using MatrixRN = Eigen::Matrix<double, R, N>;
+  static constexpr int kMaxRows = (R == Eigen::Dynamic ? 4 * kMaxDynamicDofs : R);
+  using VectorR = Eigen::Matrix<double, R, 1, Eigen::ColMajor, kMaxRows, 1>;
+  using MatrixRN = Eigen::Matrix<double, R, N, Eigen::ColMajor, kMaxRows, max_rows<N, 1>>;
 
   /// Allocates the workspace for `max_rows` rows and `dofs` variables. Not real-time safe.
   MaxVolumeBox(Index max_rows, Index dofs, MaxVolumeSettings settings = {})
-      : settings_(settings), A_(max_rows, dofs), c_(max_rows), s_(max_rows), lambda_(max_rows),
+      : settings_(settings), A_(max_rows, checked_dofs<N>(dofs)), WA_(max_rows, dofs), c_(max_rows), s_(max_rows), lambda_(max_rows),
         ds_(max_rows), dlambda_(max_rows), w_(max_rows), d_(dofs), u_(dofs), du_(dofs), trial_(dofs),
         rhs_(dofs), H_(dofs, dofs), llt_(dofs) {}
 
@@ -100,7 +101,9 @@ class MaxVolumeBox {
       // Newton step on  -1/u + A^T lambda = 0,  lambda s = sigma mu,  s = 1 - A u:
       // (diag(1/u^2) + A^T diag(lambda/s) A) du = 1/u - sigma mu A^T (1/s).
       w = lambda.cwiseQuotient(s);
-      H_.noalias() = (A.transpose() * w.asDiagonal()).lazyProduct(A);  // lazy: no temporary
+      auto WA = WA_.topRows(rows);
+      WA = w.asDiagonal() * A;
+      H_.noalias() = A.transpose().lazyProduct(WA);  // coefficient-based: no temporary
       H_.diagonal() += u_.cwiseInverse().cwiseAbs2();
       w = s.cwiseInverse();
       rhs_.noalias() = A.transpose() * w;
@@ -163,7 +166,7 @@ class MaxVolumeBox {
   }
 
   MaxVolumeSettings settings_;
-  MatrixRN A_;
+  MatrixRN A_, WA_;  // rows of the problem; the same rows weighted by lambda / s
   VectorR c_, s_, lambda_, ds_, dlambda_, w_;
   VectorN d_, u_, du_, trial_, rhs_;
   MatrixN H_;

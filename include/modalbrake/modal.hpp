@@ -21,7 +21,7 @@ class ModalDecomposition {
 
   /// Allocates the eigen-solver workspace for `dofs` joints. Not real-time safe.
   explicit ModalDecomposition(Index dofs = (N == Dynamic ? 0 : N))
-      : solver_(dofs), Q_(dofs, dofs), m_(dofs) {}
+      : solver_(checked_dofs<N>(dofs)), Q_(dofs, dofs), m_(dofs) {}
 
   /// Decomposes the symmetric positive-definite mass matrix `M` [kg m^2]. Modal masses
   /// `m()` come in ascending order; each column of `Q()` has its entry of largest

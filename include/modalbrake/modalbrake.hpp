@@ -1,6 +1,6 @@
 #pragma once
 /// modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
-/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile.
+/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner.
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
@@ -11,3 +11,4 @@
 #include "modalbrake/version.hpp"
 #include "modalbrake/instantiations.hpp"
 #include "modalbrake/profile.hpp"
+#include "modalbrake/planner.hpp"

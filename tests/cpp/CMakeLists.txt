@@ -5,12 +5,14 @@ add_executable(modalbrake_tests
   test_validation.cpp
   test_modal.cpp
   test_modal_limits.cpp
-  test_profile.cpp)
+  test_profile.cpp
+  test_planner.cpp)
 target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.
 add_executable(modalbrake_no_alloc_tests test_main.cpp test_no_alloc.cpp)
 target_compile_definitions(modalbrake_no_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+target_link_options(modalbrake_no_alloc_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
 target_link_libraries(modalbrake_no_alloc_tests PRIVATE modalbrake GTest::gtest)
 
 include(GoogleTest)

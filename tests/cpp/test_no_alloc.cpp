@@ -1,12 +1,14 @@
-// The hot path allocates nothing: Eigen's malloc guard (EIGEN_RUNTIME_NO_MALLOC, set
-// for this binary) aborts on any Eigen heap allocation, and a global operator new
-// counter catches every other one.
+// The hot path allocates nothing. Three nets: Eigen's malloc guard (EIGEN_RUNTIME_NO_MALLOC,
+// with the templates instantiated in this file so the guard is compiled in), a global
+// operator new counter, and a counter on malloc itself (the binary is linked with
+// --wrap=malloc/calloc/realloc, so calls from the library's own code are seen too).
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
 #include <gtest/gtest.h>
 
+#define MODALBRAKE_NO_EXTERN_TEMPLATES  // instantiate here, with the malloc guard
 #include "modalbrake/instantiations.hpp"
 #include "test_support.hpp"
 
@@ -14,6 +16,24 @@ namespace {
 std::atomic<long> g_allocations{0};
 std::atomic<bool> g_counting{false};
 }  // namespace
+
+extern "C" {
+void* __real_malloc(std::size_t);
+void* __real_calloc(std::size_t, std::size_t);
+void* __real_realloc(void*, std::size_t);
+void* __wrap_malloc(std::size_t size) {
+  if (g_counting.load()) ++g_allocations;
+  return __real_malloc(size);
+}
+void* __wrap_calloc(std::size_t count, std::size_t size) {
+  if (g_counting.load()) ++g_allocations;
+  return __real_calloc(count, size);
+}
+void* __wrap_realloc(void* p, std::size_t size) {
+  if (g_counting.load()) ++g_allocations;
+  return __real_realloc(p, size);
+}
+}
 
 void* operator new(std::size_t size) {
   if (g_counting.load()) ++g_allocations;
@@ -76,7 +96,45 @@ void run_without_allocation(int dofs) {
   }
 }
 
+template <int N>
+void plan_without_allocation(int dofs) {
+  std::mt19937 rng(options().seed + 1);
+  const RandomState s = random_state(rng, dofs);
+  JointLimits<N> L(dofs);
+  L.q_min = s.L.q_min; L.q_max = s.L.q_max; L.dq_max = s.L.dq_max; L.ddq_max = s.L.ddq_max;
+  L.dddq_max = s.L.dddq_max; L.tau_min = s.L.tau_min; L.tau_max = s.L.tau_max; L.dtau_max = s.L.dtau_max;
+  BrakeInput<N> in(dofs);
+  in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+  BrakePlan<N> plan(dofs);
+  BrakeSample<N> x(dofs);
+  for (LimitsMethod method : {LimitsMethod::Conservative, LimitsMethod::Optimized, LimitsMethod::Orthant}) {
+    BrakePlanner<N> planner(L, method);
+    InputError e;
+    {
+      NoAllocation guard;
+      e = planner.plan(in, plan);
+      for (int k = 0; k <= 10; ++k) plan.sample(0.1 * k * plan.duration, x);
+      EXPECT_EQ(g_allocations.load(), 0) << "allocation in plan() or sample()";
+    }
+    ASSERT_TRUE(e.ok()) << message(e);
+  }
+}
+
+TEST(NoAllocation, TheNetCatchesMalloc) {  // the counter would see an allocation
+  g_allocations = 0;
+  g_counting = true;
+  void* volatile p = std::malloc(64);
+  Eigen::VectorXd heap = Eigen::VectorXd::Ones(100);  // Eigen's own allocation path
+  g_counting = false;
+  std::free(p);
+  EXPECT_EQ(heap.sum(), 100.0);
+  EXPECT_EQ(g_allocations.load(), 2);
+}
+
 TEST(NoAllocation, Fixed7) { run_without_allocation<7>(7); }
+TEST(NoAllocation, PlanFixed7) { plan_without_allocation<7>(7); }
+TEST(NoAllocation, PlanDynamic7) { plan_without_allocation<Dynamic>(7); }
+TEST(NoAllocation, PlanDynamic3) { plan_without_allocation<Dynamic>(3); }
 TEST(NoAllocation, Fixed3) { run_without_allocation<3>(3); }
 TEST(NoAllocation, Dynamic7) { run_without_allocation<Dynamic>(7); }
 TEST(NoAllocation, Dynamic3) { run_without_allocation<Dynamic>(3); }

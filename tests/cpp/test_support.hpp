@@ -52,4 +52,40 @@ inline JointLimits<Eigen::Dynamic> random_limits(std::mt19937& rng, int n) {
   return L;
 }
 
+/// A random state at a braking trigger: SPD M, symmetric Mdot, dq within the velocity
+/// limits, a small ddq whose torque M ddq fits half the compensated torque box.
+struct RandomState {
+  Eigen::MatrixXd M, Mdot;
+  Eigen::VectorXd q, dq, ddq, n;
+  JointLimits<Eigen::Dynamic> L{0};
+};
+
+inline RandomState random_state(std::mt19937& rng, int dofs) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  RandomState c;
+  c.M = random_spd(rng, dofs);
+  c.L = random_limits(rng, dofs);
+  c.Mdot = Eigen::MatrixXd(dofs, dofs);
+  for (int i = 0; i < c.Mdot.size(); ++i) c.Mdot(i) = u(rng);
+  c.Mdot = 0.5 * (c.Mdot + c.Mdot.transpose());
+  c.q = Eigen::VectorXd(dofs);
+  c.dq = Eigen::VectorXd(dofs);
+  c.ddq = Eigen::VectorXd(dofs);
+  c.n = Eigen::VectorXd(dofs);
+  for (int j = 0; j < dofs; ++j) {
+    c.q[j] = 0.5 * (c.L.q_min[j] + c.L.q_max[j]) + 0.4 * u(rng) * (c.L.q_max[j] - c.L.q_min[j]);
+    c.dq[j] = u(rng) * c.L.dq_max[j];
+    c.ddq[j] = 0.05 * u(rng) * c.L.ddq_max[j];
+    c.n[j] = 0.3 * u(rng) * c.L.tau_max[j];
+  }
+  const Eigen::VectorXd tau = c.M * c.ddq;
+  double k = 1.0;
+  for (int j = 0; j < dofs; ++j) {
+    const double room = tau[j] > 0 ? c.L.tau_max[j] - c.n[j] : c.L.tau_min[j] - c.n[j];
+    if (tau[j] != 0.0) k = std::min(k, 0.5 * room / tau[j]);
+  }
+  c.ddq *= k;
+  return c;
+}
+
 }  // namespace modalbrake::test

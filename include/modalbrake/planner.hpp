@@ -1,0 +1,182 @@
+#pragma once
+/// The braking planner (paper Sec. 3, Fig. 2): at the trigger, decouple M(q0) into modal
+/// coordinates, bound each by the modal limits, plan each coordinate's stop (profile.hpp)
+/// and stretch all to the slowest, so that every joint comes to rest at the same instant
+/// (eq. 13). The result, `BrakePlan`, is the whole predicted stop: sample it at any t.
+#include <array>
+#include <type_traits>
+#include <vector>
+
+#include "modalbrake/modal.hpp"
+#include "modalbrake/modal_limits.hpp"
+#include "modalbrake/profile.hpp"
+
+namespace modalbrake {
+
+/// The state at the trigger. `M` = M(q0) [kg m^2], `Mdot` = Mdot(q0, dq0) [kg m^2/s]
+/// (zero if unknown), `n` = C dq0 + g [Nm] (shifts the torque bounds; zero if the caller
+/// gives compensated bounds).
+template <int N>
+struct BrakeInput {
+  Vector<N> q, dq, ddq;  ///< [rad], [rad/s], [rad/s^2]
+  Matrix<N> M, Mdot;
+  Vector<N> n;
+  explicit BrakeInput(Index dofs = (N == Dynamic ? 0 : N))
+      : q(Vector<N>::Zero(dofs)), dq(Vector<N>::Zero(dofs)), ddq(Vector<N>::Zero(dofs)),
+        M(Matrix<N>::Identity(dofs, dofs)), Mdot(Matrix<N>::Zero(dofs, dofs)), n(Vector<N>::Zero(dofs)) {}
+};
+
+/// What the plan predicts beyond the limits (bit flags; the plan is still the safest stop).
+enum PlanFlag : unsigned {
+  kPlanOk = 0,
+  kStartAboveVelocityLimit = 1u << 0,      ///< some |dq0_j| > dq_max_j
+  kStartAboveAccelerationLimit = 1u << 1,  ///< some |ddq0_j| > ddq_max_j
+  kModalBoxExceeded = 1u << 2,             ///< the stop leaves a modal acceleration box (ddq0 beyond it, or a
+                                           ///< reversal beyond the along-motion bound): joint limits may be exceeded
+  kPositionLimitCrossed = 1u << 3,         ///< a stop position beyond [q_min, q_max]
+  kOrthantFallback = 1u << 4,              ///< orthant box infeasible here; optimized used instead
+};
+
+/// Output of one modal stop and its samples. Allocates at construction only.
+template <int N>
+struct BrakeSample {
+  Vector<N> q, dq, ddq, dddq, tau;  ///< joint space; tau = M(q0) ddq, the compensated torque [Nm]
+  Vector<N> p_Q, v_Q, a_Q, j_Q;     ///< modal displacement, velocity, acceleration, jerk
+  explicit BrakeSample(Index dofs = (N == Dynamic ? 0 : N))
+      : q(dofs), dq(dofs), ddq(dofs), dddq(dofs), tau(dofs), p_Q(dofs), v_Q(dofs), a_Q(dofs), j_Q(dofs) {}
+};
+
+template <int N>
+class BrakePlan {
+ public:
+  using Profiles = std::conditional_t<N == Dynamic, std::vector<ModalProfile>, std::array<ModalProfile, size_t(N > 0 ? N : 1)>>;
+
+  /// Allocates for `dofs` joints. Not real-time safe.
+  explicit BrakePlan(Index dofs = (N == Dynamic ? 0 : N))
+      : q0(checked_dofs<N>(dofs)), q_stop(dofs), Q(dofs, dofs), M(dofs, dofs), m(dofs), dq_Q0(dofs), ddq_Q0(dofs),
+        limits_Q(dofs) {
+    if constexpr (N == Dynamic) profiles.resize(size_t(dofs));
+  }
+
+  double duration = 0.0;  ///< trigger to rest [s]
+  unsigned flags = kPlanOk;
+  LimitsMethod method = LimitsMethod::Conservative;  ///< limits actually used
+  Vector<N> q0;       ///< position at the trigger [rad]
+  Vector<N> q_stop;   ///< predicted rest position [rad]
+  Matrix<N> Q, M;     ///< decomposition and mass matrix frozen at the trigger
+  Vector<N> m;        ///< modal masses [kg m^2]
+  Vector<N> dq_Q0, ddq_Q0;  ///< modal velocity and acceleration at the trigger
+  ModalLimits<N> limits_Q;
+  Profiles profiles;  ///< one per modal coordinate
+
+  [[nodiscard]] Index dofs() const noexcept { return q0.size(); }
+  [[nodiscard]] bool has(PlanFlag flag) const noexcept { return (flags & flag) != 0u; }
+
+  /// The planned state at time t after the trigger (t <= 0: the trigger state exactly;
+  /// t >= duration: rest at q_stop). Real-time safe; `out` must be sized for dofs().
+  void sample(double t, BrakeSample<N>& out) const noexcept {
+    for (Index i = 0; i < dofs(); ++i)
+      profiles[size_t(i)].at(t, out.p_Q[i], out.v_Q[i], out.a_Q[i], out.j_Q[i]);
+    out.q.noalias() = Q * out.p_Q;
+    out.q += q0;
+    out.dq.noalias() = Q * out.v_Q;
+    out.ddq.noalias() = Q * out.a_Q;
+    out.dddq.noalias() = Q * out.j_Q;
+    out.tau.noalias() = M * out.ddq;
+  }
+};
+
+template <int N>
+class BrakePlanner {
+ public:
+  /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
+  explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
+                        MaxVolumeSettings settings = {})
+      : limits_(limits), method_(method), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
+        state_(limits.dofs()) {}
+
+  [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
+  [[nodiscard]] LimitsMethod method() const noexcept { return method_; }
+
+  /// Plans the synchronised modal stop from `in` into `out`. Real-time safe: no
+  /// allocation, no exception; a refused input leaves `out` untouched.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& in, BrakePlan<N>& out) noexcept {
+    const Index n = limits_.dofs();
+    if (auto e = check_vector(in.q, n, Field::q); !e) return e;
+    if (auto e = check_vector(in.dq, n, Field::dq); !e) return e;
+    if (auto e = check_vector(in.ddq, n, Field::ddq); !e) return e;
+    if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
+    if (auto e = modal_.compute(in.M); !e) return e;
+    state_.Mdot = in.Mdot;
+    state_.dq = in.dq;
+    state_.ddq = in.ddq;
+    state_.n = in.n;
+    unsigned flags = kPlanOk;
+    LimitsMethod used = method_;
+    InputError e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q);
+    if (e.code == Result::ErrorInfeasibleLimits && used == LimitsMethod::Orthant) {
+      used = LimitsMethod::Optimized;  // the symmetric box needs no room for ddq0
+      flags |= kOrthantFallback;
+      e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q);
+    }
+    if (!e) return e;
+
+    const auto& Q = modal_.Q();
+    out.q0 = in.q;
+    out.Q = Q;
+    out.M = in.M;
+    out.m = modal_.m();
+    out.method = used;
+    out.dq_Q0.noalias() = Q.transpose() * in.dq;
+    out.ddq_Q0.noalias() = Q.transpose() * in.ddq;
+    // Each coordinate as fast as its bound allows, then all stretched to the slowest.
+    double T = 0.0;
+    for (Index i = 0; i < n; ++i) {
+      ModalProfile& p = out.profiles[size_t(i)];
+      const double A = braking_bound(out, i);
+      if (!plan_fastest(out.dq_Q0[i], out.ddq_Q0[i], A, out.limits_Q.dddq_max[i], p))
+        return make_error(Result::ErrorNumerical, Field::dq, int(i), -1, out.dq_Q0[i], A);
+      T = std::max(T, p.t_f);
+    }
+    for (Index i = 0; i < n; ++i) {
+      ModalProfile& p = out.profiles[size_t(i)];
+      if (!plan_with_duration(out.dq_Q0[i], out.ddq_Q0[i], braking_bound(out, i), out.limits_Q.dddq_max[i], T, p))
+        return make_error(Result::ErrorNumerical, Field::dq, int(i), -1, out.dq_Q0[i], T);
+    }
+    out.duration = T;
+    for (Index i = 0; i < n; ++i) {
+      // The acceleration moves monotonically through a0, a_b and 0: inside the box iff both are.
+      const double lo = out.limits_Q.ddq_min[i], hi = out.limits_Q.ddq_max[i];
+      const double a0 = out.ddq_Q0[i], a_b = out.profiles[size_t(i)].a_b;
+      if (a0 < lo || a0 > hi || a_b < lo || a_b > hi) flags |= kModalBoxExceeded;
+    }
+    for (Index i = 0; i < n; ++i) state_.dq[i] = out.profiles[size_t(i)].p_f;  // reuse as workspace
+    out.q_stop.noalias() = Q * state_.dq;
+    out.q_stop += in.q;
+    for (Index j = 0; j < n; ++j) {
+      if (std::abs(in.dq[j]) > limits_.dq_max[j]) flags |= kStartAboveVelocityLimit;
+      if (std::abs(in.ddq[j]) > limits_.ddq_max[j]) flags |= kStartAboveAccelerationLimit;
+      if (out.q_stop[j] < limits_.q_min[j] || out.q_stop[j] > limits_.q_max[j]) flags |= kPositionLimitCrossed;
+    }
+    out.flags = flags;
+    return {};
+  }
+
+ private:
+  /// The modal deceleration available against the motion of coordinate i (the side
+  /// the profile brakes on: against v0, or against a0 when v0 = 0).
+  /// A coordinate at rest stays at rest whatever the bound; give it the larger side.
+  static double braking_bound(const BrakePlan<N>& out, Index i) noexcept {
+    const double v = out.dq_Q0[i] != 0.0 ? out.dq_Q0[i] : out.ddq_Q0[i];
+    if (v == 0.0) return std::max(out.limits_Q.ddq_max[i], -out.limits_Q.ddq_min[i]);
+    return v > 0.0 ? -out.limits_Q.ddq_min[i] : out.limits_Q.ddq_max[i];
+  }
+
+  JointLimits<N> limits_;
+  LimitsMethod method_;
+  ModalDecomposition<N> modal_;
+  ModalLimitsCalculator<N> calculator_;
+  LimitsState<N> state_;
+};
+
+}  // namespace modalbrake
