@@ -5,6 +5,7 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
 
 #include "bindings.hpp"
 #include "modalbrake/instantiations.hpp"
@@ -14,8 +15,6 @@ using namespace nb::literals;
 
 namespace modalbrake::python {
 
-using VectorX = Vector<Dynamic>;
-using MatrixX = Matrix<Dynamic>;
 using Limits = JointLimits<Dynamic>;
 
 namespace {
@@ -27,20 +26,21 @@ LimitsMethod parse_method(const std::string& name) {
   return method;
 }
 
-VectorX or_zero(const std::optional<VectorX>& x, Index n) { return x ? *x : VectorX::Zero(n); }
-
 }  // namespace
 
 void bind_modal_limits(nb::module_& m) {
   nb::class_<Limits>(m, "JointLimits", "Joint limits of eq. (5) as the core holds them (validated).")
       .def(
           "__init__",
-          [](Limits* self, const VectorX& q_min, const VectorX& q_max, const VectorX& dq_max,
-             const VectorX& ddq_max, const VectorX& dddq_max, const VectorX& tau_min, const VectorX& tau_max,
-             const VectorX& dtau_max) {
-            Limits L(dq_max.size());
-            L.q_min = q_min; L.q_max = q_max; L.dq_max = dq_max; L.ddq_max = ddq_max;
-            L.dddq_max = dddq_max; L.tau_min = tau_min; L.tau_max = tau_max; L.dtau_max = dtau_max;
+          [](Limits* self, const Eigen::VectorXd& q_min, const Eigen::VectorXd& q_max, const Eigen::VectorXd& dq_max,
+             const Eigen::VectorXd& ddq_max, const Eigen::VectorXd& dddq_max, const Eigen::VectorXd& tau_min,
+             const Eigen::VectorXd& tau_max, const Eigen::VectorXd& dtau_max) {
+            const Index n = dq_max.size();
+            Limits L(checked_dofs<Dynamic>(n));
+            L.q_min = to_core(q_min, n, Field::q_min); L.q_max = to_core(q_max, n, Field::q_max);
+            L.dq_max = to_core(dq_max, n, Field::dq_max); L.ddq_max = to_core(ddq_max, n, Field::ddq_max);
+            L.dddq_max = to_core(dddq_max, n, Field::dddq_max); L.tau_min = to_core(tau_min, n, Field::tau_min);
+            L.tau_max = to_core(tau_max, n, Field::tau_max); L.dtau_max = to_core(dtau_max, n, Field::dtau_max);
             raise_if_error(validate(L));
             new (self) Limits(std::move(L));
           },
@@ -58,9 +58,9 @@ void bind_modal_limits(nb::module_& m) {
 
   m.def(
       "modal_decomposition",
-      [](const MatrixX& M) {
+      [](const Eigen::MatrixXd& M) {
         ModalDecomposition<Dynamic> modal(M.rows());
-        raise_if_error(modal.compute(M));
+        raise_if_error(modal.compute(to_core(M, M.rows(), Field::M)));
         return std::make_pair(modal.Q(), modal.m());
       },
       "M"_a,
@@ -79,26 +79,27 @@ void bind_modal_limits(nb::module_& m) {
 
   m.def(
       "modal_limits",
-      [](const MatrixX& M, const Limits& limits, const std::string& method, const std::optional<MatrixX>& Mdot,
-         const std::optional<VectorX>& dq, const std::optional<VectorX>& ddq, const std::optional<VectorX>& n) {
+      [](const Eigen::MatrixXd& M, const Limits& limits, const std::string& method,
+         const std::optional<Eigen::MatrixXd>& Mdot, const std::optional<Eigen::VectorXd>& dq,
+         const std::optional<Eigen::VectorXd>& ddq, const std::optional<Eigen::VectorXd>& n) {
         const Index dofs = M.rows();
         const LimitsMethod parsed = parse_method(method);
         ModalDecomposition<Dynamic> modal(dofs);
         raise_if_error(check_size(limits.dq_max, dofs, Field::dq_max));
-        raise_if_error(modal.compute(M));
+        raise_if_error(modal.compute(to_core(M, dofs, Field::M)));
         LimitsState<Dynamic> state(dofs);
-        if (Mdot) state.Mdot = *Mdot;
-        state.dq = or_zero(dq, dofs);
-        state.ddq = or_zero(ddq, dofs);
-        state.n = or_zero(n, dofs);
+        if (Mdot) state.Mdot = to_core(*Mdot, dofs, Field::Mdot);
+        if (dq) state.dq = to_core(*dq, dofs, Field::dq);
+        if (ddq) state.ddq = to_core(*ddq, dofs, Field::ddq);
+        if (n) state.n = to_core(*n, dofs, Field::n);
         ModalLimitsCalculator<Dynamic> calculator(dofs);
         ModalLimits<Dynamic> out(dofs);
         raise_if_error(calculator.compute(modal, limits, parsed, state, out));
-        return out;
+        return std::make_tuple(out, modal.Q(), modal.m());
       },
       "M"_a, "limits"_a, "method"_a = "conservative", "Mdot"_a = nb::none(), "dq"_a = nb::none(),
       "ddq"_a = nb::none(), "n"_a = nb::none(),
-      "Modal limits for mass matrix M and joint limits (see modalbrake.modal_limits).");
+      "(limits, Q, m) for mass matrix M and joint limits (see modalbrake.modal_limits).");
 }
 
 }  // namespace modalbrake::python

@@ -6,7 +6,9 @@
 
 #include <nanobind/nanobind.h>
 
+#include "modalbrake/input_check.hpp"
 #include "modalbrake/result.hpp"
+#include "modalbrake/types.hpp"
 
 namespace modalbrake::python {
 
@@ -23,7 +25,19 @@ inline void raise_if_error(const InputError& e) {
   if (!e.ok()) throw CoreError(e);
 }
 
+/// NumPy arrives as unbounded Eigen types; the core's dynamic types hold at most
+/// kMaxDynamicDofs entries. Sizes are checked (and reported) before the copy.
+inline Vector<Eigen::Dynamic> to_core(const Eigen::VectorXd& x, Index n, Field field) {
+  raise_if_error(check_size(x, checked_dofs<Eigen::Dynamic>(n), field));
+  return Vector<Eigen::Dynamic>(x);
+}
+inline Matrix<Eigen::Dynamic> to_core(const Eigen::MatrixXd& A, Index n, Field field) {
+  raise_if_error(check_square(A, checked_dofs<Eigen::Dynamic>(n), field));
+  return Matrix<Eigen::Dynamic>(A);
+}
+
 void bind_result(nanobind::module_& m);
 void bind_modal_limits(nanobind::module_& m);
+void bind_planner(nanobind::module_& m);
 
 }  // namespace modalbrake::python

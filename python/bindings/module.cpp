@@ -8,4 +8,5 @@ NB_MODULE(_core, m) {
   m.attr("__version__") = MODALBRAKE_VERSION_INFO;
   modalbrake::python::bind_result(m);
   modalbrake::python::bind_modal_limits(m);
+  modalbrake::python::bind_planner(m);
 }

@@ -10,12 +10,15 @@ from .errors import (InfeasibleLimitsError, InvalidInputError, ModalbrakeError, 
                      NotSymmetricError, NumericalError, TorqueBoundsError)
 from .limits import Limits
 from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limits
+from .planner import FLAGS, BrakePlan, BrakePlanner, BrakeState, Sample
+from .prediction import Prediction, predict
 from .robot import Robot
 
 Result = _core.Result
 __version__ = _core.__version__
 
 __all__ = [
+    "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "METHODS", "ModalLimits", "ModalbrakeError",
     "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Result", "Robot",
     "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",

@@ -62,10 +62,8 @@ def modal_limits(M, limits: Limits, method: str = "conservative", Mdot=None, dq=
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, not {method!r}")
-    M = _matrix(M, "M")
-    Q, m = _core.modal_decomposition(M)
-    out = _core.modal_limits(M, limits.core, method, _optional_matrix(Mdot, "Mdot"), _optional_vector(dq),
-                             _optional_vector(ddq), _optional_vector(n))
+    out, Q, m = _core.modal_limits(_matrix(M, "M"), limits.core, method, _optional_matrix(Mdot, "Mdot"),
+                                   _optional_vector(dq), _optional_vector(ddq), _optional_vector(n))
     return ModalLimits(method=method, Q=Q, m=m, dq_max=out.dq_max, ddq_min=out.ddq_min, ddq_max=out.ddq_max,
                        dddq_max=out.dddq_max, tau_min=out.tau_min, tau_max=out.tau_max,
                        iterations=out.iterations)

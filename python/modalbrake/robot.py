@@ -200,6 +200,22 @@ class Robot:
         """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
         return self.ee_jacobian(q) @ _vector(dq, "dq", self.dofs)
 
+    def state(self, q, dq, ddq=None):
+        """The :class:`~modalbrake.BrakeState` at (q, dq, ddq): M, Mdot and n from the model."""
+        from .planner import BrakeState
+
+        q = _vector(q, "q", self.dofs)
+        dq = _vector(dq, "dq", self.dofs)
+        ddq = np.zeros(self.dofs) if ddq is None else _vector(ddq, "ddq", self.dofs)
+        return BrakeState(q=q, dq=dq, ddq=ddq, M=self.mass_matrix(q), Mdot=self.mass_matrix_dot(q, dq),
+                          n=self.nonlinear_effects(q, dq))
+
+    def predict(self, plan, dt: float = 1e-3):
+        """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
+        from .prediction import predict
+
+        return predict(self, plan, dt)
+
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)})"
 

@@ -7,13 +7,22 @@ import sys
 import pytest
 
 EXAMPLES = sorted((pathlib.Path(__file__).parents[2] / "examples").glob("*.py"))
+#: What each example must print (a line that only a working run produces).
+EXPECTED = {
+    "01_modal_limits.py": "refused: ddq_max[0] = 0 must be > 0 [rad/s^2]",
+    "02_brake_plan.py": "BrakePlan(method='conservative', duration=0.3",
+}
+
+
+def test_every_example_has_an_expectation():
+    assert sorted(EXPECTED) == [p.name for p in EXAMPLES]
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_example_runs(path):
     result = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert "refused: ddq_max[0] = 0 must be > 0 [rad/s^2]" in result.stdout
+    assert EXPECTED[path.name] in result.stdout
 
 
 def test_cli_limits_prints_every_method_and_the_bounds():
@@ -31,3 +40,15 @@ def test_cli_reports_bad_input_without_traceback():
     assert result.returncode == 2
     assert "dq[1] = nan must be finite [rad/s]" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_cli_plan_prints_every_method():
+    result = subprocess.run([sys.executable, "-m", "modalbrake.cli", "plan", "--json"], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    import json
+    rows = json.loads(result.stdout)
+    assert [r["requested"] for r in rows] == ["conservative", "optimized", "orthant"]
+    for r in rows:
+        assert r["stopping_time"] >= 0.1450 - 1e-9  # the kinematic bound of state S1 (NOTES.md §7)
+        assert r["path_length"] >= r["displacement"] > 0

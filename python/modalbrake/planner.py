@@ -1,0 +1,128 @@
+"""The braking planner (paper Sec. 3): on a trigger, plan the synchronised modal stop.
+
+The work is done by the real-time C++ core; this module gives it a Pythonic face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from . import _core
+from .limits import Limits
+from .modal_limits import METHODS, _matrix, _optional_vector
+
+#: PlanFlag bits of the core, by name.
+FLAGS = {
+    "start_above_velocity_limit": 1 << 0,
+    "start_above_acceleration_limit": 1 << 1,
+    "modal_box_exceeded": 1 << 2,
+    "position_limit_crossed": 1 << 3,
+    "orthant_fallback": 1 << 4,
+}
+
+
+@dataclass(frozen=True)
+class BrakeState:
+    """The state at the brake trigger: ``q`` [rad], ``dq`` [rad/s], ``ddq`` [rad/s^2],
+    the mass matrix ``M`` = M(q) [kg m^2], optionally ``Mdot`` [kg m^2/s] (torque-rate
+    rows) and ``n`` = C dq + g [Nm] (shifts the torque bounds). ``robot.state(q, dq, ddq)``
+    fills M, Mdot and n from the model."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    M: np.ndarray
+    Mdot: Optional[np.ndarray] = None
+    n: Optional[np.ndarray] = None
+
+
+class Sample(NamedTuple):
+    """Joint-space samples of a plan; arrays of shape (dofs,) or (len(ts), dofs)."""
+
+    q: np.ndarray     # [rad]
+    dq: np.ndarray    # [rad/s]
+    ddq: np.ndarray   # [rad/s^2]
+    dddq: np.ndarray  # [rad/s^3]
+    tau: np.ndarray   # compensated torque M(q0) ddq [Nm]
+
+
+class BrakePlan:
+    """A planned stop: every joint at rest after ``duration``, predicted before braking."""
+
+    def __init__(self, core: _core.CoreBrakePlan):
+        self._core = core
+
+    @property
+    def duration(self) -> float:
+        """Trigger to rest [s]."""
+        return float(self._core.duration)
+
+    @property
+    def method(self) -> str:
+        """The modal limits used ("orthant" falls back to "optimized" where infeasible)."""
+        return self._core.method
+
+    @property
+    def flags(self) -> frozenset:
+        """What the plan predicts beyond the limits, by name (see :data:`FLAGS`)."""
+        return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit)
+
+    @property
+    def q0(self) -> np.ndarray:
+        return self._core.q0
+
+    @property
+    def stop_positions(self) -> np.ndarray:
+        """Predicted rest position of every joint [rad]."""
+        return self._core.q_stop
+
+    @property
+    def stopping_angles(self) -> np.ndarray:
+        """Joint angle travelled from trigger to rest, signed [rad]."""
+        return self._core.q_stop - self._core.q0
+
+    @property
+    def core(self) -> _core.CoreBrakePlan:
+        """The C++ plan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes)."""
+        return self._core
+
+    def sample(self, t: float) -> Sample:
+        """The planned state t [s] after the trigger (exact at 0; rest after duration)."""
+        return Sample(*self._core.sample(float(t)))
+
+    def sample_many(self, ts) -> Sample:
+        """:meth:`sample` at every time of ``ts``: arrays of shape (len(ts), dofs)."""
+        return Sample(*self._core.sample_many(np.asarray(ts, dtype=float).reshape(-1)))
+
+    def __repr__(self) -> str:
+        flags = ", ".join(sorted(self.flags)) or "none"
+        return f"BrakePlan(method={self.method!r}, duration={self.duration:.4f} s, flags: {flags})"
+
+
+class BrakePlanner:
+    """Plans synchronised modal stops for fixed joint limits.
+
+    ``method``: ``"conservative"`` (paper Alg. 1), ``"optimized"`` (volume-maximal
+    modal boxes) or ``"orthant"`` (volume-maximal box of the braking orthant).
+    """
+
+    def __init__(self, limits: Limits, method: str = "conservative"):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+        self.limits = limits
+        self.method = method
+        self._core = _core.CoreBrakePlanner(limits.core, method)
+
+    def plan(self, state: BrakeState) -> BrakePlan:
+        """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
+        refused field; a state above a limit still gets a plan, flagged."""
+        dofs = self.limits.dofs
+        M = _matrix(state.M, "M")
+        zeros = np.zeros(dofs)
+        Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
+        n = zeros if state.n is None else _optional_vector(state.n)
+        return BrakePlan(self._core.plan(_optional_vector(state.q), _optional_vector(state.dq),
+                                         _optional_vector(state.ddq), M, Mdot, n))
