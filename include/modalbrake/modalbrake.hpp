@@ -1,6 +1,6 @@
 #pragma once
 /// modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
-/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner.
+/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner -> prediction.
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
@@ -12,3 +12,4 @@
 #include "modalbrake/instantiations.hpp"
 #include "modalbrake/profile.hpp"
 #include "modalbrake/planner.hpp"
+#include "modalbrake/prediction.hpp"

@@ -10,6 +10,7 @@
 
 #define MODALBRAKE_NO_EXTERN_TEMPLATES  // instantiate here, with the malloc guard
 #include "modalbrake/instantiations.hpp"
+#include "modalbrake/prediction.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -114,6 +115,9 @@ void plan_without_allocation(int dofs) {
       NoAllocation guard;
       e = planner.plan(in, plan);
       for (int k = 0; k <= 10; ++k) plan.sample(0.1 * k * plan.duration, x);
+      const auto fk = [](const Vector<N>& q, Eigen::Vector3d& p) { p << q.sum(), q.squaredNorm(), 0.0; };
+      const StoppingDistance d = predict_stopping_distance(plan, fk, 50, x);
+      EXPECT_GE(d.path_length, d.displacement - 1e-12);
       EXPECT_EQ(g_allocations.load(), 0) << "allocation in plan() or sample()";
     }
     ASSERT_TRUE(e.ok()) << message(e);

@@ -66,7 +66,7 @@ void expect_valid(const RandomState& s, const BrakePlan<Dynamic>& plan) {
 
 TEST(Planner, RandomStatesStopWithinLimits) {
   std::mt19937 rng(options().seed + 10);
-  for (int trial = 0; trial < options().count; ++trial) {
+  for (int trial = 0; trial < 5 * options().count; ++trial) {  // 10^4 states x 3 methods by default
     const RandomState s = random_state(rng, 1 + trial % 10);
     for (LimitsMethod method : kMethods) {
       const Planned r = plan(s, method);
