@@ -24,6 +24,12 @@ struct JointLimits {
       : q_min(dofs), q_max(dofs), dq_max(dofs), ddq_max(dofs), dddq_max(dofs),
         tau_min(dofs), tau_max(dofs), dtau_max(dofs) {}
 
+  /// The same limits in another instantiation (e.g. dynamic to fixed size).
+  template <int M>
+  explicit JointLimits(const JointLimits<M>& other)
+      : q_min(other.q_min), q_max(other.q_max), dq_max(other.dq_max), ddq_max(other.ddq_max),
+        dddq_max(other.dddq_max), tau_min(other.tau_min), tau_max(other.tau_max), dtau_max(other.dtau_max) {}
+
   [[nodiscard]] Index dofs() const noexcept { return dq_max.size(); }
 };
 

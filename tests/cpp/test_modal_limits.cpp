@@ -169,9 +169,7 @@ TEST(ModalLimits, FixedSizeEqualsDynamic) {
       const Computed dyn = compute(c, method);
       ModalDecomposition<7> modal;
       ASSERT_TRUE(modal.compute(Matrix<7>(c.M)).ok());
-      JointLimits<7> L;
-      L.q_min = c.L.q_min; L.q_max = c.L.q_max; L.dq_max = c.L.dq_max; L.ddq_max = c.L.ddq_max;
-      L.dddq_max = c.L.dddq_max; L.tau_min = c.L.tau_min; L.tau_max = c.L.tau_max; L.dtau_max = c.L.dtau_max;
+      const JointLimits<7> L(c.L);
       LimitsState<7> state;
       state.Mdot = c.Mdot; state.dq = c.dq; state.ddq = c.ddq; state.n = c.n;
       ModalLimitsCalculator<7> calc;

@@ -66,11 +66,7 @@ void run_without_allocation(int dofs) {
   ModalLimitsCalculator<N> calc(dofs);
   ModalLimits<N> out(dofs);
   LimitsState<N> state(dofs);
-  JointLimits<N> L(dofs);
-  const JointLimits<Dynamic> random = random_limits(rng, dofs);
-  L.q_min = random.q_min; L.q_max = random.q_max; L.dq_max = random.dq_max; L.ddq_max = random.ddq_max;
-  L.dddq_max = random.dddq_max; L.tau_min = random.tau_min; L.tau_max = random.tau_max;
-  L.dtau_max = random.dtau_max;
+  const JointLimits<N> L(random_limits(rng, dofs));
   for (int trial = 0; trial < 50; ++trial) {
     const Matrix<N> M = random_spd(rng, dofs);
     state.dq.setConstant(0.3);
@@ -101,9 +97,7 @@ template <int N>
 void plan_without_allocation(int dofs) {
   std::mt19937 rng(options().seed + 1);
   const RandomState s = random_state(rng, dofs);
-  JointLimits<N> L(dofs);
-  L.q_min = s.L.q_min; L.q_max = s.L.q_max; L.dq_max = s.L.dq_max; L.ddq_max = s.L.ddq_max;
-  L.dddq_max = s.L.dddq_max; L.tau_min = s.L.tau_min; L.tau_max = s.L.tau_max; L.dtau_max = s.L.dtau_max;
+  const JointLimits<N> L(s.L);
   BrakeInput<N> in(dofs);
   in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
   BrakePlan<N> plan(dofs);
