@@ -33,7 +33,7 @@ enum PlanFlag : unsigned {
   kStartAboveAccelerationLimit = 1u << 1,  ///< some |ddq0_j| > ddq_max_j
   kModalBoxExceeded = 1u << 2,             ///< the stop leaves a modal acceleration box (ddq0 beyond it, or a
                                            ///< reversal beyond the along-motion bound): joint limits may be exceeded
-  kPositionLimitCrossed = 1u << 3,         ///< a stop position beyond [q_min, q_max]
+  kPositionLimitCrossed = 1u << 3,         ///< a joint beyond [q_min, q_max] at rest, or at one of 16 instants of the stop
   kOrthantFallback = 1u << 4,              ///< orthant box infeasible here; optimized used instead
 };
 
@@ -93,7 +93,7 @@ class BrakePlanner {
   explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
                         MaxVolumeSettings settings = {})
       : limits_(limits), method_(method), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
-        state_(limits.dofs()) {}
+        state_(limits.dofs()), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
   [[nodiscard]] LimitsMethod method() const noexcept { return method_; }
@@ -156,15 +156,28 @@ class BrakePlanner {
     for (Index j = 0; j < n; ++j) {
       if (std::abs(in.dq[j]) > limits_.dq_max[j]) flags |= kStartAboveVelocityLimit;
       if (std::abs(in.ddq[j]) > limits_.ddq_max[j]) flags |= kStartAboveAccelerationLimit;
-      if (out.q_stop[j] < limits_.q_min[j] || out.q_stop[j] > limits_.q_max[j]) flags |= kPositionLimitCrossed;
+    }
+    if (!within_position_limits(out.q_stop)) flags |= kPositionLimitCrossed;
+    // A joint may pass its limit and come back (joint velocities can change sign):
+    // look along the stop too, at kPositionChecks instants.
+    for (int k = 1; k < kPositionChecks && !(flags & kPositionLimitCrossed); ++k) {
+      out.sample(T * double(k) / double(kPositionChecks), sample_);
+      if (!within_position_limits(sample_.q)) flags |= kPositionLimitCrossed;
     }
     out.flags = flags;
     return {};
   }
 
+  /// Instants along the stop at which plan() checks the position limits.
+  static constexpr int kPositionChecks = 16;
+
  private:
   /// The modal deceleration available against the motion of coordinate i (the side
   /// the profile brakes on: against v0, or against a0 when v0 = 0).
+  bool within_position_limits(const Vector<N>& q) const noexcept {
+    return (q.array() >= limits_.q_min.array()).all() && (q.array() <= limits_.q_max.array()).all();
+  }
+
   /// A coordinate at rest stays at rest whatever the bound; give it the larger side.
   static double braking_bound(const BrakePlan<N>& out, Index i) noexcept {
     const double v = out.dq_Q0[i] != 0.0 ? out.dq_Q0[i] : out.ddq_Q0[i];
@@ -177,6 +190,7 @@ class BrakePlanner {
   ModalDecomposition<N> modal_;
   ModalLimitsCalculator<N> calculator_;
   LimitsState<N> state_;
+  BrakeSample<N> sample_;
 };
 
 }  // namespace modalbrake

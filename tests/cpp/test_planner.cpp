@@ -170,3 +170,25 @@ TEST(Planner, RefusedInputLeavesThePlanAlone) {
 
 }  // namespace
 }  // namespace modalbrake::test
+
+namespace modalbrake::test {
+namespace {
+
+TEST(Planner, StopBeyondAPositionLimitIsFlagged) {
+  std::mt19937 rng(options().seed + 16);
+  RandomState s = random_state(rng, 3);
+  s.ddq.setZero();
+  s.dq = s.L.dq_max;
+  const Planned inside = plan(s, LimitsMethod::Conservative);
+  ASSERT_TRUE(inside.error.ok());
+  const bool crosses = ((inside.plan.q_stop.array() > s.L.q_max.array()) ||
+                        (inside.plan.q_stop.array() < s.L.q_min.array())).any();
+  if (crosses) EXPECT_TRUE(inside.plan.has(kPositionLimitCrossed));  // (the flag also covers the path)
+  s.q = s.L.q_max - 1e-3 * VectorX::Ones(3);  // 1 mrad below the upper limits, moving up at full speed
+  const Planned beyond = plan(s, LimitsMethod::Conservative);
+  ASSERT_TRUE(beyond.error.ok());
+  EXPECT_TRUE(beyond.plan.has(kPositionLimitCrossed));
+}
+
+}  // namespace
+}  // namespace modalbrake::test
