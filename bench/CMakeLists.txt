@@ -3,3 +3,9 @@
 add_executable(bench_modal_limits bench_modal_limits.cpp)
 target_link_libraries(bench_modal_limits PRIVATE modalbrake)
 target_compile_options(bench_modal_limits PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+# C++ benchmark of the whole braking plan. Run it through bench/planner.py, which writes
+# the states file and adds Ruckig's velocity-interface stop for reference.
+add_executable(bench_planner bench_planner.cpp)
+target_link_libraries(bench_planner PRIVATE modalbrake)
+target_compile_options(bench_planner PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

@@ -1,0 +1,397 @@
+#!/usr/bin/env python3
+"""Benchmark of the whole braking plan: C++ BrakePlanner beside Ruckig's velocity-interface stop.
+
+One command (see bench/README.md)::
+
+    PYTHONPATH=python python bench/planner.py [--states 1000] [--repeats 20] [--ruckig-repeats 5]
+
+Steps: draw seeded random Panda states (7-DoF, and the paper's 3-DoF robot with joints
+1, 2, 4 moving): q uniform within the position limits, dq uniform within 80 % of the
+velocity limits, ddq = 0 (or uniform within ``--ddq-fraction`` of ddq_max), M, Mdot and
+n = C dq + g from the robot model. Write them to a text file, configure and build the C++
+benchmark ``bench_planner`` with CMake and run it (BrakePlanner<N>::plan per call for
+N = 3 / 7 and Eigen::Dynamic, every method, and BrakePlan::sample). Then, in the same run,
+plan the same stops with Ruckig (velocity interface, target velocity and acceleration 0,
+the robot's velocity, acceleration and jerk limits, time synchronisation), time
+``otg.calculate`` from Python, and check Ruckig's trajectory against the torque-rate
+limit, max |M(q0) dddq(t)| / dtau_max sampled every 1 ms with M frozen (Ruckig knows no
+dynamics). Print everything side by side. Nothing asserts on time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = ("conservative", "optimized", "orthant")
+ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
+CHECK_STEP = 1e-3  # [s] sampling of the torque-rate check (a 1 kHz control loop)
+JERK_H = 1e-7      # [s] half step of the central difference giving Ruckig's jerk
+
+
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--states", type=int, default=1000, help="random states per robot")
+    p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
+    p.add_argument("--ruckig-repeats", type=int, default=5, help="timed Ruckig calls per state (from Python)")
+    p.add_argument("--ddq-fraction", type=float, default=0.0,
+                   help="ddq uniform within this fraction of ddq_max (default 0: braking from constant velocity)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--build-dir", type=Path, default=ROOT / "build" / "bench")
+    p.add_argument("--no-build", action="store_true", help="use the bench_planner already built")
+    args = p.parse_args()
+    if min(args.states, args.repeats, args.ruckig_repeats) < 1:
+        p.error("counts must be positive")
+    if not 0.0 <= args.ddq_fraction < 1.0:
+        p.error("--ddq-fraction must be in [0, 1)")
+    return args
+
+
+def machine_context() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    from importlib.metadata import PackageNotFoundError, version
+
+    import modalbrake as mb
+    try:
+        ruckig_version = version("ruckig")
+    except PackageNotFoundError:
+        ruckig_version = "unknown"
+    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return (f"CPU: {cpu}; {os.cpu_count()} logical cores ({affinity} usable); load average {load}\n"
+            f"{platform.system()} {platform.release()}; Python {platform.python_version()}, "
+            f"NumPy {np.__version__}, Ruckig {ruckig_version}, modalbrake {mb.__version__}")
+
+
+# ---------------------------------------------------------------------------------------
+# States
+
+def draw_states(robot, count: int, rng: np.random.Generator, ddq_fraction: float) -> tuple[list[dict], int]:
+    """``count`` states that every method plans; returns them and the number redrawn."""
+    import modalbrake as mb
+    L = robot.limits
+    planners = [mb.BrakePlanner(L, method) for method in METHODS]
+    states, redrawn = [], 0
+    while len(states) < count:
+        q = rng.uniform(L.q_min, L.q_max)
+        dq = rng.uniform(-0.8, 0.8, robot.dofs) * L.dq_max
+        ddq = rng.uniform(-ddq_fraction, ddq_fraction, robot.dofs) * L.ddq_max
+        s = dict(q=q, dq=dq, ddq=ddq, n=robot.nonlinear_effects(q, dq), M=robot.mass_matrix(q),
+                 Mdot=robot.mass_matrix_dot(q, dq))
+        try:
+            state = mb.BrakeState(**s)
+            for planner in planners:
+                planner.plan(state)
+        except mb.ModalbrakeError:
+            redrawn += 1
+            continue
+        states.append(s)
+    return states, redrawn
+
+
+def write_states(path: Path, blocks: list[tuple[object, list[dict]]]) -> None:
+    """Text format read by bench_planner.cpp (that of bench/modal_limits.py): labelled
+    rows, matrices row-major, %.17g."""
+    def row(label, values):
+        return label + " " + " ".join(f"{v:.17g}" for v in np.ravel(values)) + "\n"
+
+    with open(path, "w") as f:
+        f.write("modalbrake-bench-states 1\n")
+        for robot, states in blocks:
+            L = robot.limits
+            f.write(f"block dofs {robot.dofs} states {len(states)}\n")
+            for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
+                f.write(row(name, getattr(L, name)))
+            for i, s in enumerate(states):
+                f.write(f"state {i}\n")
+                for name in ("q", "dq", "ddq", "n", "M", "Mdot"):
+                    f.write(row(name, s[name]))
+
+
+# ---------------------------------------------------------------------------------------
+# C++ part
+
+def build(build_dir: Path) -> Path:
+    def run(cmd):
+        print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.stderr.write(done.stdout + done.stderr)
+            sys.exit(f"command failed ({done.returncode}): {' '.join(cmd)}")
+
+    # Same Python as this script, so the top-level CMakeLists finds Eigen from cmeel-eigen
+    # in the same environment when the system has no libeigen3-dev.
+    run(["cmake", "-S", str(ROOT), "-B", str(build_dir), "-DMODALBRAKE_BUILD_BENCHMARKS=ON",
+         "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}"])
+    run(["cmake", "--build", str(build_dir), "--target", "bench_planner", "--parallel"])
+    return build_dir / "bench" / "bench_planner"
+
+
+def run_cpp(exe: Path, states_file: Path, repeats: int, work: Path) -> tuple[list[dict], list[dict]]:
+    summary, per_state = work / "planner_summary.csv", work / "planner_per_state.csv"
+    cmd = [str(exe), str(states_file), "--repeats", str(repeats), "--csv", str(summary),
+           "--per-state", str(per_state)]
+    print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    sys.stderr.write(done.stderr)
+    if done.returncode != 0:
+        sys.exit(f"bench_planner failed ({done.returncode})")
+    print(done.stdout.rstrip())
+    with open(summary) as f:
+        rows = list(csv.DictReader(f))
+    with open(per_state) as f:
+        states = list(csv.DictReader(f))
+    return rows, states
+
+
+# ---------------------------------------------------------------------------------------
+# Ruckig
+
+def progress(iterable, total: int, desc: str):
+    try:
+        from tqdm import tqdm
+        return tqdm(iterable, total=total, desc=desc, file=sys.stderr, leave=False)
+    except ImportError:
+        def counter():
+            for i, x in enumerate(iterable, 1):
+                print(f"\r{desc}: {i}/{total}", end="", file=sys.stderr, flush=True)
+                yield x
+            print(file=sys.stderr)
+        return counter()
+
+
+def ruckig_input(limits, state: dict):
+    """Ruckig's velocity-interface stop from ``state``: target velocity and acceleration 0."""
+    import ruckig
+    n = limits.dofs
+    inp = ruckig.InputParameter(n)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.synchronization = ruckig.Synchronization.Time
+    inp.current_position = state["q"].tolist()
+    inp.current_velocity = state["dq"].tolist()
+    inp.current_acceleration = state["ddq"].tolist()
+    inp.target_velocity = [0.0] * n
+    inp.target_acceleration = [0.0] * n
+    inp.max_velocity = limits.dq_max.tolist()
+    inp.max_acceleration = limits.ddq_max.tolist()
+    inp.max_jerk = limits.dddq_max.tolist()
+    return inp
+
+
+def torque_rate_use(trajectory, M: np.ndarray, dtau_max: np.ndarray) -> float:
+    """max over t = 0, 1 ms, ... < duration and joints j of |(M dddq(t))_j| / dtau_max_j.
+
+    Ruckig's Python ``at_time`` gives position, velocity and acceleration; the jerk is the
+    central difference of the acceleration over +-JERK_H (exact inside a constant-jerk
+    phase; at a phase boundary the mean of the two neighbouring jerks).
+    """
+    T = trajectory.duration
+    worst = 0.0
+    for t in np.arange(0.0, T, CHECK_STEP):
+        lo, hi = max(0.0, t - JERK_H), min(T, t + JERK_H)
+        if hi <= lo:
+            continue
+        jerk = (np.asarray(trajectory.at_time(hi)[2]) - np.asarray(trajectory.at_time(lo)[2])) / (hi - lo)
+        worst = max(worst, float(np.max(np.abs(M @ jerk) / dtau_max)))
+    return worst
+
+
+def run_ruckig(robot, states: list[dict], repeats: int) -> dict:
+    """Times ``otg.calculate`` per call from Python (and Ruckig's own C++ calculation time
+    via ``update``), then checks every stop: duration, torque-rate use."""
+    import ruckig
+    L = robot.limits
+    n = robot.dofs
+    inputs = [ruckig_input(L, s) for s in states]
+    ok = (ruckig.Result.Working, ruckig.Result.Finished)
+    otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
+    for inp in inputs:  # warm-up
+        otg.calculate(inp, trajectory)
+
+    count = len(states)
+    calls = np.empty((count, repeats))
+    failures = 0
+    for r in progress(range(repeats), repeats, f"Ruckig calculate {n}-DoF, repeats"):
+        for i, inp in enumerate(inputs):
+            t0 = time.perf_counter()
+            result = otg.calculate(inp, trajectory)
+            calls[i, r] = time.perf_counter() - t0
+            failures += result not in ok
+
+    # Ruckig's own measurement (std::chrono inside the C++ update(), no Python call overhead).
+    own = []
+    otg_update, output = ruckig.Ruckig(n, CHECK_STEP), ruckig.OutputParameter(n)
+    for r in range(repeats):
+        for inp in inputs:
+            otg_update.update(inp, output)  # the inputs alternate, so every call recalculates
+            if output.new_calculation:
+                own.append(output.calculation_duration)
+
+    durations, use = np.empty(count), np.empty(count)
+    for i, (inp, s) in progress(enumerate(zip(inputs, states)), count, f"Ruckig stops {n}-DoF, torque-rate check"):
+        tr = ruckig.Trajectory(n)
+        if otg.calculate(inp, tr) not in ok:
+            durations[i] = use[i] = np.nan
+            continue
+        durations[i] = tr.duration
+        use[i] = torque_rate_use(tr, s["M"], L.dtau_max)
+
+    us = 1e6 * calls
+    return dict(median=float(np.median(us)), p99=float(np.percentile(us, 99, method="inverted_cdf")),
+                worst_state=float(np.max(np.median(us, axis=1))), max_call=float(np.max(us)),
+                own_median=float(np.median(own)) if own else float("nan"), own_max=max(own, default=float("nan")),
+                failures=failures, durations=durations, torque_rate=use)
+
+
+# ---------------------------------------------------------------------------------------
+
+def main() -> None:
+    args = parse_args()
+    sys.path.insert(0, str(ROOT / "python"))
+    import modalbrake as mb
+
+    print("== modalbrake planner benchmark ==")
+    print(machine_context())
+    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
+          f"{args.ruckig_repeats} Ruckig repeats per state; ddq within {100 * args.ddq_fraction:g} % of ddq_max")
+
+    started = time.perf_counter()
+
+    def phase(what: str) -> None:
+        print(f"[{time.perf_counter() - started:6.1f} s] {what}", file=sys.stderr, flush=True)
+
+    phase("drawing states")
+    rng = np.random.default_rng(args.seed)
+    blocks = []
+    for dofs, moving in ROBOTS:
+        robot = mb.Robot.panda(moving_joints=moving)
+        states, redrawn = draw_states(robot, args.states, rng, args.ddq_fraction)
+        if redrawn:
+            print(f"{dofs}-DoF: {redrawn} states redrawn (a method refused them)")
+        blocks.append((robot, states))
+
+    args.build_dir.mkdir(parents=True, exist_ok=True)
+    states_file = args.build_dir / "planner_states.txt"
+    write_states(states_file, blocks)
+    phase("building bench_planner (a clean build compiles the core: a few minutes)")
+    exe = args.build_dir / "bench" / "bench_planner" if args.no_build else build(args.build_dir)
+    if not exe.is_file():
+        sys.exit(f"{exe} not found: run without --no-build (or give the --build-dir it was built in)")
+    phase("running bench_planner")
+
+    print("\n-- C++ (bench_planner) --")
+    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir)
+    cpp = {(int(r["dofs"]), r["size"], r["operation"]): r for r in cpp_rows}
+    per = {}  # (dofs, method) -> dict of arrays over states
+    for r in cpp_states:
+        d = per.setdefault((int(r["dofs"]), r["method"]), dict(duration=[], dtau=[], flags=[], used=[], code=[]))
+        d["duration"].append(float(r["duration"]))
+        d["dtau"].append(float(r["dtau_ratio"]))
+        d["flags"].append(int(r["flags"]))
+        d["used"].append(r["method_used"])
+        d["code"].append(int(r["code"]))
+    per = {k: {name: np.array(v) for name, v in d.items()} for k, d in per.items()}
+
+    ruck = {}
+    for robot, states in blocks:
+        phase(f"Ruckig, {robot.dofs}-DoF")
+        ruck[robot.dofs] = run_ruckig(robot, states, args.ruckig_repeats)
+    phase("done")
+
+    print("\n-- Side by side (C++ fixed-size instantiation; times in us, stop durations in ms) --")
+    print("plan = BrakePlanner<N>::plan, the whole plan (validation, decomposition, limits, profiles, "
+          "synchronisation).\nRuckig = otg.calculate from Python (velocity interface, target velocity 0), "
+          "Python call overhead included.\ndtau use = max_t max_j |M(q0) dddq(t)|_j / dtau_max_j, sampled "
+          "every 1 ms, median over states (> 1: the torque-rate limit is broken).")
+    header = (f"{'n':>2} {'method':<13} {'median':>7} {'p99':>7} {'worst':>7} {'T med':>7} "
+              f"{'Ruckig':>7} {'T_R med':>7} {'T_R/T':>6} {'dtau use':>8} {'Ruckig':>7}")
+    print(f"{'':16} {'--- C++ plan [us] ---':^23} {'[ms]':>7} {'[us]':>7} {'[ms]':>7} {'med':>6} "
+          f"{'method':>8} {'dtau':>7}")
+    print(header)
+    print("-" * len(header))
+    for robot, _ in blocks:
+        dofs = robot.dofs
+        R = ruck[dofs]
+        for method in METHODS:
+            r = cpp[(dofs, "fixed", f"plan/{method}")]
+            d = per[(dofs, method)]
+            ratio = R["durations"] / d["duration"]
+            print(f"{dofs:>2} {method:<13} {float(r['median_us']):7.2f} {float(r['p99_us']):7.2f} "
+                  f"{float(r['worst_state_us']):7.2f} {1e3 * np.nanmedian(d['duration']):7.1f} "
+                  f"{R['median']:7.2f} {1e3 * np.nanmedian(R['durations']):7.1f} {np.nanmedian(ratio):6.3f} "
+                  f"{np.nanmedian(d['dtau']):8.3f} {np.nanmedian(R['torque_rate']):7.2f}")
+    print("worst = slowest state (its median over the repeats); T med = median planned stop duration; "
+          "T_R/T med = median over states of T_ruckig / T_method.")
+
+    print("\n-- Details --")
+    header = (f"{'n':>2} {'operation':<18} {'median':>7} {'p99':>7} {'worst':>7} {'max-call':>8} "
+              f"{'dyn.med':>7} {'dyn.worst':>9} {'T max':>7} {'dtau max':>8} {'flagged':>7}")
+    print(header)
+    print("-" * len(header))
+    for robot, states in blocks:
+        dofs = robot.dofs
+        for method in (*METHODS, None):
+            op = f"plan/{method}" if method else "sample"
+            r, dyn = cpp[(dofs, "fixed", op)], cpp[(dofs, "dynamic", op)]
+            if method:
+                d = per[(dofs, method)]
+                extra = (f"{1e3 * np.nanmax(d['duration']):7.1f} {np.nanmax(d['dtau']):8.3f} "
+                         f"{np.count_nonzero(d['flags']):7d}")
+            else:
+                extra = f"{'-':>7} {'-':>8} {'-':>7}"
+            print(f"{dofs:>2} {op:<18} {float(r['median_us']):7.2f} {float(r['p99_us']):7.2f} "
+                  f"{float(r['worst_state_us']):7.2f} {float(r['max_call_us']):8.2f} {float(dyn['median_us']):7.2f} "
+                  f"{float(dyn['worst_state_us']):9.2f} {extra}")
+        R = ruck[dofs]
+        print(f"{dofs:>2} {'Ruckig (Python)':<18} {R['median']:7.2f} {R['p99']:7.2f} {R['worst_state']:7.2f} "
+              f"{R['max_call']:8.2f} {'-':>7} {'-':>9} {1e3 * np.nanmax(R['durations']):7.1f} "
+              f"{np.nanmax(R['torque_rate']):8.2f} {'-':>7}")
+    print("max-call = slowest single call (OS jitter included); dyn. = Eigen::Dynamic instantiation; "
+          "T max = longest planned stop [ms];\ndtau max = largest torque-rate use over the states; flagged = "
+          "plans with any PlanFlag set (see below). sample = BrakePlan::sample(t), t spread over the stop.")
+
+    print()
+    for robot, states in blocks:
+        dofs = robot.dofs
+        R = ruck[dofs]
+        above = np.count_nonzero(R["torque_rate"] > 1.0)
+        q = np.nanpercentile(R["torque_rate"], [5, 50, 95])
+        print(f"{dofs}-DoF Ruckig: C++ calculation time (Ruckig's own OutputParameter.calculation_duration "
+              f"via update) median {R['own_median']:.2f} us, max {R['own_max']:.2f} us; torque-rate use "
+              f"p5/median/p95 {q[0]:.2f}/{q[1]:.2f}/{q[2]:.2f}, above the limit in {above}/{len(states)} "
+              f"states; {R['failures']} failed calls")
+        for method in METHODS:
+            d = per[(dofs, method)]
+            counts = {name: int(np.count_nonzero(d["flags"] & bit)) for name, bit in mb.FLAGS.items()}
+            flags = ", ".join(f"{name} {c}" for name, c in counts.items() if c) or "none"
+            refused = int(np.count_nonzero(d["code"] != 0))
+            print(f"{dofs}-DoF {method}: flags: {flags}; refused {refused}")
+    r7 = [(m, cpp.get((7, "fixed", f"plan/{m}"))) for m in METHODS]
+    if all(r for _, r in r7):
+        parts = [f"{m} {float(r['median_us']):.1f} / {float(r['worst_state_us']):.1f} / {float(r['max_call_us']):.1f}"
+                 for m, r in r7]
+        print("Target (issue): n = 7 plan median <= 20 us, worst case <= 100 us. Measured median / worst state / "
+              "max call [us]: " + "; ".join(parts))
+    failures = sum(int(r["failures"]) for r in cpp_rows)
+    if failures:
+        print(f"WARNING: {failures} failed C++ calls (see the C++ table)")
+
+
+if __name__ == "__main__":
+    main()
