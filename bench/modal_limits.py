@@ -20,19 +20,13 @@ check that SLSQP and the core agree on its optimum, time the binding call
 from __future__ import annotations
 
 import argparse
-import csv
-import os
-import platform
-import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("conservative", "optimized", "orthant")
-ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
+from common import (METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
+                    phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
 
 
 def parse_args() -> argparse.Namespace:
@@ -45,110 +39,23 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--binding-repeats", type=int, default=5, help="timed binding calls per state")
     p.add_argument("--ddq-fraction", type=float, default=0.0,
                    help="ddq uniform within this fraction of ddq_max (enters the orthant method only)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--build-dir", type=Path, default=ROOT / "build" / "bench")
-    p.add_argument("--no-build", action="store_true", help="use the bench_modal_limits already built")
+    add_build_args(p, "bench_modal_limits")
     args = p.parse_args()
     if min(args.states, args.repeats, args.binding_states, args.binding_repeats) < 1 or args.slsqp_states < 0:
         p.error("counts must be positive")
     return args
 
 
-def machine_context() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import scipy
-
-    import modalbrake as mb
-    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"CPU: {cpu}; {os.cpu_count()} logical cores ({affinity} usable); load average {load}\n"
-            f"{platform.system()} {platform.release()}; Python {platform.python_version()}, "
-            f"NumPy {np.__version__}, SciPy {scipy.__version__}, modalbrake {mb.__version__}")
-
-
-# ---------------------------------------------------------------------------------------
-# States
-
-def draw_states(robot, count: int, rng: np.random.Generator, ddq_fraction: float) -> tuple[list[dict], int]:
-    """``count`` states for which every method succeeds; returns them and the number redrawn."""
+def check_limits(robot):
+    """Refuses a state on which a method of ``mb.modal_limits`` fails."""
     import modalbrake as mb
     L = robot.limits
-    states, redrawn = [], 0
-    while len(states) < count:
-        q = rng.uniform(L.q_min, L.q_max)
-        dq = rng.uniform(-0.8, 0.8, robot.dofs) * L.dq_max
-        ddq = rng.uniform(-ddq_fraction, ddq_fraction, robot.dofs) * L.ddq_max
-        s = dict(q=q, dq=dq, ddq=ddq, n=robot.nonlinear_effects(q, dq), M=robot.mass_matrix(q),
-                 Mdot=robot.mass_matrix_dot(q, dq))
-        try:
-            for method in METHODS:
-                mb.modal_limits(s["M"], L, method, Mdot=s["Mdot"], dq=dq, ddq=ddq, n=s["n"])
-        except mb.ModalbrakeError:
-            redrawn += 1
-            continue
-        states.append(s)
-    return states, redrawn
 
+    def check(s: dict) -> None:
+        for method in METHODS:
+            mb.modal_limits(s["M"], L, method, Mdot=s["Mdot"], dq=s["dq"], ddq=s["ddq"], n=s["n"])
 
-def write_states(path: Path, blocks: list[tuple[object, list[dict]]]) -> None:
-    """Text format read by bench_modal_limits.cpp: labelled rows, matrices row-major, %.17g."""
-    def row(label, values):
-        return label + " " + " ".join(f"{v:.17g}" for v in np.ravel(values)) + "\n"
-
-    with open(path, "w") as f:
-        f.write("modalbrake-bench-states 1\n")
-        for robot, states in blocks:
-            L = robot.limits
-            f.write(f"block dofs {robot.dofs} states {len(states)}\n")
-            for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
-                f.write(row(name, getattr(L, name)))
-            for i, s in enumerate(states):
-                f.write(f"state {i}\n")
-                for name in ("q", "dq", "ddq", "n", "M", "Mdot"):
-                    f.write(row(name, s[name]))
-
-
-# ---------------------------------------------------------------------------------------
-# C++ part
-
-def build(build_dir: Path) -> Path:
-    def run(cmd):
-        print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            sys.stderr.write(done.stdout + done.stderr)
-            sys.exit(f"command failed ({done.returncode}): {' '.join(cmd)}")
-
-    # Same Python as this script, so the top-level CMakeLists finds Eigen from cmeel-eigen
-    # in the same environment when the system has no libeigen3-dev.
-    run(["cmake", "-S", str(ROOT), "-B", str(build_dir), "-DMODALBRAKE_BUILD_BENCHMARKS=ON",
-         "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}"])
-    run(["cmake", "--build", str(build_dir), "--target", "bench_modal_limits", "--parallel"])
-    return build_dir / "bench" / "bench_modal_limits"
-
-
-def run_cpp(exe: Path, states_file: Path, repeats: int, work: Path) -> tuple[list[dict], list[dict]]:
-    summary, per_state = work / "cpp_summary.csv", work / "cpp_per_state.csv"
-    cmd = [str(exe), str(states_file), "--repeats", str(repeats), "--csv", str(summary),
-           "--per-state", str(per_state)]
-    print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    sys.stderr.write(done.stderr)
-    if done.returncode != 0:
-        sys.exit(f"bench_modal_limits failed ({done.returncode})")
-    print(done.stdout.rstrip())
-    with open(summary) as f:
-        rows = list(csv.DictReader(f))
-    with open(per_state) as f:
-        states = list(csv.DictReader(f))
-    return rows, states
+    return check
 
 
 # ---------------------------------------------------------------------------------------
@@ -184,19 +91,6 @@ def slsqp(A: np.ndarray, c: np.ndarray, ftol: float) -> tuple[np.ndarray, float,
     return res.x, elapsed, int(res.nit)
 
 
-def progress(iterable, total: int, desc: str):
-    try:
-        from tqdm import tqdm
-        return tqdm(iterable, total=total, desc=desc, file=sys.stderr, leave=False)
-    except ImportError:
-        def counter():
-            for i, x in enumerate(iterable, 1):
-                print(f"\r{desc}: {i}/{total}", end="", file=sys.stderr, flush=True)
-                yield x
-            print(file=sys.stderr)
-        return counter()
-
-
 def time_binding(robot, states: list[dict], repeats: int) -> dict[str, float]:
     """Median wall time [us] of ``mb.modal_limits`` per method (decomposition included)."""
     import modalbrake as mb
@@ -218,40 +112,30 @@ def time_binding(robot, states: list[dict], repeats: int) -> dict[str, float]:
 def main() -> None:
     args = parse_args()
     sys.path.insert(0, str(ROOT / "python"))
-    import modalbrake as mb
+    import scipy
 
     print("== modalbrake modal-limits benchmark ==")
-    print(machine_context())
+    print(machine_context(f"SciPy {scipy.__version__}"))
     print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state; "
           f"SLSQP on the first {args.slsqp_states} (ftol {args.slsqp_ftol:g}); binding on the first "
           f"{min(args.binding_states, args.states)} x {args.binding_repeats}; ddq within "
           f"{100 * args.ddq_fraction:g} % of ddq_max")
 
-    started = time.perf_counter()
-
-    def phase(what: str) -> None:
-        print(f"[{time.perf_counter() - started:6.1f} s] {what}", file=sys.stderr, flush=True)
-
+    phase = phase_timer()
     phase("drawing states")
-    rng = np.random.default_rng(args.seed)
-    blocks = []
-    for dofs, moving in ROBOTS:
-        robot = mb.Robot.panda(moving_joints=moving)
-        states, redrawn = draw_states(robot, args.states, rng, args.ddq_fraction)
-        if redrawn:
-            print(f"{dofs}-DoF: {redrawn} states redrawn (a method refused them)")
-        blocks.append((robot, states))
+    blocks = draw_blocks(args.states, args.seed, args.ddq_fraction, check_limits)
 
     args.build_dir.mkdir(parents=True, exist_ok=True)
     states_file = args.build_dir / "states.txt"
     write_states(states_file, blocks)
     phase("building bench_modal_limits (a clean build compiles the core: a few minutes)")
-    exe = args.build_dir / "bench" / "bench_modal_limits" if args.no_build else build(args.build_dir)
+    exe = executable(args, "bench_modal_limits")
     phase("running bench_modal_limits")
 
     print("\n-- C++ (bench_modal_limits) --")
-    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir)
-    cpp = {(int(r["dofs"]), r["size"], r["operation"]): r for r in cpp_rows}
+    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "cpp_summary.csv",
+                                   args.build_dir / "cpp_per_state.csv")
+    cpp = by_operation(cpp_rows)
     core_logvol = {}
     for r in cpp_states:
         core_logvol.setdefault(int(r["dofs"]), []).append(float(r["logvol_optimized"]))
@@ -283,8 +167,7 @@ def main() -> None:
           "interior point, decomposition not included).")
     header = (f"{'n':>2} {'operation':<22} {'C++ median':>10} {'p99':>8} {'worst':>8} {'dyn. median':>11} "
               f"{'binding':>8} {'SLSQP':>8} {'SLSQP/C++':>10}")
-    print(header)
-    print("-" * len(header))
+    print_header(header)
     for robot, _ in blocks:
         dofs = robot.dofs
         for op, label, method in (("decomposition", "decomposition", None),
@@ -322,9 +205,7 @@ def main() -> None:
                      f"{slsqp_median[7] / float(cpp[(7, 'fixed', 'accel-box-only')]['median_us']):.0f}x "
                      f"for the same program (target >= 500x)")
         print(line)
-    failures = sum(int(r["failures"]) for r in cpp_rows)
-    if failures:
-        print(f"WARNING: {failures} failed C++ calls (see the C++ table)")
+    warn_failures(cpp_rows)
 
 
 if __name__ == "__main__":

@@ -21,19 +21,14 @@ dynamics). Print everything side by side. Nothing asserts on time.
 from __future__ import annotations
 
 import argparse
-import csv
-import os
-import platform
-import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("conservative", "optimized", "orthant")
-ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
+from common import (METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
+                    phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
+
 CHECK_STEP = 1e-3  # [s] sampling of the torque-rate check (a 1 kHz control loop)
 JERK_H = 1e-7      # [s] half step of the central difference giving Ruckig's jerk
 
@@ -45,9 +40,7 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--ruckig-repeats", type=int, default=5, help="timed Ruckig calls per state (from Python)")
     p.add_argument("--ddq-fraction", type=float, default=0.0,
                    help="ddq uniform within this fraction of ddq_max (default 0: braking from constant velocity)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--build-dir", type=Path, default=ROOT / "build" / "bench")
-    p.add_argument("--no-build", action="store_true", help="use the bench_planner already built")
+    add_build_args(p, "bench_planner")
     args = p.parse_args()
     if min(args.states, args.repeats, args.ruckig_repeats) < 1:
         p.error("counts must be positive")
@@ -56,125 +49,29 @@ def parse_args() -> argparse.Namespace:
     return args
 
 
-def machine_context() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+def ruckig_version() -> str:
     from importlib.metadata import PackageNotFoundError, version
-
-    import modalbrake as mb
     try:
-        ruckig_version = version("ruckig")
+        return version("ruckig")
     except PackageNotFoundError:
-        ruckig_version = "unknown"
-    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"CPU: {cpu}; {os.cpu_count()} logical cores ({affinity} usable); load average {load}\n"
-            f"{platform.system()} {platform.release()}; Python {platform.python_version()}, "
-            f"NumPy {np.__version__}, Ruckig {ruckig_version}, modalbrake {mb.__version__}")
+        return "unknown"
 
 
-# ---------------------------------------------------------------------------------------
-# States
-
-def draw_states(robot, count: int, rng: np.random.Generator, ddq_fraction: float) -> tuple[list[dict], int]:
-    """``count`` states that every method plans; returns them and the number redrawn."""
+def check_plans(robot):
+    """Refuses a state that a method's ``BrakePlanner`` does not plan."""
     import modalbrake as mb
-    L = robot.limits
-    planners = [mb.BrakePlanner(L, method) for method in METHODS]
-    states, redrawn = [], 0
-    while len(states) < count:
-        q = rng.uniform(L.q_min, L.q_max)
-        dq = rng.uniform(-0.8, 0.8, robot.dofs) * L.dq_max
-        ddq = rng.uniform(-ddq_fraction, ddq_fraction, robot.dofs) * L.ddq_max
-        s = dict(q=q, dq=dq, ddq=ddq, n=robot.nonlinear_effects(q, dq), M=robot.mass_matrix(q),
-                 Mdot=robot.mass_matrix_dot(q, dq))
-        try:
-            state = mb.BrakeState(**s)
-            for planner in planners:
-                planner.plan(state)
-        except mb.ModalbrakeError:
-            redrawn += 1
-            continue
-        states.append(s)
-    return states, redrawn
+    planners = [mb.BrakePlanner(robot.limits, method) for method in METHODS]
 
+    def check(s: dict) -> None:
+        state = mb.BrakeState(**s)
+        for planner in planners:
+            planner.plan(state)
 
-def write_states(path: Path, blocks: list[tuple[object, list[dict]]]) -> None:
-    """Text format read by bench_planner.cpp (that of bench/modal_limits.py): labelled
-    rows, matrices row-major, %.17g."""
-    def row(label, values):
-        return label + " " + " ".join(f"{v:.17g}" for v in np.ravel(values)) + "\n"
-
-    with open(path, "w") as f:
-        f.write("modalbrake-bench-states 1\n")
-        for robot, states in blocks:
-            L = robot.limits
-            f.write(f"block dofs {robot.dofs} states {len(states)}\n")
-            for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
-                f.write(row(name, getattr(L, name)))
-            for i, s in enumerate(states):
-                f.write(f"state {i}\n")
-                for name in ("q", "dq", "ddq", "n", "M", "Mdot"):
-                    f.write(row(name, s[name]))
-
-
-# ---------------------------------------------------------------------------------------
-# C++ part
-
-def build(build_dir: Path) -> Path:
-    def run(cmd):
-        print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            sys.stderr.write(done.stdout + done.stderr)
-            sys.exit(f"command failed ({done.returncode}): {' '.join(cmd)}")
-
-    # Same Python as this script, so the top-level CMakeLists finds Eigen from cmeel-eigen
-    # in the same environment when the system has no libeigen3-dev.
-    run(["cmake", "-S", str(ROOT), "-B", str(build_dir), "-DMODALBRAKE_BUILD_BENCHMARKS=ON",
-         "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}"])
-    run(["cmake", "--build", str(build_dir), "--target", "bench_planner", "--parallel"])
-    return build_dir / "bench" / "bench_planner"
-
-
-def run_cpp(exe: Path, states_file: Path, repeats: int, work: Path) -> tuple[list[dict], list[dict]]:
-    summary, per_state = work / "planner_summary.csv", work / "planner_per_state.csv"
-    cmd = [str(exe), str(states_file), "--repeats", str(repeats), "--csv", str(summary),
-           "--per-state", str(per_state)]
-    print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    sys.stderr.write(done.stderr)
-    if done.returncode != 0:
-        sys.exit(f"bench_planner failed ({done.returncode})")
-    print(done.stdout.rstrip())
-    with open(summary) as f:
-        rows = list(csv.DictReader(f))
-    with open(per_state) as f:
-        states = list(csv.DictReader(f))
-    return rows, states
+    return check
 
 
 # ---------------------------------------------------------------------------------------
 # Ruckig
-
-def progress(iterable, total: int, desc: str):
-    try:
-        from tqdm import tqdm
-        return tqdm(iterable, total=total, desc=desc, file=sys.stderr, leave=False)
-    except ImportError:
-        def counter():
-            for i, x in enumerate(iterable, 1):
-                print(f"\r{desc}: {i}/{total}", end="", file=sys.stderr, flush=True)
-                yield x
-            print(file=sys.stderr)
-        return counter()
-
 
 def ruckig_input(limits, state: dict):
     """Ruckig's velocity-interface stop from ``state``: target velocity and acceleration 0."""
@@ -267,37 +164,25 @@ def main() -> None:
     import modalbrake as mb
 
     print("== modalbrake planner benchmark ==")
-    print(machine_context())
+    print(machine_context(f"Ruckig {ruckig_version()}"))
     print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
           f"{args.ruckig_repeats} Ruckig repeats per state; ddq within {100 * args.ddq_fraction:g} % of ddq_max")
 
-    started = time.perf_counter()
-
-    def phase(what: str) -> None:
-        print(f"[{time.perf_counter() - started:6.1f} s] {what}", file=sys.stderr, flush=True)
-
+    phase = phase_timer()
     phase("drawing states")
-    rng = np.random.default_rng(args.seed)
-    blocks = []
-    for dofs, moving in ROBOTS:
-        robot = mb.Robot.panda(moving_joints=moving)
-        states, redrawn = draw_states(robot, args.states, rng, args.ddq_fraction)
-        if redrawn:
-            print(f"{dofs}-DoF: {redrawn} states redrawn (a method refused them)")
-        blocks.append((robot, states))
+    blocks = draw_blocks(args.states, args.seed, args.ddq_fraction, check_plans)
 
     args.build_dir.mkdir(parents=True, exist_ok=True)
     states_file = args.build_dir / "planner_states.txt"
     write_states(states_file, blocks)
     phase("building bench_planner (a clean build compiles the core: a few minutes)")
-    exe = args.build_dir / "bench" / "bench_planner" if args.no_build else build(args.build_dir)
-    if not exe.is_file():
-        sys.exit(f"{exe} not found: run without --no-build (or give the --build-dir it was built in)")
+    exe = executable(args, "bench_planner")
     phase("running bench_planner")
 
     print("\n-- C++ (bench_planner) --")
-    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir)
-    cpp = {(int(r["dofs"]), r["size"], r["operation"]): r for r in cpp_rows}
+    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "planner_summary.csv",
+                                   args.build_dir / "planner_per_state.csv")
+    cpp = by_operation(cpp_rows)
     per = {}  # (dofs, method) -> dict of arrays over states
     for r in cpp_states:
         d = per.setdefault((int(r["dofs"]), r["method"]), dict(duration=[], dtau=[], flags=[], used=[], code=[]))
@@ -323,8 +208,7 @@ def main() -> None:
               f"{'Ruckig':>7} {'T_R med':>7} {'T_R/T':>6} {'dtau use':>8} {'Ruckig':>7}")
     print(f"{'':16} {'--- C++ plan [us] ---':^23} {'[ms]':>7} {'[us]':>7} {'[ms]':>7} {'med':>6} "
           f"{'method':>8} {'dtau':>7}")
-    print(header)
-    print("-" * len(header))
+    print_header(header)
     for robot, _ in blocks:
         dofs = robot.dofs
         R = ruck[dofs]
@@ -342,8 +226,7 @@ def main() -> None:
     print("\n-- Details --")
     header = (f"{'n':>2} {'operation':<18} {'median':>7} {'p99':>7} {'worst':>7} {'max-call':>8} "
               f"{'dyn.med':>7} {'dyn.worst':>9} {'T max':>7} {'dtau max':>8} {'flagged':>7}")
-    print(header)
-    print("-" * len(header))
+    print_header(header)
     for robot, states in blocks:
         dofs = robot.dofs
         for method in (*METHODS, None):
@@ -388,9 +271,7 @@ def main() -> None:
                  for m, r in r7]
         print("Target (issue): n = 7 plan median <= 20 us, worst case <= 100 us. Measured median / worst state / "
               "max call [us]: " + "; ".join(parts))
-    failures = sum(int(r["failures"]) for r in cpp_rows)
-    if failures:
-        print(f"WARNING: {failures} failed C++ calls (see the C++ table)")
+    warn_failures(cpp_rows)
 
 
 if __name__ == "__main__":

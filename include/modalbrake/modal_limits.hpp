@@ -95,9 +95,12 @@ class ModalLimitsCalculator {
 
   /// Computes `out` for the decomposition `modal` (already computed from M), the joint
   /// limits and the state. Validates every input first. Real-time safe.
+  /// `optimize_velocity = false` takes the closed-form (conservative) velocity box
+  /// whatever the method: the braking planner never uses it, and it saves one
+  /// interior-point solve.
   [[nodiscard]] InputError compute(const ModalDecomposition<N>& modal, const JointLimits<N>& limits,
                                    LimitsMethod method, const LimitsState<N>& state,
-                                   ModalLimits<N>& out) noexcept {
+                                   ModalLimits<N>& out, bool optimize_velocity = true) noexcept {
     const Index n = modal.dofs();
     if (auto e = validate(limits); !e) return e;
     if (auto e = check_size(limits.dq_max, n, Field::dq_max); !e) return e;
@@ -120,7 +123,9 @@ class ModalLimitsCalculator {
     // Velocity: |Q| b <= dq_max.
     box_.A().topRows(n) = absQ_;
     box_.c().head(n) = limits.dq_max;
-    if (auto e = choose_box(method, n, limits.dq_max, Field::dq_max, out.dq_max, out.iterations); !e) return e;
+    const LimitsMethod velocity_method = optimize_velocity ? method : LimitsMethod::Conservative;
+    if (auto e = choose_box(velocity_method, n, limits.dq_max, Field::dq_max, out.dq_max, out.iterations); !e)
+      return e;
 
     // Acceleration (and torque).
     if (method == LimitsMethod::Orthant) {

@@ -113,11 +113,14 @@ class BrakePlanner {
     state_.n = in.n;
     unsigned flags = kPlanOk;
     LimitsMethod used = method_;
-    InputError e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q);
+    // The profiles use the acceleration and jerk boxes only: the velocity box is taken
+    // in closed form (see ModalLimitsCalculator::compute).
+    constexpr bool optimize_velocity = false;
+    InputError e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q, optimize_velocity);
     if (e.code == Result::ErrorInfeasibleLimits && used == LimitsMethod::Orthant) {
       used = LimitsMethod::Optimized;  // the symmetric box needs no room for ddq0
       flags |= kOrthantFallback;
-      e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q);
+      e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q, optimize_velocity);
     }
     if (!e) return e;
 

@@ -1,0 +1,202 @@
+"""What bench/modal_limits.py and bench/planner.py share (see bench/README.md).
+
+Machine context, seeded random Panda states and the states file that bench_common.hpp
+reads, the CMake configure and build of the C++ benchmarks, running one of them, and a
+few printing helpers. ``modalbrake`` is imported lazily: the scripts put ROOT/python on
+sys.path only after parsing their arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = ("conservative", "optimized", "orthant")
+ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
+
+
+def add_build_args(p: argparse.ArgumentParser, target: str) -> None:
+    """--seed, --build-dir and --no-build (use the ``target`` already built)."""
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--build-dir", type=Path, default=ROOT / "build" / "bench")
+    p.add_argument("--no-build", action="store_true", help=f"use the {target} already built")
+
+
+def machine_context(versions: str) -> str:
+    """CPU, cores, load, OS and versions: Python, NumPy, ``versions``, modalbrake."""
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import modalbrake as mb
+    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return (f"CPU: {cpu}; {os.cpu_count()} logical cores ({affinity} usable); load average {load}\n"
+            f"{platform.system()} {platform.release()}; Python {platform.python_version()}, "
+            f"NumPy {np.__version__}, {versions}, modalbrake {mb.__version__}")
+
+
+def phase_timer() -> Callable[[str], None]:
+    """``phase(what)`` prints ``what`` on stderr with the seconds since this call."""
+    started = time.perf_counter()
+
+    def phase(what: str) -> None:
+        print(f"[{time.perf_counter() - started:6.1f} s] {what}", file=sys.stderr, flush=True)
+
+    return phase
+
+
+def progress(iterable, total: int, desc: str):
+    try:
+        from tqdm import tqdm
+        return tqdm(iterable, total=total, desc=desc, file=sys.stderr, leave=False)
+    except ImportError:
+        def counter():
+            for i, x in enumerate(iterable, 1):
+                print(f"\r{desc}: {i}/{total}", end="", file=sys.stderr, flush=True)
+                yield x
+            print(file=sys.stderr)
+        return counter()
+
+
+# ---------------------------------------------------------------------------------------
+# States
+
+def draw_states(robot, count: int, rng: np.random.Generator, ddq_fraction: float,
+                check: Callable[[dict], None]) -> tuple[list[dict], int]:
+    """``count`` states that ``check`` accepts; returns them and the number redrawn.
+
+    q uniform within the position limits, dq within 80 % of the velocity limits, ddq
+    within ``ddq_fraction`` of ddq_max, M, Mdot and n = C dq + g from the robot model.
+    ``check(state)`` refuses a state by raising ``mb.ModalbrakeError``.
+    """
+    import modalbrake as mb
+    L = robot.limits
+    states, redrawn = [], 0
+    while len(states) < count:
+        q = rng.uniform(L.q_min, L.q_max)
+        dq = rng.uniform(-0.8, 0.8, robot.dofs) * L.dq_max
+        ddq = rng.uniform(-ddq_fraction, ddq_fraction, robot.dofs) * L.ddq_max
+        s = dict(q=q, dq=dq, ddq=ddq, n=robot.nonlinear_effects(q, dq), M=robot.mass_matrix(q),
+                 Mdot=robot.mass_matrix_dot(q, dq))
+        try:
+            check(s)
+        except mb.ModalbrakeError:
+            redrawn += 1
+            continue
+        states.append(s)
+    return states, redrawn
+
+
+def draw_blocks(count: int, seed: int, ddq_fraction: float,
+                make_check: Callable[[object], Callable[[dict], None]]) -> list[tuple[object, list[dict]]]:
+    """(robot, states) per entry of ROBOTS, one seeded generator for all; ``make_check(robot)``
+    gives the state check of draw_states. Says on stdout how many states were redrawn."""
+    import modalbrake as mb
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for dofs, moving in ROBOTS:
+        robot = mb.Robot.panda(moving_joints=moving)
+        states, redrawn = draw_states(robot, count, rng, ddq_fraction, make_check(robot))
+        if redrawn:
+            print(f"{dofs}-DoF: {redrawn} states redrawn (a method refused them)")
+        blocks.append((robot, states))
+    return blocks
+
+
+def write_states(path: Path, blocks: list[tuple[object, list[dict]]]) -> None:
+    """Text format read by bench_common.hpp: labelled rows, matrices row-major, %.17g."""
+    def row(label, values):
+        return label + " " + " ".join(f"{v:.17g}" for v in np.ravel(values)) + "\n"
+
+    with open(path, "w") as f:
+        f.write("modalbrake-bench-states 1\n")
+        for robot, states in blocks:
+            L = robot.limits
+            f.write(f"block dofs {robot.dofs} states {len(states)}\n")
+            for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
+                f.write(row(name, getattr(L, name)))
+            for i, s in enumerate(states):
+                f.write(f"state {i}\n")
+                for name in ("q", "dq", "ddq", "n", "M", "Mdot"):
+                    f.write(row(name, s[name]))
+
+
+# ---------------------------------------------------------------------------------------
+# C++ part
+
+def build(build_dir: Path, target: str) -> Path:
+    """Configures ``build_dir`` with the benchmarks on and builds ``target``; its path."""
+    def run(cmd):
+        print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.stderr.write(done.stdout + done.stderr)
+            sys.exit(f"command failed ({done.returncode}): {' '.join(cmd)}")
+
+    # Same Python as this script, so the top-level CMakeLists finds Eigen from cmeel-eigen
+    # in the same environment when the system has no libeigen3-dev.
+    run(["cmake", "-S", str(ROOT), "-B", str(build_dir), "-DMODALBRAKE_BUILD_BENCHMARKS=ON",
+         "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}"])
+    run(["cmake", "--build", str(build_dir), "--target", target, "--parallel"])
+    return build_dir / "bench" / target
+
+
+def executable(args: argparse.Namespace, target: str) -> Path:
+    """``target`` built in args.build_dir (or only looked up there with --no-build)."""
+    exe = args.build_dir / "bench" / target if args.no_build else build(args.build_dir, target)
+    if not exe.is_file():
+        sys.exit(f"{exe} not found: run without --no-build (or give the --build-dir it was built in)")
+    return exe
+
+
+def run_cpp(exe: Path, states_file: Path, repeats: int, summary: Path,
+            per_state: Path) -> tuple[list[dict], list[dict]]:
+    """Runs a C++ benchmark, echoes its stdout, returns its summary and per-state CSV rows."""
+    cmd = [str(exe), str(states_file), "--repeats", str(repeats), "--csv", str(summary),
+           "--per-state", str(per_state)]
+    print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    sys.stderr.write(done.stderr)
+    if done.returncode != 0:
+        sys.exit(f"{exe.name} failed ({done.returncode})")
+    print(done.stdout.rstrip())
+    with open(summary) as f:
+        rows = list(csv.DictReader(f))
+    with open(per_state) as f:
+        states = list(csv.DictReader(f))
+    return rows, states
+
+
+def by_operation(rows: list[dict]) -> dict[tuple[int, str, str], dict]:
+    """The C++ summary rows by (dofs, size, operation)."""
+    return {(int(r["dofs"]), r["size"], r["operation"]): r for r in rows}
+
+
+# ---------------------------------------------------------------------------------------
+# Printing
+
+def print_header(header: str) -> None:
+    """A table's header line and a rule as long."""
+    print(header)
+    print("-" * len(header))
+
+
+def warn_failures(rows: list[dict]) -> None:
+    failures = sum(int(r["failures"]) for r in rows)
+    if failures:
+        print(f"WARNING: {failures} failed C++ calls (see the C++ table)")
