@@ -93,13 +93,14 @@ class BrakePlanner {
   explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
                         MaxVolumeSettings settings = {})
       : limits_(limits), method_(method), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
-        state_(limits.dofs()), sample_(limits.dofs()) {}
+        state_(limits.dofs()), limits_Q_(limits.dofs()), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
   [[nodiscard]] LimitsMethod method() const noexcept { return method_; }
 
   /// Plans the synchronised modal stop from `in` into `out`. Real-time safe: no
-  /// allocation, no exception; a refused input leaves `out` untouched.
+  /// allocation, no exception. A refused input leaves `out` untouched; only an
+  /// ErrorNumerical from the profiles (not seen in testing) leaves it unspecified.
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, BrakePlan<N>& out) noexcept {
     const Index n = limits_.dofs();
     if (auto e = check_vector(in.q, n, Field::q); !e) return e;
@@ -116,13 +117,14 @@ class BrakePlanner {
     // The profiles use the acceleration and jerk boxes only: the velocity box is taken
     // in closed form (see ModalLimitsCalculator::compute).
     constexpr bool optimize_velocity = false;
-    InputError e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q, optimize_velocity);
+    InputError e = calculator_.compute(modal_, limits_, used, state_, limits_Q_, optimize_velocity);
     if (e.code == Result::ErrorInfeasibleLimits && used == LimitsMethod::Orthant) {
       used = LimitsMethod::Optimized;  // the symmetric box needs no room for ddq0
       flags |= kOrthantFallback;
-      e = calculator_.compute(modal_, limits_, used, state_, out.limits_Q, optimize_velocity);
+      e = calculator_.compute(modal_, limits_, used, state_, limits_Q_, optimize_velocity);
     }
     if (!e) return e;
+    out.limits_Q = limits_Q_;  // from here on only numerical failures remain
 
     const auto& Q = modal_.Q();
     out.q0 = in.q;
@@ -153,8 +155,8 @@ class BrakePlanner {
       const double a0 = out.ddq_Q0[i], a_b = out.profiles[size_t(i)].a_b;
       if (a0 < lo || a0 > hi || a_b < lo || a_b > hi) flags |= kModalBoxExceeded;
     }
-    for (Index i = 0; i < n; ++i) state_.dq[i] = out.profiles[size_t(i)].p_f;  // reuse as workspace
-    out.q_stop.noalias() = Q * state_.dq;
+    for (Index i = 0; i < n; ++i) sample_.p_Q[i] = out.profiles[size_t(i)].p_f;
+    out.q_stop.noalias() = Q * sample_.p_Q;
     out.q_stop += in.q;
     for (Index j = 0; j < n; ++j) {
       if (std::abs(in.dq[j]) > limits_.dq_max[j]) flags |= kStartAboveVelocityLimit;
@@ -193,6 +195,7 @@ class BrakePlanner {
   ModalDecomposition<N> modal_;
   ModalLimitsCalculator<N> calculator_;
   LimitsState<N> state_;
+  ModalLimits<N> limits_Q_;
   BrakeSample<N> sample_;
 };
 
