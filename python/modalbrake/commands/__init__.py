@@ -1,0 +1,8 @@
+"""Subcommands of the ``modalbrake`` command line, one module each.
+
+Every module listed in ``COMMANDS`` defines ``add_parser(subparsers)``, which adds its
+subcommand and sets ``run=function(args) -> exit code``. A new subcommand is a new
+module plus its name here.
+"""
+
+COMMANDS = ["plan", "limits"]

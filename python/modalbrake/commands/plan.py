@@ -1,0 +1,45 @@
+"""``modalbrake plan``: plan the stop of every method from a state and predict it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .arguments import add_state_arguments, robot_and_state
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("plan", help="plan the stop from a state and predict it",
+                       description="Plans the synchronised modal stop of every method from a state of the "
+                                   "embedded Panda and prints its prediction: stopping time, stopping "
+                                   "angles, end-effector path length and displacement.")
+    add_state_arguments(p)
+    p.add_argument("--dt", type=float, default=1e-3, help="prediction grid [s] (1e-3)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..modal_limits import METHODS
+    from ..planner import BrakePlanner
+
+    robot, q, dq, ddq = robot_and_state(args)
+    state = robot.state(q, dq, ddq)
+    rows = []
+    for method in METHODS:
+        plan = BrakePlanner(robot.limits, method).plan(state)
+        pred = robot.predict(plan, args.dt)
+        rows.append(dict(method=plan.method, requested=method, stopping_time=pred.stopping_time,
+                         path_length=pred.path_length, displacement=pred.displacement,
+                         stopping_angles=pred.stopping_angles.tolist(), stop_positions=plan.stop_positions.tolist(),
+                         flags=sorted(plan.flags)))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(dq, 4).tolist()} rad/s")
+    print(f"  {'method':<13}{'stop [s]':>9}{'EE path [m]':>13}{'EE disp. [m]':>13}  stopping angles [rad]   flags")
+    for r in rows:
+        angles = " ".join(f"{a:7.4f}" for a in r["stopping_angles"])
+        print(f"  {r['requested']:<13}{r['stopping_time']:9.4f}{r['path_length']:13.4f}{r['displacement']:13.4f}"
+              f"  {angles}   {', '.join(r['flags']) or '-'}")
+    return 0
