@@ -9,6 +9,7 @@ from . import _core
 from .errors import (InfeasibleLimitsError, InvalidInputError, ModalbrakeError, NotPositiveDefiniteError,
                      NotSymmetricError, NumericalError, TorqueBoundsError)
 from .limits import Limits
+from .payload import Payload
 from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limits
 from .planner import FLAGS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
@@ -20,6 +21,6 @@ __version__ = _core.__version__
 __all__ = [
     "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "METHODS", "ModalLimits", "ModalbrakeError",
-    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Result", "Robot",
+    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result", "Robot",
     "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
 ]

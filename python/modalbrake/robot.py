@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from .errors import InvalidInputError
 from .limits import Limits
+from .payload import Payload
 
 #: Panda ready pose q0 [rad], joints 1-7 (NOTES.md §7); the default locked configuration.
 PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -57,12 +58,13 @@ class Robot:
             which the other joints are locked.
         ee_frame: name of the end-effector frame.
         name: robot name.
+        payload: the :class:`~modalbrake.Payload` held at ``ee_frame``, or None.
     """
 
     def __init__(self, model: pin.Model, limits: Optional[Limits] = None,
                  moving_joints: Optional[Sequence[int]] = None,
                  locked_configuration: Optional[Sequence[float]] = None,
-                 ee_frame: Optional[str] = None, name: Optional[str] = None):
+                 ee_frame: Optional[str] = None, name: Optional[str] = None, payload: Optional[Payload] = None):
         """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`."""
         joints = range(1, model.njoints)
         arm = [j for j in joints if "finger" not in model.names[j]]
@@ -78,19 +80,27 @@ class Robot:
         self.joint_names = tuple(model.names[j] for j in moving)
         self.q_locked = q_locked
         self.name = name or model.name or "robot"
-        self.model = pin.buildReducedModel(model, [j for j in joints if j not in moving], q_locked)
-        self.data = self.model.createData()
+        locked = [j for j in joints if j not in moving]
+        self.model = pin.buildReducedModel(model, locked, q_locked)
         self._q_index = np.array([model.idx_qs[j] for j in moving])
         self._limits = _moving_limits(model, limits, arm, moving)
         self.ee_frame = ee_frame or _last_body_frame(self.model)
         if not self.model.existFrame(self.ee_frame):
             raise ValueError(f"ee_frame {self.ee_frame!r} is not a frame of {self.name}")
+        self._source_model = model  # without the payload: with_payload starts from it
+        self.payload = payload
+        if payload is not None:
+            if not isinstance(payload, Payload):
+                raise TypeError(f"payload must be a modalbrake.Payload, not {type(payload).__name__}")
+            # Added in the full model, so locking merges it into the moving joint that carries it.
+            self.model = pin.buildReducedModel(_with_payload(model, self.ee_frame, payload), locked, q_locked)
+        self.data = self.model.createData()
         self._ee_id = self.model.getFrameId(self.ee_frame)
 
     @classmethod
     def from_urdf(cls, path, limits: Optional[Limits] = None, moving_joints: Optional[Sequence[int]] = None,
                   locked_configuration: Optional[Sequence[float]] = None, ee_frame: Optional[str] = None,
-                  name: Optional[str] = None) -> "Robot":
+                  name: Optional[str] = None, payload: Optional[Payload] = None) -> "Robot":
         """Loads a fixed-base robot from a URDF file.
 
         Args:
@@ -106,12 +116,15 @@ class Robot:
                 clipped into the position limits.
             ee_frame: end-effector frame name; default the last body frame of the model.
             name: robot name; default the URDF robot name.
+            payload: a :class:`~modalbrake.Payload` held rigidly at ``ee_frame``; default none.
         """
-        return cls(pin.buildModelFromUrdf(str(path)), limits, moving_joints, locked_configuration, ee_frame, name)
+        return cls(pin.buildModelFromUrdf(str(path)), limits, moving_joints, locked_configuration, ee_frame, name,
+                   payload)
 
     @classmethod
     def panda(cls, moving_joints: Optional[Sequence[int]] = None,
-              locked_configuration: Optional[Sequence[float]] = None) -> "Robot":
+              locked_configuration: Optional[Sequence[float]] = None,
+              payload: Optional[Payload] = None) -> "Robot":
         """The Franka Emika Panda of ``example-robot-data`` (Gaz et al. 2019 inertias), FCI limits.
 
         Args:
@@ -120,6 +133,8 @@ class Robot:
             locked_configuration: the 7 arm joint angles [rad] at which the other arm
                 joints are locked; default the ready pose :data:`PANDA_READY`. The fingers
                 are always locked, closed (0 m).
+            payload: a :class:`~modalbrake.Payload` at the TCP frame ``panda_hand_tcp``
+                (rated payload of the Panda: 3 kg); default none.
         """
         model = pin.buildModelFromUrdf(str(example_robot_data_file("panda_description/urdf/panda.urdf")))
         if moving_joints is not None and not all(1 <= int(j) <= 7 for j in moving_joints):
@@ -129,7 +144,13 @@ class Robot:
         q_locked[:7] = PANDA_READY if locked_configuration is None else _vector(
             locked_configuration, "locked_configuration", 7)
         ee_frame = "panda_hand_tcp" if model.existFrame("panda_hand_tcp") else "panda_link8"
-        return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda")
+        return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda", payload)
+
+    def with_payload(self, payload: Optional[Payload]) -> "Robot":
+        """The same robot (joints, locked configuration, limits, end effector) holding
+        ``payload`` instead of its current one (``None``: no payload)."""
+        return Robot(self._source_model, self._limits, self.moving_joints, self.q_locked, self.ee_frame, self.name,
+                     payload)
 
     @property
     def limits(self) -> Limits:
@@ -217,7 +238,8 @@ class Robot:
         return predict(self, plan, dt)
 
     def __repr__(self) -> str:
-        return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)})"
+        payload = "" if self.payload is None else f", payload={self.payload.mass:g} kg"
+        return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)}{payload})"
 
 
 def _vector(value, name: str, size: int) -> np.ndarray:
@@ -264,6 +286,16 @@ def _moving_limits(model: pin.Model, limits: Optional[Limits], arm: list, moving
         return limits.subset([arm.index(j) for j in moving])
     raise ValueError(f"limits has {limits.dofs} joints; expected {len(arm)} (the arm joints) or "
                      f"{len(moving)} (the moving joints {list(moving)})")
+
+
+def _with_payload(model: pin.Model, ee_frame: str, payload: Payload) -> pin.Model:
+    """A copy of ``model`` whose body at ``ee_frame``'s parent joint also carries ``payload``."""
+    if not model.existFrame(ee_frame):
+        raise ValueError(f"ee_frame {ee_frame!r} is not a frame of the full model {model.name!r}")
+    loaded = pin.Model(model)
+    frame = loaded.frames[loaded.getFrameId(ee_frame)]
+    loaded.appendBodyToJoint(frame.parentJoint, payload.spatial_inertia(), frame.placement)
+    return loaded
 
 
 def _last_body_frame(model: pin.Model) -> str:
