@@ -67,6 +67,7 @@ class BrakeMetrics:
     ee_path_deviation: float      # max over the braking of |p_sim(t) - p_pred(t)| [m]
     tau_ratio: float              # max |tau_J commanded| / tau bound (tau_max or -tau_min by sign)
     dtau_ratio: float             # max |delta tau_J / dt| / dtau_max (includes the step at the trigger)
+    dtau_peak_time: float         # time since the trigger of that largest torque rate [s]
     dq_ratio: float               # max |dq| / dq_max
     ddq_ratio: float              # max |ddq| / ddq_max (plant acceleration at the start of each period)
     jerk_ratio: float             # max |delta ddq / dt| / dddq_max
@@ -310,6 +311,7 @@ def _metrics(robot, reference, run: BrakeRun, wall: float, threshold: float, sat
         ee_final_error=float(np.linalg.norm(p[-1] - pred.ee_position[-1])),
         ee_path_deviation=float(np.linalg.norm(p - p_pred, axis=1).max()),
         tau_ratio=float(tau_ratio.max()), dtau_ratio=_ratio(dtau, limits.dtau_max),
+        dtau_peak_time=_peak_time(run.t[first + 1:] - run.trigger_time, dtau, limits.dtau_max),
         dq_ratio=_ratio(dq, limits.dq_max), ddq_ratio=_ratio(run.ddq[k0:], limits.ddq_max),
         jerk_ratio=_ratio(jerk, limits.dddq_max), q_excess=float(excess.max()),
         saturated_cycles=int(np.any(clipped, axis=1).sum()), saturated_samples=int(clipped.sum()),
@@ -318,6 +320,11 @@ def _metrics(robot, reference, run: BrakeRun, wall: float, threshold: float, sat
 
 def _ratio(values: np.ndarray, limit: np.ndarray) -> float:
     return float((np.abs(values) / limit).max()) if values.size else 0.0
+
+
+def _peak_time(t: np.ndarray, values: np.ndarray, limit: np.ndarray) -> float:
+    """Time of the largest |value| / limit (the end of the period whose change it is)."""
+    return float(t[int(np.argmax((np.abs(values) / limit).max(axis=1)))]) if values.size else 0.0
 
 
 def _rest_time(t: np.ndarray, speed: np.ndarray, threshold: float):

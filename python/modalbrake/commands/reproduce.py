@@ -1,0 +1,62 @@
+"""``modalbrake reproduce``: the paper's simulation study (Sec. 4, Figs. 5-8, Table 1), measured."""
+
+from __future__ import annotations
+
+import time
+
+from .arguments import floats
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "reproduce", help="run the paper's braking study in closed loop and write the report",
+        description="Simulates the paper's study on the embedded Panda (joints 1, 2, 4 moving): two trapezoidal "
+                    "motions, braking triggered in each phase (six settings), every real-time planner method and "
+                    "the time-optimal NLP, each on the full nonlinear dynamics at 1 kHz. Writes DIR/results.json, "
+                    "DIR/report.md (the Table 1 analogue and the comparison with the paper) and the figures.")
+    p.add_argument("--out", required=True, help="output directory (created if missing)")
+    p.add_argument("--quick", action="store_true",
+                   help="coarser NLP grid (40 intervals instead of 100) and fewer timing repeats; same settings "
+                        "and methods")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--methods", type=lambda s: tuple(x for x in s.replace(",", " ").split()), default=None,
+                   help="methods to run, e.g. 'conservative,optimal' (default: every planner method and optimal)")
+    p.add_argument("--settings", type=lambda s: tuple(x for x in s.replace(",", " ").split()), default=None,
+                   help="settings to run, e.g. 's_1^cruise,s_2^acc' (default: all six)")
+    p.add_argument("--intervals", type=int, default=None, help="NLP intervals N (default 100, --quick 40)")
+    p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (1e-3)")
+    p.add_argument("--substeps", type=int, default=4, help="RK4 sub-steps per control period (4)")
+    p.add_argument("--gains", type=floats, default=None, help="Kp,Kd of both controllers (default 400,40)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    from ..study import StudyConfig, quick_config, run_study, write_study
+
+    config = StudyConfig(dt=args.dt, substeps=args.substeps, settings=args.settings, methods=args.methods)
+    if args.gains is not None:
+        if len(args.gains) != 2:
+            raise SystemExit(f"modalbrake reproduce: --gains needs two values Kp,Kd, got {args.gains}")
+        config = replace(config, kp=args.gains[0], kd=args.gains[1])
+    if args.quick:
+        config = quick_config(config)
+    if args.intervals is not None:
+        config = replace(config, intervals=args.intervals)
+    started = time.perf_counter()
+    try:
+        result = run_study(config, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
+    except ValueError as error:  # unknown method or setting names
+        raise SystemExit(f"modalbrake reproduce: {error}")
+    paths = write_study(result, args.out)
+    failed = [r for r in result.records if not r.get("success")]
+    print(f"{len(result.records)} runs ({len(result.settings)} settings x {len(result.methods)} methods) in "
+          f"{time.perf_counter() - started:.1f} s, {len(failed)} failed")
+    for note in result.notes:
+        print(f"note: {note}")
+    for name, path in paths.items():
+        print(f"  {name}: {path}")
+    return 0 if not failed else 1

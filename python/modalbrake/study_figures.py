@@ -1,0 +1,211 @@
+"""Figures of the braking study (paper Figs. 5-8 and the predicted end-effector path), PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .study import FIG8_SETTING, OPTIMAL
+
+#: File names of the figures.
+FIGURES = {
+    "fig5": "fig5_reference_motions.png",
+    "fig6": "fig6_braking_and_computation_times.png",
+    "fig7": "fig7_time_vs_distance.png",
+    "fig8": "fig8_torques_velocities_s1_cruise.png",
+    "ee_path": "fig_ee_path_predicted_vs_simulated.png",
+}
+
+_JOINTS = (1, 2, 4)
+
+
+def _label(setting: str) -> str:
+    """'s_1^acc' -> mathtext '$s_1^{acc}$'."""
+    base, phase = setting.split("^")
+    return f"${base}^{{{phase}}}$"
+
+
+def _colors(methods):
+    cycle = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive"]
+    out, i = {}, 0
+    for m in methods:
+        if m == OPTIMAL:
+            out[m] = "black"
+        else:
+            out[m] = cycle[i % len(cycle)]
+            i += 1
+    return out
+
+
+def draw_figures(result, out) -> dict:
+    """Draws every figure into directory ``out``; returns {key: path}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out = Path(out)
+    paths = {}
+    for key, draw in (("fig5", _fig5), ("fig6", _fig6), ("fig7", _fig7), ("fig8", _fig8), ("ee_path", _ee_path)):
+        path = out / FIGURES[key]
+        if draw(result, path):
+            paths[key] = path
+    return paths
+
+
+def _fig5(result, path) -> bool:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(result.motions), figsize=(5.5 * len(result.motions), 3.6), squeeze=False)
+    for i, (motion, ax) in enumerate(zip(result.motions, axes[0]), start=1):
+        ts = np.linspace(0.0, motion.t_end + 0.1, 800)
+        dq = motion.sample_many(ts)[1]
+        for j in range(dq.shape[1]):
+            ax.plot(ts, dq[:, j], lw=2.4 - 0.6 * j, ls=("-", "--", ":")[j % 3], label=f"joint {_JOINTS[j]}")
+        for s in result.settings:
+            if s.motion == i:
+                ax.axvline(s.trigger_time, color="purple", lw=1.2)
+                ax.text(s.trigger_time, ax.get_ylim()[1] * 0.97, _label(s.name), color="purple",
+                        ha="center", va="top", fontsize=10, backgroundcolor="white")
+        ax.set_title(motion.name)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("reference dq [rad/s]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower center", fontsize=8)
+    fig.suptitle("Fig. 5: reference motions and brake triggers")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def _fig6(result, path) -> bool:
+    import matplotlib.pyplot as plt
+
+    names = [s.name for s in result.settings]
+    colors = _colors(result.methods)
+    width = 0.8 / max(1, len(result.methods))
+    fig, (ax_t, ax_c) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    x = np.arange(len(names))
+    for i, m in enumerate(result.methods):
+        bt = [_value(result.record(s, m), "braking_time") for s in names]
+        ct = [_value(result.record(s, m), "computation_time") for s in names]
+        offset = (i - (len(result.methods) - 1) / 2) * width
+        ax_t.bar(x + offset, bt, width, color=colors[m], label=m)
+        ax_c.bar(x + offset, ct, width, color=colors[m], label=m)
+    ax_t.set_ylabel("braking time [s]")
+    ax_t.legend(fontsize=8, ncol=len(result.methods))
+    ax_t.grid(axis="y", alpha=0.3)
+    ax_c.set_yscale("log")
+    ax_c.set_ylabel("computation time [s]")
+    ax_c.axhline(result.config.dt, color="red", ls="--", lw=1)
+    ax_c.text(x[-1] + 0.45, result.config.dt, "control period", color="red", ha="right", va="bottom", fontsize=8)
+    ax_c.grid(axis="y", alpha=0.3)
+    ax_c.set_xticks(x, [_label(n) for n in names])
+    fig.suptitle("Fig. 6: braking (simulated) and computation times per setting")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def _fig7(result, path) -> bool:
+    import matplotlib.pyplot as plt
+
+    colors = _colors(result.methods)
+    markers = {1: "o", 2: "s"}
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for m in result.methods:
+        for s in result.settings:
+            r = result.record(s.name, m)
+            if r is None or not r.get("success"):
+                continue
+            ax.scatter(r["braking_time"], r["ee_path_length"], color=colors[m], marker=markers.get(s.motion, "^"),
+                       s=45, label=m if s is result.settings[0] else None, zorder=3)
+            ax.annotate(_label(s.name), (r["braking_time"], r["ee_path_length"]), fontsize=7,
+                        xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("braking time (simulated) [s]")
+    ax.set_ylabel("end-effector stopping distance (path length) [m]")
+    ax.set_title("Fig. 7: braking time and stopping distance (o motion 1, \u25a1 motion 2)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def _fig8(result, path) -> bool:
+    import matplotlib.pyplot as plt
+
+    runs = {m: result.series.get((FIG8_SETTING, m)) for m in result.methods}
+    runs = {m: s for m, s in runs.items() if s is not None}
+    if not runs:
+        return False
+    from .study import _robot
+
+    limits = _robot().limits
+    colors = _colors(result.methods)
+    dofs = next(iter(runs.values()))["dq"].shape[1]
+    fig, axes = plt.subplots(2, dofs, figsize=(4.2 * dofs, 6), sharex=True, squeeze=False)
+    for m, s in runs.items():
+        for j in range(dofs):
+            axes[0, j].step(s["t"], s["tau_J"][:, j], where="post", color=colors[m], lw=1.2, label=m)
+            axes[1, j].plot(s["t"], s["dq"][:, j], color=colors[m], lw=1.2, label=m)
+    for j in range(dofs):
+        for ax, limit, unit in ((axes[0, j], limits.tau_max[j], "tau_J [Nm]"), (axes[1, j], limits.dq_max[j], "dq [rad/s]")):
+            ax.axhline(limit, color="red", ls="--", lw=0.8)
+            ax.axhline(-limit, color="red", ls="--", lw=0.8)
+            ax.axvline(0.0, color="purple", lw=1)
+            ax.set_ylabel(f"joint {_JOINTS[j]}: {unit}")
+            ax.grid(alpha=0.3)
+        axes[1, j].set_xlabel("time since trigger [s]")
+        axes[0, j].set_xlim(-0.1, max(float(s["t"][-1]) for s in runs.values()))
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Fig. 8: joint torques (upper) and velocities (lower), setting {_label(FIG8_SETTING)}; "
+                 "red dashed: limits")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def _ee_path(result, path) -> bool:
+    import matplotlib.pyplot as plt
+
+    runs = {m: result.series.get((FIG8_SETTING, m)) for m in result.methods}
+    runs = {m: s for m, s in runs.items() if s is not None}
+    if not runs:
+        return False
+    colors = _colors(result.methods)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    for m, s in runs.items():
+        p, pp = s["ee_position"], s["predicted_ee"]
+        for ax, (a, b) in zip(axes[:2], ((0, 1), (0, 2))):
+            ax.plot(p[:, a], p[:, b], color=colors[m], lw=2.5, alpha=0.5, label=f"{m} simulated")
+            ax.plot(pp[:, a], pp[:, b], color=colors[m], lw=1, ls="--", label=f"{m} predicted")
+            ax.plot(pp[-1, a], pp[-1, b], "x", color=colors[m])
+        predicted = np.array([np.interp(s["ee_t"], s["predicted_t"], pp[:, i]) for i in range(3)]).T
+        deviation = np.linalg.norm(p - predicted, axis=1)
+        axes[2].semilogy(s["ee_t"], np.maximum(deviation, 1e-12), color=colors[m], label=m)
+    for ax, (a, b) in zip(axes[:2], (("x", "y"), ("x", "z"))):
+        ax.set_xlabel(f"{a} [m]")
+        ax.set_ylabel(f"{b} [m]")
+        ax.axis("equal")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[2].set_xlabel("time since trigger [s]")
+    axes[2].set_ylabel("|p_simulated - p_predicted| [m]")
+    axes[2].grid(alpha=0.3)
+    axes[2].legend(fontsize=8)
+    fig.suptitle(f"End-effector path from the trigger, setting {_label(FIG8_SETTING)}: predicted at the trigger "
+                 "(eq. 18, dashed, x = predicted rest) and simulated (solid)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def _value(record, key) -> float:
+    if record is None or not record.get("success") or record.get(key) is None:
+        return float("nan")
+    return float(record[key])
