@@ -14,12 +14,13 @@ from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limit
 from .planner import FLAGS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
 from .robot import Robot
+from .braking_map import BrakingMap
 
 Result = _core.Result
 __version__ = _core.__version__
 
 __all__ = [
-    "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
+    "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "METHODS", "ModalLimits", "ModalbrakeError",
     "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result", "Robot",
     "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
