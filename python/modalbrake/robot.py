@@ -215,7 +215,7 @@ class Robot:
         """
         J = pin.computeFrameJacobian(self.model, self.data, _vector(q, "q", self.dofs), self._ee_id,
                                      pin.LOCAL_WORLD_ALIGNED)
-        return np.array(J[:3])
+        return np.array(J[:3]).reshape(3, self.dofs)  # Pinocchio hands a 6 x 1 Jacobian back as a vector
 
     def ee_velocity(self, q, dq) -> np.ndarray:
         """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
