@@ -33,6 +33,8 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 import pinocchio as pin
 
+from .errors import InvalidInputError
+
 #: Default rest threshold: at rest once every |dq_j| stays below it [rad/s].
 REST_THRESHOLD = 1e-3
 
@@ -68,6 +70,7 @@ class BrakeMetrics:
     tau_ratio: float              # max |tau_J commanded| / tau bound (tau_max or -tau_min by sign)
     dtau_ratio: float             # max |delta tau_J / dt| / dtau_max (includes the step at the trigger)
     dtau_peak_time: float         # time since the trigger of that largest torque rate [s]
+    dtau_compensated_ratio: float  # same for the compensated torque tau_J - n(q, dq): without the rate of n
     dq_ratio: float               # max |dq| / dq_max
     ddq_ratio: float              # max |ddq| / ddq_max (plant acceleration at the start of each period)
     jerk_ratio: float             # max |delta ddq / dt| / dddq_max
@@ -91,7 +94,8 @@ class BrakeRun:
     ``t`` (k,) [s]; ``q``, ``dq`` (k, dofs) the plant state at the start of each period;
     ``ddq`` (k, dofs) the plant acceleration right after the period's command is
     applied; ``tau_J`` (k, dofs) the applied (saturated) torque held over the period;
-    ``tau_command`` (k, dofs) the command before saturation; ``ee_position`` (k, 3).
+    ``tau_command`` (k, dofs) the command before saturation; ``n`` (k, dofs) the Coriolis
+    and gravity torque n(q, dq) at the start of each period; ``ee_position`` (k, 3).
     ``trigger_index`` is the first braking sample (``t[trigger_index] == trigger_time``).
     Without a trigger (a callable trigger that never fired) ``stop``, ``state``,
     ``prediction`` and ``metrics`` are None.
@@ -103,6 +107,7 @@ class BrakeRun:
     ddq: np.ndarray
     tau_J: np.ndarray
     tau_command: np.ndarray
+    n: np.ndarray
     ee_position: np.ndarray
     trigger_time: Optional[float]
     trigger_index: Optional[int]
@@ -128,7 +133,8 @@ class Plant:
 
     def __init__(self, robot, substeps: int = 4):
         if int(substeps) < 1:
-            raise ValueError(f"substeps = {substeps} must be >= 1")
+            raise InvalidInputError(f"substeps = {substeps} must be >= 1", field="substeps", value=float(substeps),
+                                    bound=1.0)
         self.model = robot.model
         self.data = robot.model.createData()  # own data: the robot's queries stay independent
         self.substeps = int(substeps)
@@ -178,12 +184,12 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
         rest_threshold: rest is every |dq_j| below this [rad/s].
         prediction_dt: grid of the prediction at the trigger [s]; default ``dt``.
     """
-    if not dt > 0:
-        raise ValueError(f"dt = {dt} must be > 0 [s]")
+    for name, value, unit in (("dt", dt, "s"), ("rest_threshold", rest_threshold, "rad/s"), ("settle", settle, "s")):
+        if not (np.isfinite(value) and value > 0):
+            raise InvalidInputError(f"{name} = {value:g} must be finite and > 0 [{unit}]", field=name,
+                                    value=float(value), bound=0.0)
     if hold not in ("mean", "sample"):
         raise ValueError(f"hold must be 'mean' or 'sample', not {hold!r}")
-    if not rest_threshold > 0:
-        raise ValueError(f"rest_threshold = {rest_threshold} must be > 0 [rad/s]")
     if t_max is None:
         t_max = float(getattr(reference, "t_end", 9.0)) + 1.0
     fires = trigger if callable(trigger) else _at_time(float(trigger), dt)
@@ -194,7 +200,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
     tau_min, tau_max = limits.tau_min, limits.tau_max
 
     q, dq, _ = (np.asarray(x, dtype=float).copy() for x in reference.sample(0.0))
-    rows = dict(t=[], q=[], dq=[], ddq=[], tau=[], command=[])
+    rows = dict(t=[], q=[], dq=[], ddq=[], tau=[], command=[], n=[])
     tau_held = None
     stop = state = tau_trigger = None
     t_trigger = k_trigger = None
@@ -237,6 +243,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
         rows["ddq"].append(plant.acceleration(q, dq, tau))
         rows["tau"].append(tau)
         rows["command"].append(command)
+        rows["n"].append(n)
         q, dq = plant.step(q, dq, tau, dt)
         tau_held = tau
         k += 1
@@ -244,7 +251,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
     series = {key: np.array(value) for key, value in rows.items()}
     ee = np.array([robot.ee_position(x) for x in series["q"]])
     run = BrakeRun(t=series["t"], q=series["q"], dq=series["dq"], ddq=series["ddq"], tau_J=series["tau"],
-                   tau_command=series["command"], ee_position=ee, trigger_time=t_trigger, trigger_index=k_trigger,
+                   tau_command=series["command"], n=series["n"], ee_position=ee, trigger_time=t_trigger, trigger_index=k_trigger,
                    stop=stop, state=state, tau_trigger=tau_trigger, prediction=None, metrics=None, dt=dt,
                    substeps=plant.substeps)
     if k_trigger is not None:
@@ -288,6 +295,7 @@ def _metrics(robot, reference, run: BrakeRun, wall: float, threshold: float, sat
     tau_ratio = np.where(tau_cmd >= 0, tau_cmd / limits.tau_max, tau_cmd / limits.tau_min)
     first = max(k0 - 1, 0)  # include the change from the last task command to the first brake command
     dtau = np.diff(run.tau_J[first:], axis=0) / run.dt
+    dtau_compensated = np.diff(run.tau_J[first:] - run.n[first:], axis=0) / run.dt
     jerk = np.diff(run.ddq[first:], axis=0) / run.dt
     q = run.q[k0:]
     excess = np.maximum(np.maximum(q - limits.q_max, limits.q_min - q), 0.0)
@@ -312,6 +320,7 @@ def _metrics(robot, reference, run: BrakeRun, wall: float, threshold: float, sat
         ee_path_deviation=float(np.linalg.norm(p - p_pred, axis=1).max()),
         tau_ratio=float(tau_ratio.max()), dtau_ratio=_ratio(dtau, limits.dtau_max),
         dtau_peak_time=_peak_time(run.t[first + 1:] - run.trigger_time, dtau, limits.dtau_max),
+        dtau_compensated_ratio=_ratio(dtau_compensated, limits.dtau_max),
         dq_ratio=_ratio(dq, limits.dq_max), ddq_ratio=_ratio(run.ddq[k0:], limits.ddq_max),
         jerk_ratio=_ratio(jerk, limits.dddq_max), q_excess=float(excess.max()),
         saturated_cycles=int(np.any(clipped, axis=1).sum()), saturated_samples=int(clipped.sum()),

@@ -185,7 +185,7 @@ def run_job(job) -> dict:
         status, extra = str(stop.status), dict(iterations=int(stop.iterations))
     else:
         computation, computation_p90 = _planner_time(method, state, config.timing_repeats)
-        status, extra = "planned", {}
+        status, extra = "planned", dict(iterations=None)
     record.update(
         success=True, status=status, **extra, computation_time=computation, computation_time_p90=computation_p90,
         simulation_wall_time=wall, trigger_q=state.q.tolist(), trigger_dq=state.dq.tolist(),

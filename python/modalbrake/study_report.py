@@ -104,10 +104,12 @@ def _table1_section(result) -> list:
     row("max final joint position error [rad]", lambda m, rs: _max_abs(rs, "final_q_error", "{:.1e}".format))
     row("max abs stopping-distance error (path length)", lambda m, rs: _max_abs(rs, "path_length_error", _meters))
     for key, label in (("tau_ratio", "max abs tau_J / tau_max"), ("dtau_ratio", "max abs dtau_J/dt / dtau_max"),
-                       ("planned_dtau_ratio", "same, the plan's own torque"),
+                       ("dtau_compensated_ratio", "same, compensated torque tau_J - n"),
+                       ("planned_dtau_ratio", "same, the stop's own torque (sample().tau)"),
                        ("dq_ratio", "max abs dq / dq_max"), ("ddq_ratio", "max abs ddq / ddq_max"),
                        ("jerk_ratio", "max abs jerk / dddq_max")):
         row(label, lambda m, rs, key=key: _max_abs(rs, key, "{:.3f}".format))
+    row("max excursion beyond [q_min, q_max] [rad]", lambda m, rs: _max_abs(rs, "q_excess", "{:.3f}".format))
     row("saturated cycles (all settings)", lambda m, rs: str(sum(r["saturated_cycles"] for r in rs)) if rs else "-")
     row("plan flags", lambda m, rs: _flags(rs))
     failed = [r for r in result.records if not r.get("success")]
@@ -226,23 +228,30 @@ def _comparison_section(result) -> list:
                 + (f" ({min(iters)}-{max(iters)} iterations)" if iters else "")
                 + "; the paper used Knitro with a grid and start it does not give.")
 
-    # Torque rate: what the plan promised (frozen M) against the robot.
+    # Torque rate: what the stop promised against the robot, split into its two causes.
     for m in result.methods:
         rs = by.get(m, [])
         if not rs:
             continue
         measured = max(r["dtau_ratio"] for r in rs)
+        if measured <= 1.0 + 1e-3:
+            continue
         planned = max(r["planned_dtau_ratio"] for r in rs)
-        if measured > 1.0 + 1e-3:
-            over = [r for r in rs if r["dtau_ratio"] > 1.0 + 1e-3]
-            where = ", ".join(f"{r['setting']} at t/T = {r['dtau_peak_time'] / r['planned_duration']:.2f}"
-                              for r in over)
-            explanations.append(
-                f"`{m}`: the rate of the applied torque reached {measured:.2f} of dtau_max ({where}) while the "
-                f"stop's own torque stays at {planned:.2f} of it. " +
-                ("A BrakePlan bounds d(M(q0) ddq)/dt with M frozen at the trigger (Assumption 1); the robot needs "
-                 "M(q) ddq + n, and M(q) has changed by the late blends, where the jerk is largest."
-                 if is_realtime(m) else "The NLP bounds the torque rate at its grid nodes only."))
+        compensated = max(r["dtau_compensated_ratio"] for r in rs)
+        over = [r for r in rs if r["dtau_ratio"] > 1.0 + 1e-3]
+        where = ", ".join(f"{r['setting']} at t/T = {r['dtau_peak_time'] / r['planned_duration']:.2f}" for r in over)
+        causes = []
+        if compensated > planned + 1e-2:
+            causes.append(f"the compensated torque M(q) ddq reached {compensated:.2f}: "
+                          + ("a BrakePlan bounds d(M(q0) ddq)/dt with M frozen at the trigger (Assumption 1), and "
+                             "M(q) has changed by the time the jerk is large" if is_realtime(m) else
+                             "the NLP bounds the torque rate at its grid nodes only"))
+        if measured > compensated + 1e-2:
+            causes.append(f"the rate of n(q, dq) = C dq + g adds the rest ({compensated:.2f} -> {measured:.2f}): the "
+                          "stop's torque bounds take n at the trigger (Assumption 1), its rate is budgeted nowhere")
+        explanations.append(
+            f"`{m}`: the rate of the applied torque reached {measured:.2f} of dtau_max ({where}); the stop's own "
+            f"torque stays at {planned:.2f} of it. " + _sentence("; ".join(causes) or "the difference is below 1 %"))
 
     # The paper's Fig. 8 remark: only joint 2 used about half of its torque.
     fig8 = [r for r in ok if r["setting"] == FIG8_SETTING]
@@ -329,6 +338,10 @@ def _meters(x) -> str:
     if a >= 1e-5:
         return f"{x * 1e3:.3f} mm"
     return f"{x * 1e6:.2f} um"
+
+
+def _sentence(text: str) -> str:
+    return text[:1].upper() + text[1:] + "."
 
 
 def _vec(v) -> str:
