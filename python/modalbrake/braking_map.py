@@ -691,7 +691,8 @@ class BrakingMap:
     def _stopping_values(self, rows: np.ndarray, w: np.ndarray, mode: str) -> dict:
         values = self._combine(self._values, rows, w, mode, np.max)
         out = {name: values[:, i] for i, name in enumerate(self._value_names)}
-        flags = np.bitwise_or.reduce(self._flags[rows], axis=1)  # any flag of a neighbour
+        used = (w > 0)[:, :, None]  # at a sample, interpolation uses that sample alone
+        flags = np.bitwise_or.reduce(np.where(used, self._flags[rows], 0), axis=1)  # any flag of a neighbour used
         out.update({name: flags[:, i] for i, name in enumerate(self._flag_names)})
         out.update({name: self._vertices[rows[:, 0], i] for i, name in enumerate(self._vertex_names)})
         return out
