@@ -110,24 +110,31 @@ def _fig6(result, path) -> bool:
 
 def _fig7(result, path) -> bool:
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     colors = _colors(result.methods)
-    markers = {1: "o", 2: "s"}
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for m in result.methods:
-        for s in result.settings:
-            r = result.record(s.name, m)
-            if r is None or not r.get("success"):
-                continue
-            ax.scatter(r["braking_time"], r["ee_path_length"], color=colors[m], marker=markers.get(s.motion, "^"),
-                       s=45, label=m if s is result.settings[0] else None, zorder=3)
-            ax.annotate(_label(s.name), (r["braking_time"], r["ee_path_length"]), fontsize=7,
-                        xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel("braking time (simulated) [s]")
-    ax.set_ylabel("end-effector stopping distance (path length) [m]")
-    ax.set_title("Fig. 7: braking time and stopping distance (o motion 1, \u25a1 motion 2)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    markers = {"acc": "^", "cruise": "o", "dec": "v"}
+    motions = sorted({s.motion for s in result.settings})
+    fig, axes = plt.subplots(1, len(motions), figsize=(5.5 * len(motions), 4.5), squeeze=False)
+    for ax, motion in zip(axes[0], motions):
+        for i, m in enumerate(result.methods):
+            size = max(20, 130 - 30 * i)  # shrinking markers: methods with equal results stay visible
+            for s in result.settings:
+                r = result.record(s.name, m)
+                if s.motion != motion or r is None or not r.get("success"):
+                    continue
+                ax.scatter(r["braking_time"], r["ee_path_length"], color=colors[m], marker=markers.get(s.phase, "s"),
+                           s=size, zorder=3 + i, edgecolors="white", linewidths=0.5)
+        ax.set_title(result.motions[motion - 1].name)
+        ax.set_xlabel("braking time (simulated) [s]")
+        ax.set_ylabel("end-effector stopping distance (path length) [m]")
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    handles = [Line2D([], [], color=colors[m], marker="s", ls="", label=m) for m in result.methods]
+    handles += [Line2D([], [], color="gray", marker=mk, ls="", label=f"trigger in {ph}") for ph, mk in markers.items()]
+    axes[0, 0].legend(handles=handles, fontsize=8)
+    fig.suptitle("Fig. 7: braking time and stopping distance per setting")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
