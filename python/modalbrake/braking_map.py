@@ -248,24 +248,49 @@ def _worst_state(limits: Limits, Q: np.ndarray, Mdot: np.ndarray, n: np.ndarray)
 # ---------------------------------------------------------------------------------------
 # Feasibility of a modal box at a configuration
 
-def _shrink(b: np.ndarray, rows: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, float]:
-    """``k b`` with the largest k <= 1 such that every ``A b <= c`` of ``rows`` holds.
+def _shrink(b: np.ndarray, A: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes ``k b`` (rows of ``b``, (B, n)) with the largest k <= 1 each such that
+    ``A (k b) <= c`` (A (R, n); c (R,) or (B, R)).
 
     Closed form ``k = min(1, min_r c_r / (A b)_r)``, re-checked in floating point on the
-    scaled box itself (a ratio can round up by an ulp). Every row of |Q| has a non-zero
-    entry and b > 0, so no load is zero.
+    scaled boxes themselves (a ratio can round up by an ulp). Every row of |Q| has a
+    non-zero entry and b > 0, so no load is zero.
     """
-    A = np.vstack([r[0] for r in rows])
-    c = np.concatenate([r[1] for r in rows])
-    k = min(1.0, float(np.min(c / (A @ b))))
-    out = b * k
+    k = np.minimum(1.0, (c / (b @ A.T)).min(axis=1))
+    out = b * k[:, None]
     for _ in range(8):
-        over = float(np.max((A @ out) / c))
-        if over <= 1.0:
+        over = ((out @ A.T) / c).max(axis=1)
+        if not (over > 1.0).any():
             break
-        k = k / over * (1.0 - 4 * np.finfo(float).eps)
-        out = b * k
+        k = np.where(over > 1.0, k / over * (1.0 - 4 * np.finfo(float).eps), k)
+        out = b * k[:, None]
     return out, k
+
+
+def _feasible_boxes(Q, m, limits: Limits, boxes: np.ndarray, Mdot: np.ndarray, n: np.ndarray):
+    """:func:`feasible_modal_box` for B boxes at once: ``boxes`` (B, 3, n) -> (boxes, k (B, 3))."""
+    A = np.abs(Q)
+    b_v, k_v = _shrink(boxes[:, 0], A, limits.dq_max)
+
+    tau_bound = np.minimum(limits.tau_max - n, n - limits.tau_min).min(axis=0)
+    if not (tau_bound > 0).all():
+        j = int(np.argmin(tau_bound))
+        raise TorqueBoundsError(f"tau_max[{j}] - |n[{j}]| = {tau_bound[j]:g} Nm: gravity and Coriolis leave no "
+                                f"braking torque at this configuration", code=-106, field="tau_max", index=j,
+                                value=float(tau_bound[j]), bound=0.0)
+    b_a, k_a = _shrink(boxes[:, 1], np.vstack([A * m, A]), np.concatenate([tau_bound, limits.ddq_max]))
+
+    # Torque rate left for jerk, worst state: dtau_max - |Mdot Q| b_a, per box (B, n).
+    rate_left = limits.dtau_max - np.einsum("sij,bj->bsi", np.abs(Mdot @ Q), b_a).max(axis=1)
+    if not (rate_left > 0).all():
+        j = int(np.argmin(rate_left.min(axis=0)))
+        value = float(rate_left[:, j].min())
+        raise InfeasibleLimitsError(f"dtau_max[{j}] - |Mdot Q| ddq_max_Q = {value:g} Nm/s: the Mdot ddq term uses "
+                                    "the whole torque rate", code=-110, field="dtau_max", index=j, value=value,
+                                    bound=0.0)
+    c_j = np.hstack([rate_left, np.broadcast_to(limits.dddq_max, rate_left.shape)])
+    b_j, k_j = _shrink(boxes[:, 2], np.vstack([A * m, A]), c_j)
+    return np.stack([b_v, b_a, b_j], axis=1), np.stack([k_v, k_a, k_j], axis=1)
 
 
 def feasible_modal_box(Q, m, limits: Limits, dq_max_Q, ddq_max_Q, dddq_max_Q, Mdot, n):
@@ -285,29 +310,13 @@ def feasible_modal_box(Q, m, limits: Limits, dq_max_Q, ddq_max_Q, dddq_max_Q, Md
     :class:`InfeasibleLimitsError` where no box exists (gravity or ``Mdot ddq`` leave no
     torque or torque rate), naming the joint.
     """
-    Q = np.asarray(Q, dtype=float)
     m = np.asarray(m, dtype=float)
-    Mdot = np.asarray(Mdot, dtype=float).reshape(-1, len(m), len(m))
-    n = np.asarray(n, dtype=float).reshape(-1, len(m))
-    A = np.abs(Q)
-    b_v, k_v = _shrink(np.asarray(dq_max_Q, dtype=float), [(A, limits.dq_max)])
-
-    tau_bound = np.minimum(limits.tau_max - n, n - limits.tau_min).min(axis=0)
-    if not (tau_bound > 0).all():
-        j = int(np.argmin(tau_bound))
-        raise TorqueBoundsError(f"tau_max[{j}] - |n[{j}]| = {tau_bound[j]:g} Nm: gravity and Coriolis leave no "
-                                f"braking torque at this configuration", code=-106, field="tau_max", index=j,
-                                value=float(tau_bound[j]), bound=0.0)
-    b_a, k_a = _shrink(np.asarray(ddq_max_Q, dtype=float), [(A * m, tau_bound), (A, limits.ddq_max)])
-
-    rate_left = (limits.dtau_max - np.abs(Mdot @ Q) @ b_a).min(axis=0)
-    if not (rate_left > 0).all():
-        j = int(np.argmin(rate_left))
-        raise InfeasibleLimitsError(f"dtau_max[{j}] - |Mdot Q| ddq_max_Q = {rate_left[j]:g} Nm/s: the Mdot ddq "
-                                    "term uses the whole torque rate", code=-110, field="dtau_max", index=j,
-                                    value=float(rate_left[j]), bound=0.0)
-    b_j, k_j = _shrink(np.asarray(dddq_max_Q, dtype=float), [(A * m, rate_left), (A, limits.dddq_max)])
-    return b_v, b_a, b_j, (k_v, k_a, k_j)
+    dofs = len(m)
+    boxes = np.array([dq_max_Q, ddq_max_Q, dddq_max_Q], dtype=float).reshape(1, 3, dofs)
+    out, k = _feasible_boxes(np.asarray(Q, dtype=float), m, limits, boxes,
+                             np.asarray(Mdot, dtype=float).reshape(-1, dofs, dofs),
+                             np.asarray(n, dtype=float).reshape(-1, dofs))
+    return out[0, 0], out[0, 1], out[0, 2], tuple(float(x) for x in k[0])
 
 
 # ---------------------------------------------------------------------------------------
@@ -664,13 +673,12 @@ class BrakingMap:
         d2 = ((x[:, None, :] - candidates[None, :, :]) ** 2).sum(axis=2)
         if k == 1:
             order = d2.argmin(axis=1)[:, None]
-        elif k < d2.shape[1]:
-            order = np.argpartition(d2, k - 1, axis=1)[:, :k]
+            d2k = d2[np.arange(len(x))[:, None], order]
         else:
-            order = np.tile(np.arange(k), (len(x), 1))
-        d2k = np.take_along_axis(d2, order, axis=1)
-        sort = np.argsort(d2k, axis=1, kind="stable")
-        order, d2k = np.take_along_axis(order, sort, axis=1), np.take_along_axis(d2k, sort, axis=1)
+            order = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.tile(np.arange(k), (len(x), 1))
+            d2k = np.take_along_axis(d2, order, axis=1)
+            sort = np.argsort(d2k, axis=1, kind="stable")
+            order, d2k = np.take_along_axis(order, sort, axis=1), np.take_along_axis(d2k, sort, axis=1)
         if mode == "interpolate":
             exact = d2k[:, :1] <= 1e-24  # at a sample: its values, exactly
             w = np.where(exact, (np.arange(k) == 0).astype(float), 1.0 / np.maximum(d2k, 1e-300))
@@ -729,14 +737,15 @@ class BrakingMap:
         else:
             dq = _check_q(dq, robot, "dq")
             Mdot, nle = robot.mass_matrix_dot(q, dq)[None], robot.nonlinear_effects(q, dq)[None]
-        limits, scale = {}, {}
         n = robot.dofs
-        for method in LIMIT_METHODS:
-            b = self._combine(self._boxes[method], rows, w, mode, np.min)[0]
-            b_v, b_a, b_j, factors = feasible_modal_box(Q, m, robot.limits, b[:n], b[n:2 * n], b[2 * n:], Mdot, nle)
+        stored = np.stack([self._combine(self._boxes[method], rows, w, mode, np.min)[0].reshape(3, n)
+                           for method in LIMIT_METHODS])
+        boxes, factors = _feasible_boxes(Q, m, robot.limits, stored, Mdot, nle)
+        limits, scale = {}, {}
+        for method, (b_v, b_a, b_j), k in zip(LIMIT_METHODS, boxes, factors):
             limits[method] = ModalLimits(method=method, Q=Q, m=m, dq_max=b_v, ddq_min=-b_a, ddq_max=b_a,
                                          dddq_max=b_j, tau_min=-m * b_a, tau_max=m * b_a, iterations=0)
-            scale[method] = factors
+            scale[method] = tuple(k.tolist())
         return MapQuery(q=q, mode=mode, neighbours=rows[0], weights=w[0], distance=float(distance[0]),
                         values=values, limits=limits, scale=scale)
 

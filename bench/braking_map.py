@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Benchmark of the braking map: sweep throughput on one process and on a 2-worker Dask cluster, query time.
+
+One command (see docs/braking_map.md)::
+
+    PYTHONPATH=python python bench/braking_map.py [--samples 96] [--queries 1000]
+
+Steps, all in the same run so that the machine load is shared:
+
+1. the sweep on one process (``workers=1``): configurations per second;
+2. the same sweep on a ``dask.distributed.LocalCluster`` with 2 worker processes (one
+   thread each), the workers warmed first (imports), in chunks of ``--chunk-size``
+   configurations per task; speed-up over step 1 (target >= 1.7x), and whether the
+   table is identical; then the same with 2 local processes (``workers=2``);
+3. ``BrakingMap.query`` at ``--queries`` seeded random configurations in each mode:
+   median, 99th percentile and worst per call, beside what the map replaces: the core's
+   modal limits computed at q, and the worst-case stop over the velocity vertices
+   (planner + prediction) computed at q.
+
+Nothing asserts on time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from common import ROOT, machine_context, phase_timer, print_header
+
+
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--samples", type=int, default=96, help="configurations of the sweep (96)")
+    p.add_argument("--moving-joints", default="1,2,4", help="Panda joints that move (1,2,4)")
+    p.add_argument("--speed", type=float, default=1.0, help="fraction of dq_max (1.0)")
+    p.add_argument("--dt", type=float, default=1e-2, help="prediction grid [s] (0.01)")
+    p.add_argument("--chunk-size", type=int, default=6,
+                   help="configurations per task (6: 16 tasks for 96 samples, ~0.3 s each)")
+    p.add_argument("--queries", type=int, default=1000, help="random query configurations (1000)")
+    p.add_argument("--direct", type=int, default=50, help="configurations for the direct worst-case stop (50)")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    if min(args.samples, args.chunk_size, args.queries, args.direct) < 1:
+        p.error("counts must be positive")
+    return args
+
+
+def _warm():
+    """Runs on each Dask worker before timing: the imports (Pinocchio, the core) and the robot."""
+    import modalbrake.braking_map  # noqa: F401
+    return True
+
+
+def percentiles(times_s: list) -> tuple[float, float, float]:
+    us = np.asarray(times_s) * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99)), float(us.max())
+
+
+def main() -> None:
+    args = parse_args()
+    sys.path.insert(0, str(ROOT / "python"))
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    import modalbrake as mb
+    from modalbrake import braking_map as bm
+
+    phase = phase_timer()
+    print(machine_context(f"Dask {dask.__version__}"))
+    moving = [int(j) for j in args.moving_joints.split(",")]
+    spec = bm.RobotSpec.panda(moving)
+    settings = dict(samples=args.samples, speed=args.speed, dt=args.dt, chunk_size=args.chunk_size, progress=False)
+    bm.build_map(spec, samples=2, speed=args.speed, dt=args.dt, workers=1, progress=False)  # imports, robot
+
+    rows = []
+    phase(f"one process: {args.samples} configurations")
+    started = time.perf_counter()
+    serial = bm.build_map(spec, workers=1, **settings)
+    rows.append(("one process (workers=1)", time.perf_counter() - started, None))
+
+    phase("starting a LocalCluster with 2 worker processes")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.run(_warm)
+        phase("Dask LocalCluster, 2 workers")
+        started = time.perf_counter()
+        on_dask = bm.build_map(spec, scheduler=client, **settings)
+        rows.append(("Dask LocalCluster, 2 workers", time.perf_counter() - started, on_dask.table.equals(serial.table)))
+    phase("2 local processes")
+    started = time.perf_counter()
+    on_processes = bm.build_map(spec, workers=2, **settings)
+    rows.append(("local processes (workers=2)", time.perf_counter() - started,
+                 on_processes.table.equals(serial.table)))
+
+    n = serial.robot.dofs
+    print(f"\nbraking map sweep: Panda, moving joints {moving}, {args.samples} configurations (Halton), "
+          f"{2 ** n} velocity vertices at {100 * args.speed:g} % of dq_max, {len(serial.methods)} methods, "
+          f"dt {args.dt:g} s, {args.chunk_size} configurations per task")
+    print_header(f"{'execution':<32}{'seconds':>9}{'configs/s':>11}{'speed-up':>10}  same table")
+    base = rows[0][1]
+    for name, seconds, same in rows:
+        mark = "-" if same is None else ("yes" if same else "NO")
+        print(f"{name:<32}{seconds:9.2f}{args.samples / seconds:11.1f}{base / seconds:9.2f}x  {mark}")
+
+    # Queries, beside what the map replaces.
+    robot = serial.robot
+    L = robot.limits
+    rng = np.random.default_rng(args.seed)
+    qs = rng.uniform(L.q_min, L.q_max, size=(args.queries, n))
+    for q in qs[:20]:  # warm-up
+        serial.query(q)
+    phase(f"{args.queries} queries per mode")
+    timings = {}
+    for mode in bm.QUERY_MODES:
+        t, scaled = [], 0
+        for q in qs:
+            t0 = time.perf_counter()
+            r = serial.query(q, mode=mode)
+            t.append(time.perf_counter() - t0)
+            scaled += min(r.scale["optimized"]) < 1
+        timings[f"query, {mode}" + ("" if mode == "nearest" else f" (k = {n + 1})")] = (t, scaled)
+    t = []
+    for q in qs:
+        t0 = time.perf_counter()
+        M = robot.mass_matrix(q)
+        mb.modal_limits(M, L, "optimized", Mdot=np.zeros((n, n)), n=robot.gravity(q))
+        t.append(time.perf_counter() - t0)
+    timings["direct: core modal limits at q (optimized, rest)"] = (t, None)
+    phase(f"direct worst-case stops at {args.direct} configurations")
+    t = []
+    planners = {m: mb.BrakePlanner(L, m) for m in mb.METHODS}
+    for q in qs[:args.direct]:
+        t0 = time.perf_counter()
+        for planner in planners.values():
+            for dq in bm.velocity_vertices(L.dq_max, args.speed):
+                robot.predict(planner.plan(robot.state(q, dq)), args.dt)
+        t.append(time.perf_counter() - t0)
+    timings[f"direct: worst-case stop at q ({2 ** n} vertices x 3 methods, planner + predict)"] = (t, None)
+
+    print(f"\nqueries of the {args.samples}-configuration map at {args.queries} random configurations "
+          f"(direct stop: first {args.direct}); microseconds per call")
+    print_header(f"{'operation':<78}{'median':>10}{'p99':>10}{'worst':>10}  optimized limits scaled")
+    for name, (t, scaled) in timings.items():
+        med, p99, worst = percentiles(t)
+        share = "" if scaled is None else f"{100 * scaled / len(t):.0f} %"
+        print(f"{name:<78}{med:10.1f}{p99:10.1f}{worst:10.1f}  {share}")
+    phase("done")
+
+
+if __name__ == "__main__":
+    main()
