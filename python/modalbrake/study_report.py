@@ -178,8 +178,8 @@ def _comparison_section(result) -> list:
         explanations.append(
             f"The optimal stop lasts {_pct(min(gaps), sign=True)} to {_pct(max(gaps), sign=True)} longer than the "
             f"kinematic bound max_j |dq_j| / ddq_max_j and uses up to {ddq:.2f} of ddq_max, {dtau:.2f} of dtau_max "
-            f"(its own torque) but only {tau:.2f} of tau_max: {decided}. A method's attainment is therefore "
-            "the share of ddq_max its modal box lets the joints use over the stop.")
+            f"(its own torque) but only {tau:.2f} of tau_max: {decided}. A method's attainment then follows "
+            "how much of ddq_max its modal box lets the joints use:")
     for m in result.methods:
         if m == OPTIMAL or not by.get(m):
             continue
@@ -327,8 +327,8 @@ def _seconds(x) -> str:
     if a >= 1:
         return f"{x:.2f} s"
     if a >= 1e-3:
-        return f"{x * 1e3:.2f} ms"
-    return f"{x * 1e6:.1f} us"
+        return f"{x * 1e3:.3g} ms"
+    return f"{x * 1e6:.3g} us"
 
 
 def _meters(x) -> str:
