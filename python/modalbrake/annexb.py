@@ -172,7 +172,7 @@ def jobs(robot: str, method: str = "orthant", speeds: Sequence[float] = FRACTION
          extensions: Sequence[float] = FRACTIONS, payloads: Sequence[float] = FRACTIONS,
          joints: Optional[Sequence[int]] = None, dt: float = 1e-3) -> List[Job]:
     """The grid: every (joint, extension, payload, speed), extension poses solved here."""
-    from .modal_limits import METHODS
+    from .planner import METHODS
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, not {method!r}")

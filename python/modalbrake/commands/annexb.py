@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 def add_parser(sub) -> None:
-    from ..modal_limits import METHODS
+    from ..planner import METHODS
     from ..robots import NAMES
 
     p = sub.add_parser("annexb", help="ISO 10218-1 Annex B style stopping charts (predicted)",
