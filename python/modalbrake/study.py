@@ -77,7 +77,7 @@ def settings(motions) -> list:
 
 def study_methods() -> list:
     """Every real-time planner method, then the NLP reference."""
-    from .modal_limits import METHODS
+    from . import METHODS  # the package's list: a new planner method joins the study by itself
 
     return list(METHODS) + [OPTIMAL]
 
@@ -111,7 +111,7 @@ def _optimal_solver(intervals: int):
 
 def _fastest_plan(robot, state):
     """The shortest real-time plan: the NLP's warm start."""
-    from .modal_limits import METHODS
+    from . import METHODS  # the package's list: a new planner method joins the study by itself
     from .planner import BrakePlanner
 
     plans = [BrakePlanner(robot.limits, m).plan(state) for m in METHODS]

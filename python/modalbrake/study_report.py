@@ -165,7 +165,9 @@ def _comparison_section(result) -> list:
     text.append("")
 
     explanations = []
-    # What decides the optimum.
+    # What decides the optimum, and how much of it each method's box uses.
+    usage = ", ".join(f"`{m}` {max(r['ddq_ratio'] for r in by[m]):.2f}" for m in result.methods
+                      if m != OPTIMAL and by.get(m))
     opt = by.get(OPTIMAL, [])
     if opt:
         gaps = [r["braking_time"] / r["kinematic_bound"] - 1 for r in opt if r["kinematic_bound"] > 0]
@@ -179,12 +181,10 @@ def _comparison_section(result) -> list:
             f"The optimal stop lasts {_pct(min(gaps), sign=True)} to {_pct(max(gaps), sign=True)} longer than the "
             f"kinematic bound max_j |dq_j| / ddq_max_j and uses up to {ddq:.2f} of ddq_max, {dtau:.2f} of dtau_max "
             f"(its own torque) but only {tau:.2f} of tau_max: {decided}. A method's attainment then follows "
-            "how much of ddq_max its modal box lets the joints use:")
-    for m in result.methods:
-        if m == OPTIMAL or not by.get(m):
-            continue
-        ddq = max(r["ddq_ratio"] for r in by[m])
-        explanations.append(f"`{m}` uses at most {ddq:.2f} of ddq_max on any joint in any setting.")
+            "how much of ddq_max it lets the joints use" + (f"; at most, in any setting: {usage}." if usage
+                                                                          else "."))
+    elif usage:
+        explanations.append(f"Largest |ddq| / ddq_max in any setting: {usage}.")
 
     # The paper's observation on the acceleration phase (Fig. 6): same speed at mid-acc and mid-dec.
     phase_notes = []

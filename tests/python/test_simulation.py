@@ -18,6 +18,7 @@ from modalbrake.simulation import Plant, simulate
 REST_TIME_BOUND = 5e-4      # [s]
 EE_PATH_BOUND = 1e-4        # [m]
 FINAL_Q_BOUND = 1e-5        # [rad]
+CLOSED_LOOP_SLACK = 5e-3    # relative excess of a limit the feedback may add to a plan at that limit
 
 
 def planner_brake(method):
@@ -141,7 +142,10 @@ def test_unflagged_plans_keep_torque_velocity_and_acceleration_limits(cruise_run
     m = run.metrics
     assert not run.stop.flags
     assert m.tau_ratio <= 1.0 and m.saturated_cycles == 0 and m.task_saturated_cycles == 0
-    assert m.dq_ratio <= 1.0 + 1e-6 and m.ddq_ratio <= 1.0 and m.jerk_ratio <= 1.0 and m.q_excess == 0.0
+    # The plan holds ddq_max and dddq_max exactly; in closed loop the PD feedback adds its correction of the
+    # ~1e-5 rad discretisation error (Kp = 400: ~0.01 rad/s^2), so a plan at the limit shows up to CLOSED_LOOP_SLACK.
+    assert m.dq_ratio <= 1.0 + 1e-6 and m.q_excess == 0.0
+    assert m.ddq_ratio <= 1.0 + CLOSED_LOOP_SLACK and m.jerk_ratio <= 1.0 + CLOSED_LOOP_SLACK
     # The torque-rate ratio is measured, not assumed: it includes the step at the trigger.
     assert m.dtau_ratio > 0.5
     k = run.trigger_index
