@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from modalbrake import BrakePlanner, InvalidInputError, Robot
+from modalbrake import BrakePlanner, InvalidInputError
 from modalbrake import ssm_demo
 from modalbrake.cli import main
 from modalbrake.ssm import protective_separation_distance
