@@ -411,7 +411,8 @@ def build_map(spec: Optional[RobotSpec] = None, *, samples: int = 256, sampling:
             about 2e-5 relative of dt = 1e-3 on the Panda).
         methods: planner methods whose stops are stored.
         configurations: explicit configurations (rows, [rad]) instead of sampling.
-        chunk_size: configurations per job (default: about 8 jobs per worker, at most 64).
+        chunk_size: configurations per job (default: about 8 jobs per worker thread, at
+            most 64; 16 threads assumed for a scheduler address).
         scheduler, workers, progress: as :func:`modalbrake.sweep.map_jobs`.
     """
     from .sweep import default_workers, map_jobs
@@ -447,10 +448,25 @@ def build_map(spec: Optional[RobotSpec] = None, *, samples: int = 256, sampling:
 
 
 def _chunk_size(chunk_size, count, scheduler, workers, default_workers) -> int:
+    """About 8 jobs per worker thread (load balance), at most 64 configurations per job."""
     if chunk_size is not None:
         return _positive_int(chunk_size, "chunk_size")
-    parallel = 2 if scheduler is not None else (default_workers() if workers is None else max(1, int(workers)))
+    if scheduler is None:
+        parallel = default_workers() if workers is None else max(1, int(workers))
+    else:
+        parallel = _dask_threads(scheduler)
     return int(max(1, min(64, -(-count // (8 * parallel)))))
+
+
+def _dask_threads(scheduler) -> int:
+    """Worker threads of a Dask client's cluster; 16 for an address (not asked, to connect once)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        return 16
+    if isinstance(scheduler, Client):
+        return max(1, sum(w.get("nthreads", 1) for w in scheduler.scheduler_info()["workers"].values()))
+    return 16
 
 
 def _positive_int(value, name: str) -> int:

@@ -73,7 +73,11 @@ def _spec(args):
 
 def run(args) -> int:
     from ..braking_map import build_map
+    from ..errors import InvalidInputError
 
+    if args.figure and not set(args.figure_joints) <= set(args.moving_joints):
+        raise InvalidInputError(f"--figure-joints {args.figure_joints} must be among --moving-joints "
+                                f"{args.moving_joints}", field="figure_joints")
     started = time.perf_counter()
     braking_map = build_map(_spec(args), samples=args.samples, sampling=args.sampling, speed=args.speed, dt=args.dt,
                             seed=args.seed, methods=args.methods, chunk_size=args.chunk_size,
@@ -94,6 +98,8 @@ def run(args) -> int:
 
 
 def _summary(braking_map, elapsed: float, out: str) -> dict:
+    from ..planner import FLAGS
+
     info = braking_map.info
     errors = braking_map.column("error")
     valid = errors == ""
@@ -105,6 +111,7 @@ def _summary(braking_map, elapsed: float, out: str) -> dict:
             entry[qty] = dict(median=float(np.median(v)), max=float(np.max(v))) if v.size else None
         flags = braking_map.column(f"{method}_flags")[valid]
         entry["flagged"] = int(np.count_nonzero(flags))
+        entry["flags"] = sorted(name for name, bit in FLAGS.items() if np.any(flags & bit))
         methods[method] = entry
     return dict(out=out, robot=info["robot_name"], moving_joints=info["moving_joints"], speed=info["speed"],
                 sampling=info["sampling"], configurations=len(braking_map), refused=int((~valid).sum()),
@@ -121,6 +128,6 @@ def _print(s: dict) -> None:
     for method, e in s["methods"].items():
         cells = "".join(f"{e[q]['median']:8.3f} /{e[q]['max']:6.3f}  " if e[q] else f"{'-':>17}"
                         for q in ("stopping_time", "path_length", "displacement"))
-        print(f"  {method:<13}{cells}{e['flagged']:>7}")
+        print(f"  {method:<13}{cells}{e['flagged']:>7}  {', '.join(e['flags'])}")
     if "figure" in s:
         print(f"  figure: {s['figure']}")
