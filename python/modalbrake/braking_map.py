@@ -7,9 +7,9 @@ random) and, per configuration, stored in a Parquet file:
   half-widths of the modal velocity, acceleration and jerk boxes in the modal basis of
   M(q) (coordinate i of ascending eigenvalue m_i), chosen so that they hold at every
   *design state* of the map: rest (dq = 0) and the 2^n velocity vertices below;
-- per method (``conservative``, ``optimized``, ``orthant``), the worst-case stopping
-  time, end-effector path length and displacement (``robot.predict``) and the largest
-  stopping angle per joint.
+- per planner method (``mb.METHODS``: ``conservative``, ``optimized``, ``orthant`` and any
+  later planner mode), the worst-case stopping time, end-effector path length and
+  displacement (``robot.predict``) and the largest stopping angle per joint.
 
 **Worst case** means the maximum, each quantity on its own, over the 2^n velocity-sign
 vertices ``dq = s * speed * dq_max``, ``s`` in {-1, +1}^n, with ``ddq = 0`` at the
@@ -41,7 +41,13 @@ import numpy as np
 
 from .errors import InfeasibleLimitsError, InvalidInputError, ModalbrakeError, TorqueBoundsError
 from .limits import Limits
-from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limits
+from .modal_limits import ModalLimits, modal_decomposition, modal_limits
+from .planner import FLAGS
+
+try:  # the planner's methods: the modal-limit methods and any planner mode beyond them
+    from .planner import METHODS
+except ImportError:  # a package where the planner offers the modal-limit methods only
+    from .modal_limits import METHODS
 
 #: Methods whose modal limits the map stores (symmetric boxes: a function of q alone).
 LIMIT_METHODS = ("conservative", "optimized")
@@ -371,7 +377,7 @@ def _configuration(robot, planners: dict, job: _Job, q: np.ndarray) -> dict:
                 path, worst = pred.path_length, k
             disp = max(disp, pred.displacement)
             angles = np.maximum(angles, np.abs(pred.stopping_angles))
-            flags |= int(plan.core.flags)
+            flags |= sum(FLAGS[name] for name in plan.flags)
         row.update({f"{method}_stopping_time": time_, f"{method}_path_length": path,
                     f"{method}_displacement": disp, f"{method}_flags": flags, f"{method}_worst_vertex": worst})
         row.update({f"{method}_stopping_angle_j{j}": float(a) for j, a in zip(robot.moving_joints, angles)})

@@ -155,7 +155,8 @@ def test_stopping_values_are_the_worst_case_over_the_velocity_vertices(local_map
             assert local_map.column(f"{method}_stopping_angle_j{j}")[row] == a
         flags = 0
         for p in plans:
-            flags |= int(p.core.flags)
+            for name in p.flags:
+                flags |= mb.FLAGS[name]
         assert local_map.column(f"{method}_flags")[row] == flags
 
 

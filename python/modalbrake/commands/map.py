@@ -11,8 +11,7 @@ from .arguments import floats, ints
 
 
 def add_parser(sub) -> None:
-    from ..braking_map import SAMPLINGS
-    from ..modal_limits import METHODS
+    from ..braking_map import METHODS, SAMPLINGS
 
     p = sub.add_parser(
         "map", help="braking map: worst-case stops and modal limits over the workspace (Parquet)",
