@@ -659,6 +659,10 @@ class BrakingMap:
                                         f"map's {info['limits'][f]}", field=f)
         if not np.allclose(robot.q_locked, info["locked_configuration"], rtol=0, atol=1e-12):
             raise InvalidInputError("robot locked configuration differs from the map's", field="locked_configuration")
+        recorded = RobotSpec.from_dict(info["robot"]).payload
+        if _payload_tuple(getattr(robot, "payload", None)) != recorded:
+            raise InvalidInputError(f"robot payload {getattr(robot, 'payload', None)} differs from the map's "
+                                    f"(mass, com, inertia) = {recorded}", field="payload")
 
     # --- data -----------------------------------------------------------------------
     def __len__(self) -> int:

@@ -182,6 +182,15 @@ def test_metadata_is_recorded_and_checked_on_load(local_map, tmp_path):
     other = mb.Robot.panda(moving_joints=[1, 2, 4], locked_configuration=PANDA_READY + 0.1)
     with pytest.raises(mb.InvalidInputError, match="locked configuration"):
         mb.BrakingMap.load(path, robot=other)
+    with pytest.raises(mb.InvalidInputError, match="payload"):
+        mb.BrakingMap.load(path, robot=mb.Robot.panda(moving_joints=[1, 2, 4], payload=mb.Payload.point(2.0)))
+    # A payload is part of the recorded robot and comes back on load.
+    heavy = bm.build_map(bm.RobotSpec.panda([1, 2, 4], payload=mb.Payload.point(3.0, com=(0, 0, 0.05))),
+                         configurations=local_map.configurations[:2], dt=0.05, workers=1, progress=False)
+    heavy.save(tmp_path / "heavy.parquet")
+    reloaded = mb.BrakingMap.load(tmp_path / "heavy.parquet")
+    assert reloaded.robot.payload.mass == 3.0 and reloaded.info["robot"]["payload"][1] == [0, 0, 0.05]
+    assert reloaded.column("m_3")[0] > local_map.column("m_3")[0]  # the payload adds inertia
     import pyarrow as pa
     import pyarrow.parquet as pq
     pq.write_table(pa.table({"x": [1.0]}), tmp_path / "plain.parquet")
