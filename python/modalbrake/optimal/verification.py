@@ -1,0 +1,113 @@
+"""Fine-grid verification of an NLP solution: what the trajectory really reaches.
+
+IPOPT's status says the NLP converged on its grid; it does not say what happens between
+the nodes (torque and torque rate are imposed only at the nodes, dq can peak inside an
+interval) nor what the control produces when integrated from the trigger state. This
+module integrates the solution's jerk from the initial state (trajectory.py), samples it
+``points`` times per interval (both ends included, the torque rate on both sides of
+every jump of the jerk) and evaluates every limit of eq. (5) with the Pinocchio model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Verified quantity -> the flag a stop gets when its ratio exceeds 1 + tolerance.
+LIMIT_FLAGS = {
+    "q": "position_limit_crossed",
+    "dq": "velocity_limit_exceeded",
+    "ddq": "acceleration_limit_exceeded",
+    "dddq": "jerk_limit_exceeded",
+    "tau": "torque_limit_exceeded",
+    "dtau": "torque_rate_limit_exceeded",
+}
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Largest ratio to its limit reached on the fine grid (1 = at the limit), per quantity.
+
+    q: position, |q - centre| / half-range of [q_min, q_max]
+    dq, ddq, dddq: |dq| / dq_max, |ddq| / ddq_max, |dddq| / dddq_max
+    tau: compensated torque tau~ = M(q) ddq against [tau_min - n, tau_max - n] with n at
+        the trigger (the bound the NLP imposes, Assumption 1)
+    tau_J: actuator torque tau_J = M(q) ddq + n(q, dq) (RNEA) against [tau_min, tau_max],
+        n evaluated along the stop: shows what Assumption 1 neglects
+    dtau: |d(M(q) ddq)/dt| / dtau_max, with d/dt (M ddq) = Mdot ddq + M dddq
+    final_dq, final_ddq: max_j |dq_j(T)| [rad/s], |ddq_j(T)| [rad/s^2] of the integrated control
+    points: number of grid points evaluated
+    """
+
+    q: float
+    dq: float
+    ddq: float
+    dddq: float
+    tau: float
+    tau_J: float
+    dtau: float
+    final_dq: float
+    final_ddq: float
+    points: int
+
+    def ratios(self) -> dict:
+        """The limit ratios by quantity (without the final state)."""
+        return {name: getattr(self, name) for name in ("q", "dq", "ddq", "dddq", "tau", "tau_J", "dtau")}
+
+    @property
+    def max_ratio(self) -> float:
+        """The largest ratio of the limits the NLP imposes (tau_J excluded: Assumption 1)."""
+        return max(v for k, v in self.ratios().items() if k != "tau_J")
+
+    def flags(self, limit_tolerance: float, rest_tolerance: float) -> set:
+        """Names of the limits exceeded by more than ``limit_tolerance`` (relative), and
+        ``not_at_rest`` if the final |dq| or |ddq| exceeds ``rest_tolerance``."""
+        out = {flag for name, flag in LIMIT_FLAGS.items() if getattr(self, name) > 1 + limit_tolerance}
+        if self.final_dq > rest_tolerance or self.final_ddq > rest_tolerance:
+            out.add("not_at_rest")
+        return out
+
+
+def verify(robot, trajectory, n0, points: int = 10) -> Verification:
+    """Evaluates ``trajectory`` (a :class:`~.trajectory.JerkTrajectory`) of ``robot`` on a
+    grid of ``points`` per interval; ``n0`` is the Coriolis and gravity torque at the
+    trigger that shifts the compensated torque bounds."""
+    lim = robot.limits
+    N, h = trajectory.intervals, trajectory.h
+    if N == 0 or h == 0:
+        return Verification(*(0.0,) * 9, points=0)
+    local = np.linspace(0.0, 1.0, points)
+    # Every interval sampled on its own polynomial, ends included: jerk jumps at the nodes.
+    ts = ((np.arange(N)[:, None] + local[None, :]) * h).ravel()
+    k = np.repeat(np.arange(N), points)
+    q, dq, ddq, dddq = trajectory.evaluate(ts, side="right")
+    at_end = local[None, :].repeat(N, 0).ravel() == 1.0
+    if np.any(at_end):  # interval ends: the polynomial of the interval that ends there
+        ql, dql, ddql, dddql = trajectory.evaluate(ts[at_end], side="left")
+        q[at_end], dq[at_end], ddq[at_end], dddq[at_end] = ql, dql, ddql, dddql
+    dddq = trajectory.jerk[k]
+
+    centre, half = (lim.q_max + lim.q_min) / 2, (lim.q_max - lim.q_min) / 2
+    tau_lo, tau_hi = lim.tau_min - n0, lim.tau_max - n0
+    tau = np.empty_like(q)
+    dtau = np.empty_like(q)
+    tau_J = np.empty_like(q)
+    for i in range(ts.size):
+        M = robot.mass_matrix(q[i])
+        tau[i] = M @ ddq[i]
+        dtau[i] = robot.mass_matrix_dot(q[i], dq[i]) @ ddq[i] + M @ dddq[i]
+        tau_J[i] = robot.inverse_dynamics(q[i], dq[i], ddq[i])
+    final = trajectory.evaluate([trajectory.duration], side="left")
+    return Verification(
+        q=float(np.max(np.abs(q - centre) / half)),
+        dq=float(np.max(np.abs(dq) / lim.dq_max)),
+        ddq=float(np.max(np.abs(ddq) / lim.ddq_max)),
+        dddq=float(np.max(np.abs(dddq) / lim.dddq_max)),
+        tau=float(np.max(np.where(tau >= 0, tau / tau_hi, tau / tau_lo))),
+        tau_J=float(np.max(np.where(tau_J >= 0, tau_J / lim.tau_max, tau_J / lim.tau_min))),
+        dtau=float(np.max(np.abs(dtau) / lim.dtau_max)),
+        final_dq=float(np.max(np.abs(final[1]))),
+        final_ddq=float(np.max(np.abs(final[2]))),
+        points=int(ts.size),
+    )
