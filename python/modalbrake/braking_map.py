@@ -593,7 +593,8 @@ class BrakingMap:
     """A braking map: a table (one row per configuration) and its metadata.
 
     ``BrakingMap.load(path)`` reads one written by ``modalbrake map`` or :meth:`save`;
-    :func:`build_map` computes one.
+    :func:`build_map` computes one. Queries use the robot's Pinocchio data: use one map
+    object per thread.
     """
 
     def __init__(self, table, info: dict, robot=None):
