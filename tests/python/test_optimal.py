@@ -285,3 +285,19 @@ def test_solve_many_in_processes_equals_serial(panda3, rng):
         assert abs(a.duration - b.duration) <= 1e-12
         np.testing.assert_allclose(a.stop_positions, b.stop_positions, atol=1e-12)
         assert a.verification == b.verification
+
+
+# -- command line --------------------------------------------------------------------------------
+
+def test_optimal_subcommand(capsys):
+    import json
+
+    from modalbrake.cli import main
+
+    assert main(["optimal", "--intervals", "16", "--speed", "0.8", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["success"] and result["status"] == "Solve_Succeeded"
+    assert [m["method"] for m in result["methods"]] == list(mb.METHODS)
+    for m in result["methods"]:
+        assert m["attainment"] == pytest.approx(result["T_optimal"] / m["duration"])
+    assert result["verification"]["final_dq"] <= REST_TOL

@@ -5,4 +5,4 @@ subcommand and sets ``run=function(args) -> exit code``. A new subcommand is a n
 module plus its name here.
 """
 
-COMMANDS = ["reproduce", "plan", "limits", "annexb", "map", "ssm_demo"]
+COMMANDS = ["reproduce", "plan", "limits", "annexb", "map", "ssm_demo", "optimal"]

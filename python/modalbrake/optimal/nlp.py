@@ -100,7 +100,7 @@ class OptimalBraking:
     @classmethod
     def _check_options(cls, intervals, options: dict) -> None:
         """Raises TypeError for an unknown option, ValueError naming a bad value."""
-        from ..modal_limits import METHODS
+        from ..planner import METHODS
 
         bound = inspect.signature(cls.__init__).bind(None, None, intervals, **options)
         bound.apply_defaults()

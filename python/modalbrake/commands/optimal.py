@@ -1,0 +1,82 @@
+"""``modalbrake optimal``: the time-optimal stop from a state, and every method's attainment."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from .arguments import add_state_arguments, robot_and_state
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("optimal", help="solve the time-optimal braking NLP for a state",
+                       description="Solves the minimum-time braking NLP (paper eqs. 5-7, CasADi + IPOPT) from a "
+                                   "state of the embedded Panda, verifies the solution on a fine grid and prints "
+                                   "T_optimal, the verified limit ratios and the minimum-time attainment "
+                                   "T_optimal / T_method of every real-time method.")
+    add_state_arguments(p)
+    p.add_argument("--intervals", type=_intervals, default=100, help="grid intervals N >= 2 (100)")
+    p.add_argument("--tie-break", type=_tie_break, default=1e-3,
+                   help="weight of the integrated squared torque that makes the stop unique (1e-3)")
+    p.set_defaults(run=run)
+
+
+def _intervals(text: str) -> int:
+    value = int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 2")
+    return value
+
+
+def _tie_break(text: str) -> float:
+    value = float(text)
+    if not (np.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{value} must be finite and >= 0")
+    return value
+
+
+def run(args) -> int:
+    from ..optimal import OptimalBraking
+    from ..planner import METHODS, BrakePlanner
+
+    robot, q, dq, ddq = robot_and_state(args)
+    state = robot.state(q, dq, ddq)
+    solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break)
+    stop = solver.solve(state)
+    methods = []
+    for method in METHODS:
+        plan = BrakePlanner(robot.limits, method).plan(state)
+        methods.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags),
+                            attainment=stop.duration / plan.duration if stop.success else None))
+    result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,
+                  build_time=solver.build_time, solve_time=stop.solve_time, flags=sorted(stop.flags),
+                  methods=methods)
+    if stop.success:
+        result.update(T_optimal=stop.duration, stopping_angles=stop.stopping_angles.tolist(),
+                      stop_positions=stop.stop_positions.tolist(),
+                      verification={k: float(v) for k, v in vars(stop.verification).items()})
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0 if stop.success else 1
+
+    print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(dq, 4).tolist()} rad/s, "
+          f"ddq = {np.round(ddq, 4).tolist()} rad/s^2")
+    print(f"NLP: N = {args.intervals}, built in {solver.build_time:.2f} s, solved in {stop.solve_time:.3f} s, "
+          f"{stop.iterations} IPOPT iterations, status {stop.status}")
+    if not stop.success:
+        print("  no solution: IPOPT did not converge (no trajectory is reported)")
+        return 1
+    v = stop.verification
+    print(f"  T_optimal = {stop.duration:.5f} s; stopping angles [rad] "
+          + " ".join(f"{a:7.4f}" for a in stop.stopping_angles))
+    print(f"  verified ({v.points} points), largest ratio to the limit: q {v.q:.4f}, dq {v.dq:.6f}, "
+          f"ddq {v.ddq:.6f}, dddq {v.dddq:.4f}, tau~ {v.tau:.4f}, dtau {v.dtau:.6f} (tau_J {v.tau_J:.4f}, "
+          "not imposed)")
+    print(f"  at rest: |dq(T)| = {v.final_dq:.1e} rad/s, |ddq(T)| = {v.final_ddq:.1e} rad/s^2; "
+          f"flags: {', '.join(sorted(stop.flags)) or 'none'}")
+    print(f"  {'method':<13}{'T [s]':>9}{'T_opt/T':>9}  flags")
+    for m in methods:
+        print(f"  {m['method']:<13}{m['duration']:9.4f}{m['attainment']:9.3f}  {', '.join(m['flags']) or '-'}")
+    return 0
