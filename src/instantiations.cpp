@@ -5,7 +5,8 @@ namespace modalbrake {
 #define MODALBRAKE_INSTANTIATE(N)            \
   template class ModalDecomposition<N>;      \
   template class ModalLimitsCalculator<N>; \
-  template class BrakePlanner<N>;
+  template class BrakePlanner<N>;          \
+  template class DirectPlanner<N>;
 MODALBRAKE_FOR_EACH_DOF(MODALBRAKE_INSTANTIATE)
 #undef MODALBRAKE_INSTANTIATE
 }  // namespace modalbrake

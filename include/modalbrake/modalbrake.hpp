@@ -1,6 +1,7 @@
 #pragma once
 /// modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
-/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner -> prediction.
+/// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner
+/// (or direct_stop) -> prediction.
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
@@ -11,5 +12,8 @@
 #include "modalbrake/version.hpp"
 #include "modalbrake/instantiations.hpp"
 #include "modalbrake/profile.hpp"
+#include "modalbrake/brake_io.hpp"
+#include "modalbrake/plan_checks.hpp"
 #include "modalbrake/planner.hpp"
+#include "modalbrake/direct_stop.hpp"
 #include "modalbrake/prediction.hpp"

@@ -7,44 +7,13 @@
 #include <type_traits>
 #include <vector>
 
+#include "modalbrake/brake_io.hpp"
 #include "modalbrake/modal.hpp"
 #include "modalbrake/modal_limits.hpp"
+#include "modalbrake/plan_checks.hpp"
 #include "modalbrake/profile.hpp"
 
 namespace modalbrake {
-
-/// The state at the trigger. `M` = M(q0) [kg m^2], `Mdot` = Mdot(q0, dq0) [kg m^2/s]
-/// (zero if unknown), `n` = C dq0 + g [Nm] (shifts the torque bounds; zero if the caller
-/// gives compensated bounds).
-template <int N>
-struct BrakeInput {
-  Vector<N> q, dq, ddq;  ///< [rad], [rad/s], [rad/s^2]
-  Matrix<N> M, Mdot;
-  Vector<N> n;
-  explicit BrakeInput(Index dofs = (N == Dynamic ? 0 : N))
-      : q(Vector<N>::Zero(dofs)), dq(Vector<N>::Zero(dofs)), ddq(Vector<N>::Zero(dofs)),
-        M(Matrix<N>::Identity(dofs, dofs)), Mdot(Matrix<N>::Zero(dofs, dofs)), n(Vector<N>::Zero(dofs)) {}
-};
-
-/// What the plan predicts beyond the limits (bit flags; the plan is still the safest stop).
-enum PlanFlag : unsigned {
-  kPlanOk = 0,
-  kStartAboveVelocityLimit = 1u << 0,      ///< some |dq0_j| > dq_max_j
-  kStartAboveAccelerationLimit = 1u << 1,  ///< some |ddq0_j| > ddq_max_j
-  kModalBoxExceeded = 1u << 2,             ///< the stop leaves a modal acceleration box (ddq0 beyond it, or a
-                                           ///< reversal beyond the along-motion bound): joint limits may be exceeded
-  kPositionLimitCrossed = 1u << 3,         ///< a joint beyond [q_min, q_max] at rest, or at one of 16 instants of the stop
-  kOrthantFallback = 1u << 4,              ///< orthant box infeasible here; optimized used instead
-};
-
-/// Output of one modal stop and its samples. Allocates at construction only.
-template <int N>
-struct BrakeSample {
-  Vector<N> q, dq, ddq, dddq, tau;  ///< joint space; tau = M(q0) ddq, the compensated torque [Nm]
-  Vector<N> p_Q, v_Q, a_Q, j_Q;     ///< modal displacement, velocity, acceleration, jerk
-  explicit BrakeSample(Index dofs = (N == Dynamic ? 0 : N))
-      : q(dofs), dq(dofs), ddq(dofs), dddq(dofs), tau(dofs), p_Q(dofs), v_Q(dofs), a_Q(dofs), j_Q(dofs) {}
-};
 
 template <int N>
 class BrakePlan {
@@ -158,31 +127,13 @@ class BrakePlanner {
     for (Index i = 0; i < n; ++i) sample_.p_Q[i] = out.profiles[size_t(i)].p_f;
     out.q_stop.noalias() = Q * sample_.p_Q;
     out.q_stop += in.q;
-    for (Index j = 0; j < n; ++j) {
-      if (std::abs(in.dq[j]) > limits_.dq_max[j]) flags |= kStartAboveVelocityLimit;
-      if (std::abs(in.ddq[j]) > limits_.ddq_max[j]) flags |= kStartAboveAccelerationLimit;
-    }
-    if (!within_position_limits(out.q_stop)) flags |= kPositionLimitCrossed;
-    // A joint may pass its limit and come back (joint velocities can change sign):
-    // look along the stop too, at kPositionChecks instants.
-    for (int k = 1; k < kPositionChecks && !(flags & kPositionLimitCrossed); ++k) {
-      out.sample(T * double(k) / double(kPositionChecks), sample_);
-      if (!within_position_limits(sample_.q)) flags |= kPositionLimitCrossed;
-    }
+    flags |= start_flags(in, limits_);
+    flags |= stop_flags(out, in.dq, limits_, sample_);
     out.flags = flags;
     return {};
   }
 
-  /// Instants along the stop at which plan() checks the position limits.
-  static constexpr int kPositionChecks = 16;
-
  private:
-  /// The modal deceleration available against the motion of coordinate i (the side
-  /// the profile brakes on: against v0, or against a0 when v0 = 0).
-  bool within_position_limits(const Vector<N>& q) const noexcept {
-    return (q.array() >= limits_.q_min.array()).all() && (q.array() <= limits_.q_max.array()).all();
-  }
-
   /// A coordinate at rest stays at rest whatever the bound; give it the larger side.
   static double braking_bound(const BrakePlan<N>& out, Index i) noexcept {
     const double v = out.dq_Q0[i] != 0.0 ? out.dq_Q0[i] : out.ddq_Q0[i];

@@ -4,7 +4,7 @@
 /// analytic FK), so the core stays free of any robot model.
 #include <Eigen/Core>
 
-#include "modalbrake/planner.hpp"
+#include "modalbrake/brake_io.hpp"
 
 namespace modalbrake {
 
@@ -18,8 +18,9 @@ struct StoppingDistance {
 /// `fk(q, p)`, which writes the end-effector position `p` (Eigen::Vector3d&) for joint
 /// positions `q` [rad]. Real-time safe if `fk` is; `work` must be sized for the plan.
 /// The chord sum converges quadratically in 1/segments (about 1e-5 relative at 50).
-template <int N, class ForwardKinematics>
-[[nodiscard]] StoppingDistance predict_stopping_distance(const BrakePlan<N>& plan, ForwardKinematics&& fk,
+/// Works for any plan class (BrakePlan, DirectPlan).
+template <int N, template <int> class Plan, class ForwardKinematics>
+[[nodiscard]] StoppingDistance predict_stopping_distance(const Plan<N>& plan, ForwardKinematics&& fk,
                                                          int segments, BrakeSample<N>& work) noexcept {
   StoppingDistance out;
   out.time = plan.duration;

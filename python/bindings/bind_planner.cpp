@@ -3,7 +3,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
-#include "bindings.hpp"
+#include "bind_sampling.hpp"
 #include "modalbrake/instantiations.hpp"
 
 namespace nb = nanobind;
@@ -15,10 +15,9 @@ using VectorX = Vector<Dynamic>;
 using MatrixX = Matrix<Dynamic>;
 using Planner = BrakePlanner<Dynamic>;
 using Plan = BrakePlan<Dynamic>;
-using Samples = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 void bind_planner(nb::module_& m) {
-  nb::class_<Plan>(m, "CoreBrakePlan", "A planned synchronised modal stop (M frozen at the trigger).")
+  auto plan = nb::class_<Plan>(m, "CoreBrakePlan", "A planned synchronised modal stop (M frozen at the trigger).")
       .def_ro("duration", &Plan::duration, "trigger to rest [s]")
       .def_ro("flags", &Plan::flags, "PlanFlag bits")
       .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
@@ -34,29 +33,8 @@ void bind_planner(nb::module_& m) {
             VectorX a(p.dofs());
             for (Index i = 0; i < p.dofs(); ++i) a[i] = p.profiles[size_t(i)].a_b;
             return a;
-          }, "modal braking slope a_b per coordinate [rad/s^2]")
-      .def(
-          "sample",
-          [](const Plan& p, double t) {
-            BrakeSample<Dynamic> x(p.dofs());
-            p.sample(t, x);
-            return std::make_tuple(x.q, x.dq, x.ddq, x.dddq, x.tau);
-          },
-          "t"_a, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau = M(q0) ddq [Nm].")
-      .def(
-          "sample_many",
-          [](const Plan& p, const Eigen::VectorXd& ts) {
-            const Index n = p.dofs(), k = ts.size();
-            Samples q(k, n), dq(k, n), ddq(k, n), dddq(k, n), tau(k, n);
-            BrakeSample<Dynamic> x(n);
-            for (Index r = 0; r < k; ++r) {
-              p.sample(ts[r], x);
-              q.row(r) = x.q.transpose(); dq.row(r) = x.dq.transpose(); ddq.row(r) = x.ddq.transpose();
-              dddq.row(r) = x.dddq.transpose(); tau.row(r) = x.tau.transpose();
-            }
-            return std::make_tuple(q, dq, ddq, dddq, tau);
-          },
-          "ts"_a, "sample() at every time in ts: arrays of shape (len(ts), dofs).");
+          }, "modal braking slope a_b per coordinate [rad/s^2]");
+  def_sampling<Plan>(plan);
 
   nb::class_<Planner>(m, "CoreBrakePlanner", "Plans synchronised modal stops (real-time core).")
       .def(
@@ -74,13 +52,7 @@ void bind_planner(nb::module_& m) {
           [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
              const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n) {
             const Index dofs = planner.limits().dofs();
-            BrakeInput<Dynamic> in(dofs);
-            in.q = to_core(q, dofs, Field::q);
-            in.dq = to_core(dq, dofs, Field::dq);
-            in.ddq = to_core(ddq, dofs, Field::ddq);
-            in.M = to_core(M, dofs, Field::M);
-            in.Mdot = to_core(Mdot, dofs, Field::Mdot);
-            in.n = to_core(n, dofs, Field::n);
+            const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
             Plan plan(dofs);
             raise_if_error(planner.plan(in, plan));
             return plan;

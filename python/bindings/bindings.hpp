@@ -39,5 +39,6 @@ inline Matrix<Eigen::Dynamic> to_core(const Eigen::MatrixXd& A, Index n, Field f
 void bind_result(nanobind::module_& m);
 void bind_modal_limits(nanobind::module_& m);
 void bind_planner(nanobind::module_& m);
+void bind_direct(nanobind::module_& m);
 
 }  // namespace modalbrake::python

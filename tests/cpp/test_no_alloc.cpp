@@ -116,6 +116,19 @@ void plan_without_allocation(int dofs) {
     }
     ASSERT_TRUE(e.ok()) << message(e);
   }
+  DirectPlanner<N> direct(L);
+  DirectPlan<N> stop(dofs);
+  InputError e;
+  {
+    NoAllocation guard;
+    e = direct.plan(in, stop);
+    for (int k = 0; k <= 10; ++k) stop.sample(0.1 * k * stop.duration, x);
+    const auto fk = [](const Vector<N>& q, Eigen::Vector3d& p) { p << q.sum(), q.squaredNorm(), 0.0; };
+    const StoppingDistance d = predict_stopping_distance(stop, fk, 50, x);
+    EXPECT_GE(d.path_length, d.displacement - 1e-12);
+    EXPECT_EQ(g_allocations.load(), 0) << "allocation in DirectPlanner::plan() or sample()";
+  }
+  ASSERT_TRUE(e.ok()) << message(e);
 }
 
 TEST(NoAllocation, TheNetCatchesMalloc) {  // the counter would see an allocation

@@ -1,0 +1,58 @@
+#pragma once
+// What every plan class exposes to Python the same way: the state at the trigger as a
+// BrakeInput, and sample / sample_many.
+#include <tuple>
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/stl/tuple.h>
+
+#include "bindings.hpp"
+#include "modalbrake/brake_io.hpp"
+
+namespace modalbrake::python {
+
+using Samples = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+/// The trigger state from NumPy arrays, every size checked against `dofs`.
+inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& q, const Eigen::VectorXd& dq,
+                                             const Eigen::VectorXd& ddq, const Eigen::MatrixXd& M,
+                                             const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n) {
+  BrakeInput<Eigen::Dynamic> in(dofs);
+  in.q = to_core(q, dofs, Field::q);
+  in.dq = to_core(dq, dofs, Field::dq);
+  in.ddq = to_core(ddq, dofs, Field::ddq);
+  in.M = to_core(M, dofs, Field::M);
+  in.Mdot = to_core(Mdot, dofs, Field::Mdot);
+  in.n = to_core(n, dofs, Field::n);
+  return in;
+}
+
+/// Adds `sample(t)` and `sample_many(ts)` to the binding of a plan class.
+template <class Plan, class Class>
+void def_sampling(Class& cls) {
+  using namespace nanobind::literals;
+  cls.def(
+         "sample",
+         [](const Plan& p, double t) {
+           BrakeSample<Eigen::Dynamic> x(p.dofs());
+           p.sample(t, x);
+           return std::make_tuple(x.q, x.dq, x.ddq, x.dddq, x.tau);
+         },
+         "t"_a, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau = M(q0) ddq [Nm].")
+      .def(
+          "sample_many",
+          [](const Plan& p, const Eigen::VectorXd& ts) {
+            const Index n = p.dofs(), k = ts.size();
+            Samples q(k, n), dq(k, n), ddq(k, n), dddq(k, n), tau(k, n);
+            BrakeSample<Eigen::Dynamic> x(n);
+            for (Index r = 0; r < k; ++r) {
+              p.sample(ts[r], x);
+              q.row(r) = x.q.transpose(); dq.row(r) = x.dq.transpose(); ddq.row(r) = x.ddq.transpose();
+              dddq.row(r) = x.dddq.transpose(); tau.row(r) = x.tau.transpose();
+            }
+            return std::make_tuple(q, dq, ddq, dddq, tau);
+          },
+          "ts"_a, "sample() at every time in ts: arrays of shape (len(ts), dofs).");
+}
+
+}  // namespace modalbrake::python

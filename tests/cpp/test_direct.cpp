@@ -1,0 +1,252 @@
+// Random-invariant tests of the direct stop (direct_stop.hpp): status, exact start, rest,
+// every limit held (torque rate including Mdot ddq), every phase as short as its tightest
+// limit allows, monotone speeds after the first ramp, derivatives, re-plan consistency,
+// refused inputs.
+#include <gtest/gtest.h>
+
+#include "modalbrake/instantiations.hpp"
+#include "test_support.hpp"
+
+namespace modalbrake::test {
+namespace {
+
+using VectorX = Eigen::VectorXd;
+constexpr double kLimitTol = 1e-9;  // relative, limits along the plan
+constexpr double kTightTol = 1e-7;  // a phase's tightest limit is used to within this
+
+BrakeInput<Dynamic> to_input(const RandomState& s) {
+  BrakeInput<Dynamic> in(s.M.rows());
+  in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+  return in;
+}
+
+DirectPlan<Dynamic> plan_ok(const RandomState& s) {
+  DirectPlanner<Dynamic> planner(s.L);
+  DirectPlan<Dynamic> plan(s.M.rows());
+  const InputError e = planner.plan(to_input(s), plan);
+  EXPECT_TRUE(e.ok()) << message(e);
+  return plan;
+}
+
+/// Largest ratio to its limit, over the samples at t, of the acceleration, torque,
+/// jerk and torque rate (M dddq + Mdot ddq). Each entry of `ratios` is the running max.
+struct Ratios {
+  double ddq = 0, tau = 0, dddq = 0, dtau = 0;
+};
+
+void accumulate(const RandomState& s, const BrakeSample<Dynamic>& x, Ratios& r) {
+  const VectorX hi = s.L.tau_max - s.n, lo = s.L.tau_min - s.n;
+  const VectorX dtau = s.M * x.dddq + s.Mdot * x.ddq;
+  for (Index j = 0; j < x.q.size(); ++j) {
+    r.ddq = std::max(r.ddq, std::abs(x.ddq[j]) / s.L.ddq_max[j]);
+    r.tau = std::max(r.tau, x.tau[j] > 0 ? x.tau[j] / hi[j] : x.tau[j] / lo[j]);
+    r.dddq = std::max(r.dddq, std::abs(x.dddq[j]) / s.L.dddq_max[j]);
+    r.dtau = std::max(r.dtau, std::abs(dtau[j]) / s.L.dtau_max[j]);
+  }
+}
+
+/// Ratios over the open interval (a, b) sampled at its ends from inside: every quantity
+/// is linear (ddq, tau, Mdot ddq) or constant (jerk) there, so the ends bound it.
+Ratios phase_ratios(const RandomState& s, const DirectPlan<Dynamic>& plan, double a, double b) {
+  BrakeSample<Dynamic> x(plan.dofs());
+  Ratios r;
+  const double eps = 1e-12 * (1.0 + plan.duration);
+  for (double t : {a + eps, b - eps}) {
+    plan.sample(t, x);
+    accumulate(s, x, r);
+  }
+  return r;
+}
+
+TEST(Direct, RandomStatesStopWithinLimits) {
+  std::mt19937 rng(options().seed);
+  BrakeSample<Dynamic> x(7);
+  for (int k = 0; k < options().count; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    BrakeSample<Dynamic> y(dofs);
+    ASSERT_TRUE(std::isfinite(plan.duration) && plan.duration > 0.0);
+    EXPECT_NEAR(plan.r1 + plan.h + plan.r2, plan.duration, 1e-15 * (1.0 + plan.duration));
+    plan.sample(0.0, y);
+    EXPECT_LT((y.q - s.q).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((y.dq - s.dq).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((y.ddq - s.ddq).cwiseAbs().maxCoeff(), 1e-12);
+    for (double t : {plan.duration * (1 - 1e-15), plan.duration, plan.duration + 1.0}) {
+      plan.sample(t, y);
+      EXPECT_LE(y.dq.cwiseAbs().maxCoeff(), 1e-9);
+      EXPECT_LE(y.ddq.cwiseAbs().maxCoeff(), 1e-9 * s.L.ddq_max.maxCoeff());
+      EXPECT_LT((y.q - plan.q_stop).cwiseAbs().maxCoeff(), 1e-9);
+    }
+    // Limits: exact at the phase ends, and on a grid.
+    Ratios all;
+    const double T = plan.duration, t1 = plan.r1, t2 = plan.r1 + plan.h;
+    for (auto [a, b] : {std::pair{0.0, t1}, {t1, t2}, {t2, T}}) {
+      if (b <= a) continue;
+      const Ratios r = phase_ratios(s, plan, a, b);
+      all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
+      all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
+    }
+    for (int i = 0; i <= 200; ++i) {
+      plan.sample(T * i / 200.0, y);
+      ASSERT_TRUE(y.q.allFinite() && y.dq.allFinite() && y.ddq.allFinite() && y.dddq.allFinite() && y.tau.allFinite());
+      accumulate(s, y, all);
+    }
+    EXPECT_LE(all.ddq, 1 + kLimitTol);
+    EXPECT_LE(all.tau, 1 + kLimitTol);
+    EXPECT_LE(all.dddq, 1 + kLimitTol);
+    EXPECT_LE(all.dtau, 1 + kLimitTol);
+    // After the first ramp every speed falls monotonically to zero, without a sign change.
+    VectorX previous = VectorX::Zero(dofs);
+    for (int i = 0; i <= 100; ++i) {
+      plan.sample(t1 + (T - t1) * i / 100.0, y);
+      if (i > 0) {
+        for (Index j = 0; j < dofs; ++j) {
+          EXPECT_LE(std::abs(y.dq[j]), std::abs(previous[j]) + 1e-12) << "joint " << j;
+          if (std::abs(y.dq[j]) > 1e-12 && std::abs(previous[j]) > 1e-12)  // rounding near rest aside
+            EXPECT_GT(y.dq[j] * previous[j], 0.0) << "joint " << j << " changes direction";
+        }
+      }
+      previous = y.dq;
+    }
+  }
+}
+
+TEST(Direct, EveryPhaseIsAsShortAsItsTightestLimit) {
+  // Time-optimality of the construction: the plateau uses its acceleration, torque or
+  // torque-rate limit fully (unless there is no plateau), and each ramp its jerk or
+  // torque-rate limit (unless it has length zero).
+  std::mt19937 rng(options().seed + 7);
+  for (int k = 0; k < options().count; ++k) {
+    const RandomState s = random_state(rng, k % 2 ? 7 : 3);
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    const double T = plan.duration, t1 = plan.r1, t2 = plan.r1 + plan.h;
+    const bool plateau = plan.h > 1e-6 * T;  // else a triangle: no plateau limit is reached
+    if (plateau) {
+      const Ratios p = phase_ratios(s, plan, t1, t2);
+      EXPECT_NEAR(std::max({p.ddq, p.tau, p.dtau}), 1.0, kTightTol) << "plateau of state " << k;
+    }
+    const Ratios last = phase_ratios(s, plan, t2, T);
+    if (plateau) EXPECT_NEAR(std::max(last.dddq, last.dtau), 1.0, kTightTol) << "last ramp of state " << k;
+    if (plan.r1 > 0.0) {
+      const Ratios first = phase_ratios(s, plan, 0.0, t1);
+      EXPECT_LE(std::max(first.dddq, first.dtau), 1.0 + kLimitTol);
+      EXPECT_GE(std::max(first.dddq, first.dtau), 1.0 - kTightTol) << "first ramp of state " << k;
+    }
+  }
+}
+
+TEST(Direct, SampleDerivativesAgree) {
+  std::mt19937 rng(options().seed + 1);
+  const double h = 1e-6;
+  for (int k = 0; k < std::max(10, options().count / 10); ++k) {
+    const RandomState s = random_state(rng, k % 2 ? 7 : 3);
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    const Index n = plan.dofs();
+    BrakeSample<Dynamic> mid(n), up(n), down(n);
+    const double knots[] = {0.0, plan.r1, plan.r1 + plan.h, plan.duration};
+    for (int i = 1; i < 40; ++i) {
+      const double t = plan.duration * i / 40.0;
+      bool near_knot = false;
+      for (double c : knots) near_knot |= std::abs(t - c) < 2 * h;
+      if (near_knot) continue;
+      plan.sample(t, mid); plan.sample(t + h, up); plan.sample(t - h, down);
+      for (Index j = 0; j < n; ++j) {
+        EXPECT_NEAR((up.q[j] - down.q[j]) / (2 * h), mid.dq[j], 1e-8 * s.L.dq_max[j]);
+        EXPECT_NEAR((up.dq[j] - down.dq[j]) / (2 * h), mid.ddq[j], 1e-6 * s.L.ddq_max[j]);
+        EXPECT_NEAR((up.ddq[j] - down.ddq[j]) / (2 * h), mid.dddq[j], 1e-6 * s.L.dddq_max[j]);
+      }
+    }
+  }
+}
+
+TEST(Direct, ReplanOnThePlateauPredictsTheSameStop) {
+  // On the plateau the acceleration already points against the velocity with the largest
+  // admissible magnitude: a re-plan there (same frozen M, Mdot, n) keeps it.
+  std::mt19937 rng(options().seed + 2);
+  int replanned = 0;
+  for (int k = 0; k < std::max(20, options().count / 10); ++k) {
+    RandomState s = random_state(rng, k % 2 ? 7 : 3);
+    s.ddq.setZero();  // the stop is then along dq0: the plateau keeps its direction
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    if (plan.h < 4 * plan.r2) continue;
+    BrakeSample<Dynamic> x(plan.dofs());
+    plan.sample(plan.r1 + 0.25 * plan.h, x);
+    RandomState later = s;
+    later.q = x.q; later.dq = x.dq; later.ddq = x.ddq;
+    const DirectPlan<Dynamic> again = plan_ok(later);
+    EXPECT_LT((again.q_stop - plan.q_stop).cwiseAbs().maxCoeff(), 1e-9) << "state " << k;
+    EXPECT_NEAR(again.duration, plan.duration - (plan.r1 + 0.25 * plan.h), 1e-9) << "state " << k;
+    ++replanned;
+  }
+  EXPECT_GT(replanned, 0);
+}
+
+TEST(Direct, FixedSizeEqualsDynamic) {
+  std::mt19937 rng(options().seed + 3);
+  const RandomState s = random_state(rng, 7);
+  const DirectPlan<Dynamic> dynamic = plan_ok(s);
+  DirectPlanner<7> planner{JointLimits<7>(s.L)};
+  BrakeInput<7> in;
+  in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+  DirectPlan<7> fixed;
+  ASSERT_TRUE(planner.plan(in, fixed).ok());
+  EXPECT_DOUBLE_EQ(fixed.duration, dynamic.duration);
+  EXPECT_LT((fixed.q_stop - dynamic.q_stop).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+TEST(Direct, AtRestStaysAtRest) {
+  std::mt19937 rng(options().seed + 4);
+  RandomState s = random_state(rng, 3);
+  s.dq.setZero();
+  s.ddq.setZero();
+  const DirectPlan<Dynamic> plan = plan_ok(s);
+  EXPECT_EQ(plan.duration, 0.0);
+  BrakeSample<Dynamic> x(3);
+  plan.sample(0.5, x);
+  EXPECT_EQ(x.q, s.q);
+  EXPECT_EQ(x.dq.cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(Direct, AboveTheVelocityLimitStillBrakesFlagged) {
+  std::mt19937 rng(options().seed + 5);
+  RandomState s = random_state(rng, 3);
+  s.dq = 1.2 * s.L.dq_max;
+  s.ddq = 0.2 * s.L.ddq_max;  // accelerating away: the speed still rises in the first ramp
+  const DirectPlan<Dynamic> plan = plan_ok(s);
+  EXPECT_TRUE(plan.has(kStartAboveVelocityLimit));
+  EXPECT_TRUE(plan.has(kVelocityLimitExceeded));
+  BrakeSample<Dynamic> x(3);
+  plan.sample(plan.duration, x);
+  EXPECT_LE(x.dq.cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Direct, RefusedInputsNameTheFieldAndLeaveThePlanAlone) {
+  std::mt19937 rng(options().seed + 6);
+  const RandomState s = random_state(rng, 3);
+  DirectPlanner<Dynamic> planner(s.L);
+  DirectPlan<Dynamic> plan = plan_ok(s);
+  const double before = plan.duration;
+  BrakeInput<Dynamic> in = to_input(s);
+  in.dq[1] = std::nan("");
+  InputError e = planner.plan(in, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dq);
+  EXPECT_EQ(e.index, 1);
+  in = to_input(s);
+  in.M(0, 0) = -1.0;
+  EXPECT_EQ(planner.plan(in, plan).code, Result::ErrorNotPositiveDefinite);
+  in = to_input(s);
+  in.M(0, 1) += 1e-3;
+  EXPECT_EQ(planner.plan(in, plan).code, Result::ErrorNotSymmetric);
+  in = to_input(s);
+  in.n[2] = s.L.tau_max[2];
+  e = planner.plan(in, plan);
+  EXPECT_EQ(e.code, Result::ErrorTorqueBoundsExcludeZero);
+  EXPECT_EQ(e.field, Field::tau_max);
+  EXPECT_EQ(e.index, 2);
+  EXPECT_EQ(plan.duration, before);
+}
+
+}  // namespace
+}  // namespace modalbrake::test
