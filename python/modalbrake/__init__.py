@@ -10,8 +10,8 @@ from .errors import (InfeasibleLimitsError, InvalidInputError, ModalbrakeError, 
                      NotSymmetricError, NumericalError, TorqueBoundsError)
 from .limits import Limits
 from .payload import Payload
-from .modal_limits import METHODS, ModalLimits, modal_decomposition, modal_limits
-from .planner import FLAGS, BrakePlan, BrakePlanner, BrakeState, Sample
+from .modal_limits import LIMITS_METHODS, ModalLimits, modal_decomposition, modal_limits
+from .planner import FLAGS, METHODS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
 from .robot import Robot
 from . import robots, ssm  # mb.robots.load(name), mb.ssm.protective_separation_distance(...)
@@ -22,7 +22,7 @@ __version__ = _core.__version__
 
 __all__ = [
     "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
-    "InfeasibleLimitsError", "InvalidInputError", "Limits", "METHODS", "ModalLimits", "ModalbrakeError",
+    "InfeasibleLimitsError", "InvalidInputError", "Limits", "LIMITS_METHODS", "METHODS", "ModalLimits", "ModalbrakeError",
     "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result", "Robot",
     "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
 ]

@@ -10,7 +10,10 @@ import numpy as np
 from . import _core
 from .limits import Limits
 
-METHODS = ("conservative", "optimized", "orthant")
+#: How modal limits can be chosen (the modal planner methods).
+LIMITS_METHODS = ("conservative", "optimized", "orthant")
+#: Deprecated spelling of LIMITS_METHODS, kept while callers move to planner.METHODS.
+METHODS = LIMITS_METHODS
 
 
 def modal_decomposition(M) -> tuple[np.ndarray, np.ndarray]:
@@ -60,8 +63,8 @@ def modal_limits(M, limits: Limits, method: str = "conservative", Mdot=None, dq=
     Mdot [kg m^2/s] enters the torque-rate rows of the jerk box; ``n`` [Nm] (C dq + g)
     shifts the torque bounds to ``[tau_min - n, tau_max - n]``.
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+    if method not in LIMITS_METHODS:
+        raise ValueError(f"method must be one of {LIMITS_METHODS}, not {method!r}")
     out, Q, m = _core.modal_limits(_matrix(M, "M"), limits.core, method, _optional_matrix(Mdot, "Mdot"),
                                    _optional_vector(dq), _optional_vector(ddq), _optional_vector(n))
     return ModalLimits(method=method, Q=Q, m=m, dq_max=out.dq_max, ddq_min=out.ddq_min, ddq_max=out.ddq_max,

@@ -12,7 +12,11 @@ import numpy as np
 
 from . import _core
 from .limits import Limits
-from .modal_limits import METHODS, _matrix, _optional_vector
+from .modal_limits import LIMITS_METHODS, _matrix, _optional_vector
+
+#: Every planner method: the modal stops (one per way of choosing modal limits) and the
+#: direct joint-space stop (near time-optimal, issue 6).
+METHODS = LIMITS_METHODS + ("direct",)
 
 #: PlanFlag bits of the core, by name.
 FLAGS = {
@@ -21,6 +25,7 @@ FLAGS = {
     "modal_box_exceeded": 1 << 2,
     "position_limit_crossed": 1 << 3,
     "orthant_fallback": 1 << 4,
+    "velocity_limit_exceeded": 1 << 5,
 }
 
 
@@ -52,7 +57,7 @@ class Sample(NamedTuple):
 class BrakePlan:
     """A planned stop: every joint at rest after ``duration``, predicted before braking."""
 
-    def __init__(self, core: _core.CoreBrakePlan):
+    def __init__(self, core):  # _core.CoreBrakePlan or _core.CoreDirectPlan
         self._core = core
 
     @property
@@ -62,7 +67,7 @@ class BrakePlan:
 
     @property
     def method(self) -> str:
-        """The modal limits used ("orthant" falls back to "optimized" where infeasible)."""
+        """The method used ("orthant" falls back to "optimized" where infeasible)."""
         return self._core.method
 
     @property
@@ -85,8 +90,9 @@ class BrakePlan:
         return self._core.q_stop - self._core.q0
 
     @property
-    def core(self) -> _core.CoreBrakePlan:
-        """The C++ plan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes)."""
+    def core(self):
+        """The C++ plan: a CoreBrakePlan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes)
+        or, for "direct", a CoreDirectPlan (r1, h, r2, ddq_p)."""
         return self._core
 
     def sample(self, t: float) -> Sample:
@@ -105,8 +111,10 @@ class BrakePlan:
 class BrakePlanner:
     """Plans synchronised modal stops for fixed joint limits.
 
-    ``method``: ``"conservative"`` (paper Alg. 1), ``"optimized"`` (volume-maximal
-    modal boxes) or ``"orthant"`` (volume-maximal box of the braking orthant).
+    ``method``: the modal stops of the paper, ``"conservative"`` (paper Alg. 1),
+    ``"optimized"`` (volume-maximal modal boxes) or ``"orthant"`` (volume-maximal box
+    of the braking orthant); or ``"direct"``, one joint-space acceleration trapezoid
+    against the motion, within 1-3 % of the time-optimal stop (include/modalbrake/direct_stop.hpp).
     """
 
     def __init__(self, limits: Limits, method: str = "conservative"):
@@ -114,7 +122,8 @@ class BrakePlanner:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
         self.limits = limits
         self.method = method
-        self._core = _core.CoreBrakePlanner(limits.core, method)
+        self._core = (_core.CoreDirectPlanner(limits.core) if method == "direct"
+                      else _core.CoreBrakePlanner(limits.core, method))
 
     def plan(self, state: BrakeState) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the

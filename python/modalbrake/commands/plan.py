@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..modal_limits import METHODS
+    from ..planner import METHODS
     from ..planner import BrakePlanner
 
     robot, q, dq, ddq = robot_and_state(args)
