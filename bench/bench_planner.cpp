@@ -9,6 +9,7 @@
 //
 //   plan/<method>   BrakePlanner<N>::plan: validation, decomposition, modal limits,
 //                   the per-coordinate profiles and their synchronisation (the whole plan)
+//   plan/direct     DirectPlanner<N>::plan: validation, Cholesky check of M, the trapezoid
 //   sample          BrakePlan<N>::sample(t) of the conservative plan of the state, t spread
 //                   over [0, duration] (golden-ratio sequence, a different t every call)
 //
@@ -45,6 +46,9 @@ using bench::State;
 
 constexpr mb::LimitsMethod kMethods[] = {mb::LimitsMethod::Conservative, mb::LimitsMethod::Optimized,
                                          mb::LimitsMethod::Orthant};
+constexpr int kModal = 3;  // the modal methods above, then "direct"
+constexpr const char* kMethodNames[] = {"conservative", "optimized", "orthant", "direct"};
+constexpr int kDirectUsed = 100;  // PerMethod::used of a direct plan
 constexpr double kCheckStep = 1e-3;  // [s] sampling of the torque-rate check
 
 // ---------------------------------------------------------------------------------------
@@ -64,8 +68,20 @@ struct PerMethod {
   std::vector<int> code;  // Result code of plan()
 };
 struct Results {
-  PerMethod method[3];
+  PerMethod method[kModal + 1];
 };
+
+/// max_t max_j |(M dddq(t))_j| / dtau_max_j, sampled every kCheckStep.
+template <int N, class Plan>
+double torque_rate_use(const Plan& plan, const mb::JointLimits<N>& limits, mb::BrakeSample<N>& out) {
+  double worst = 0.0;
+  for (double t = 0.0; t < plan.duration; t += kCheckStep) {
+    plan.sample(t, out);
+    const Eigen::VectorXd rate = plan.M * out.dddq;
+    worst = std::max(worst, (rate.cwiseAbs().array() / limits.dtau_max.array()).maxCoeff());
+  }
+  return worst;
+}
 
 /// A time in [0, duration) that differs from call to call (golden-ratio sequence).
 inline double sample_time(double duration, std::size_t s, int r, std::size_t count) {
@@ -104,9 +120,11 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
   sampled.reserve(count);
   for (std::size_t s = 0; s < count; ++s) sampled.emplace_back(n);
   mb::BrakeSample<N> out(n);
+  mb::DirectPlanner<N> direct(limits);
+  mb::DirectPlan<N> direct_plan(n);
 
   // Per-state results (untimed): durations, flags, and the torque-rate check.
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k <= kModal; ++k) {
     PerMethod& pm = results.method[k];
     pm.duration.assign(count, NAN);
     pm.dtau_ratio.assign(count, NAN);
@@ -114,19 +132,23 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
     pm.used.assign(count, -1);
     pm.code.assign(count, 0);
     for (std::size_t s = 0; s < count; ++s) {
+      if (k == kModal) {
+        const mb::InputError e = direct.plan(input[s], direct_plan);
+        pm.code[s] = int(e.code);
+        if (!e) continue;
+        pm.duration[s] = direct_plan.duration;
+        pm.flags[s] = direct_plan.flags;
+        pm.used[s] = kDirectUsed;
+        pm.dtau_ratio[s] = torque_rate_use(direct_plan, limits, out);
+        continue;
+      }
       const mb::InputError e = planners[size_t(k)].plan(input[s], plan);
       pm.code[s] = int(e.code);
       if (!e) continue;
       pm.duration[s] = plan.duration;
       pm.flags[s] = plan.flags;
       pm.used[s] = int(plan.method);
-      double worst = 0.0;
-      for (double t = 0.0; t < plan.duration; t += kCheckStep) {
-        plan.sample(t, out);
-        const Eigen::VectorXd rate = plan.M * out.dddq;
-        worst = std::max(worst, (rate.cwiseAbs().array() / limits.dtau_max.array()).maxCoeff());
-      }
-      pm.dtau_ratio[s] = worst;
+      pm.dtau_ratio[s] = torque_rate_use(plan, limits, out);
       if (k == 0) sampled[s] = plan;
       sink += plan.duration;
     }
@@ -138,6 +160,11 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
       escape(&plan);
       return ok;
     };
+  };
+  const auto direct_op = [&](std::size_t s, int) {
+    const bool ok = direct.plan(input[s], direct_plan).ok();
+    escape(&direct_plan);
+    return ok;
   };
   const auto sample_op = [&](std::size_t s, int r) {
     sampled[s].sample(sample_time(sampled[s].duration, s, r, count), out);
@@ -152,6 +179,7 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
       {"plan/conservative", plan_op(0)},
       {"plan/optimized", plan_op(1)},
       {"plan/orthant", plan_op(2)},
+      {"plan/direct", direct_op},
       {"sample", sample_op},
   };
 
@@ -210,12 +238,14 @@ int main(int argc, char** argv) {
                   max_relative_difference(fixed.method[1].duration, dynamic.method[1].duration),
                   max_relative_difference(fixed.method[2].duration, dynamic.method[2].duration));
     if (per_state)
-      for (int k = 0; k < 3; ++k)
+      for (int k = 0; k <= kModal; ++k)
         for (std::size_t s = 0; s < block.states.size(); ++s) {
           const PerMethod& pm = ref.method[k];
-          std::fprintf(per_state, "%d,%zu,%s,%d,%.17g,%u,%s,%.17g\n", block.dofs, s, mb::to_string(kMethods[k]),
-                       pm.code[s], pm.duration[s], pm.flags[s],
-                       pm.used[s] < 0 ? "-" : mb::to_string(mb::LimitsMethod(pm.used[s])), pm.dtau_ratio[s]);
+          const char* used = pm.used[s] < 0 ? "-"
+                             : pm.used[s] == kDirectUsed ? "direct"
+                                                         : mb::to_string(mb::LimitsMethod(pm.used[s]));
+          std::fprintf(per_state, "%d,%zu,%s,%d,%.17g,%u,%s,%.17g\n", block.dofs, s, kMethodNames[k], pm.code[s],
+                       pm.duration[s], pm.flags[s], used, pm.dtau_ratio[s]);
         }
   }
   if (per_state) std::fclose(per_state);

@@ -21,7 +21,8 @@ from typing import Callable
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("conservative", "optimized", "orthant")
+METHODS = ("conservative", "optimized", "orthant")  # modal limits
+PLAN_METHODS = METHODS + ("direct",)  # planner methods
 ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
 
 

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from common import (METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
+from common import (PLAN_METHODS as METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
                     phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
 
 CHECK_STEP = 1e-3  # [s] sampling of the torque-rate check (a 1 kHz control loop)
