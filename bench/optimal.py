@@ -136,10 +136,15 @@ def main(argv=None) -> int:
     p.add_argument("--intervals", type=int, default=100, help="grid intervals N (100, as NOTES.md §7)")
     p.add_argument("--repeats", type=int, default=5, help="timed solves per state after the first (5)")
     p.add_argument("--dofs", default="3", help="robots: '3' (paper, default), '7' or '3,7'")
-    p.add_argument("--quick", action="store_true", help="N = 40, 1 repeat, 3-DoF only, no choice table")
+    p.add_argument("--random", type=int, default=40,
+                   help="seeded random 3-DoF states solved as one batch by solve_many (40; 0 skips)")
+    p.add_argument("--workers", type=int, default=None, help="processes of the random batch (default: one per core)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (0)")
+    p.add_argument("--quick", action="store_true",
+                   help="N = 40, 1 repeat, 3-DoF only, no choice table, 8 random states")
     args = p.parse_args(argv)
     if args.quick:
-        args.intervals, args.repeats, args.dofs = 40, 1, "3"
+        args.intervals, args.repeats, args.dofs, args.random = 40, 1, "3", min(args.random, 8)
     sys.path.insert(0, str(ROOT / "python"))
     import casadi
 
@@ -179,16 +184,18 @@ def main(argv=None) -> int:
               "total = build + solve; sf/ours = sf total / ours median.")
         print()
         print("Verified on the fine grid (10 points per interval), largest ratio to the limit:")
-        vh = (f"{'state':<6}{'q':>8}{'dq':>10}{'ddq':>12}{'dddq':>8}{'tau~':>8}{'tau_J':>8}{'dtau':>12}"
+        vh = (f"{'state':<6}{'q':>8}{'dq':>10}{'ddq':>12}{'dddq':>8}{'tau~':>8}{'dtau~':>12}{'tau_J':>8}{'dtau_J':>8}"
               f"{'|dq(T)|':>10}{'|ddq(T)|':>10}  flags")
         print(vh)
         print("-" * len(vh))
         for name in states:
             v = rows[name]["stop"].verification
-            print(f"{name:<6}{v.q:8.4f}{v.dq:10.7f}{v.ddq:12.9f}{v.dddq:8.4f}{v.tau:8.4f}{v.tau_J:8.4f}{v.dtau:12.9f}"
+            print(f"{name:<6}{v.q:8.4f}{v.dq:10.7f}{v.ddq:12.9f}{v.dddq:8.4f}{v.tau:8.4f}{v.dtau:12.9f}{v.tau_J:8.4f}"
+                  f"{v.dtau_J:8.4f}"
                   f"{v.final_dq:10.1e}{v.final_ddq:10.1e}  {', '.join(sorted(rows[name]['stop'].flags)) or '-'}")
-        print("tau~ = M(q) ddq against [tau_min - n0, tau_max - n0] (n0 at the trigger, as imposed);")
-        print("tau_J = M ddq + n(q, dq) along the stop against [tau_min, tau_max] (not imposed: Assumption 1).")
+        print("tau~ = M(q) ddq against [tau_min - n0, tau_max - n0] (n0 at the trigger) and its rate: imposed;")
+        print("tau_J = M ddq + n(q, dq) against [tau_min, tau_max] and its rate, n along the stop: not imposed "
+              "(Assumption 1; see torque_bounds='along' below).")
         print()
         attainment = {m: [] for m in mb.METHODS}
         for name, state in states.items():
@@ -212,6 +219,11 @@ def main(argv=None) -> int:
                                              for s, t in cells))
             print("(limited-memory run with max_iter = 500.)")
             print()
+            tie_break_table(robot, states, args.intervals, solver, rows)
+            along_table(robot, states, args.intervals, rows)
+
+    if args.random:
+        random_batch(mb, args)
 
     print("Targets (issue 4):")
     all_ok = all(t[2].success for t in targets)
@@ -224,6 +236,74 @@ def main(argv=None) -> int:
               f"({'met' if max(medians) <= 2 else 'NOT met'}); >= 3x faster than straightforward: "
               f"{min(speedups):.1f}x-{max(speedups):.1f}x ({'met' if min(speedups) >= 3 else 'NOT met'})")
     return 0
+
+
+def tie_break_table(robot, states, intervals, solver, rows) -> None:
+    """T and stopping angles against the tie-break weight w, and warm/cold reproducibility."""
+    from modalbrake.optimal import OptimalBraking
+
+    default = {name: rows[name]["stop"] for name in states}
+    print(f"Tie-break w (default {solver.tie_break:g}): T_opt [s] and max_j |stopping angle - default's| [rad]")
+    th = f"{'w':>8}" + "".join(f"{name:>22}" for name in states)
+    print(th)
+    print("-" * len(th))
+    for w in (0.0, 1e-4, solver.tie_break, 1e-2):
+        stops = default if w == solver.tie_break else {
+            name: OptimalBraking(robot, intervals, tie_break=w).solve(state) for name, state in states.items()}
+        print(f"{w:8g}" + "".join(
+            f"{f'{stops[n].duration:.7f} {np.max(np.abs(stops[n].stopping_angles - default[n].stopping_angles)):.1e}':>22}"
+            for n in states))
+    cold = {name: solver.solve(state, warm_start="cold") for name, state in states.items()}
+    print(f"{'cold':>8}" + "".join(
+        f"{f'{cold[n].duration:.7f} {np.max(np.abs(cold[n].stopping_angles - default[n].stopping_angles)):.1e}':>22}"
+        for n in states))
+    print("(cold = default w from the cold start instead of the real-time plan: the reproducibility of the angles.)")
+    print()
+
+
+def along_table(robot, states, intervals, rows) -> None:
+    """torque_bounds="along": the actuator torque and its rate bounded with n(q, dq) along the stop."""
+    _, along = ours(robot, states, intervals, 0, torque_bounds="along")
+    print("torque_bounds='along' (tau_J = M ddq + n(q, dq) and d tau_J/dt bounded along the stop):")
+    ah = f"{'state':<6}{'T_along [s]':>12}{'vs trigger':>12}{'it':>4}{'solve [s]':>10}{'tau_J':>8}{'dtau_J':>12}{'dtau~':>8}"
+    print(ah)
+    print("-" * len(ah))
+    for name in states:
+        stop, base = along[name]["stop"], rows[name]["stop"]
+        v = stop.verification
+        print(f"{name:<6}{stop.duration:12.5f}{stop.duration / base.duration - 1:+12.2e}{stop.iterations:4d}"
+              f"{stop.solve_time:10.3f}{v.tau_J:8.4f}{v.dtau_J:12.9f}{v.dtau:8.4f}")
+    print()
+
+
+def random_batch(mb, args) -> None:
+    """--random seeded 3-DoF states (q in the middle half of the position range, |dq| up to
+    dq_max, |ddq| up to ddq_max / 2) through solve_many: success count, statuses, times."""
+    from collections import Counter
+
+    from modalbrake.optimal import solve_many
+
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4])
+    lim, rng = robot.limits, np.random.default_rng(args.seed)
+    lo, hi = 0.75 * lim.q_min + 0.25 * lim.q_max, 0.25 * lim.q_min + 0.75 * lim.q_max
+    states = [robot.state(rng.uniform(lo, hi), rng.uniform(-1, 1, 3) * lim.dq_max,
+                          rng.uniform(-0.5, 0.5, 3) * lim.ddq_max) for _ in range(args.random)]
+    started = time.perf_counter()
+    stops = solve_many(robot, states, args.intervals, workers=args.workers)
+    wall = time.perf_counter() - started
+    solved = [s for s in stops if s.success]
+    times = sorted(s.solve_time for s in stops)
+    print(f"Random batch: {len(states)} seeded 3-DoF states (seed {args.seed}), N = {args.intervals}, "
+          f"solve_many wall time {wall:.1f} s (solver built once per worker)")
+    print(f"  solved {len(solved)}/{len(stops)}; statuses {dict(Counter(s.status for s in stops))}; "
+          f"iterations median {statistics.median(s.iterations for s in stops):.0f}, max {max(s.iterations for s in stops)}")
+    print(f"  IPOPT wall time per state: median {statistics.median(times):.3f} s, worst {times[-1]:.3f} s")
+    if solved:
+        worst = max(solved, key=lambda s: s.verification.max_ratio)
+        print(f"  largest verified limit ratio {worst.verification.max_ratio:.9f}; largest final |dq| "
+              f"{max(s.verification.final_dq for s in solved):.1e} rad/s; "
+              f"flagged {sum(bool(s.flags) for s in solved)}")
+    print()
 
 
 def _short(status: str) -> str:

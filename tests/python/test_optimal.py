@@ -201,6 +201,26 @@ def test_binding_asymmetric_torque_limit(panda3):
     assert stop.duration > 1.05 * strong.duration
 
 
+def test_actuator_torque_bounds_along_the_stop(panda3):
+    """torque_bounds="along" bounds tau_J = M ddq + n(q, dq) and its rate with n along the
+    stop; with n frozen at the trigger (the default, Assumption 1) the actuator torque rate
+    of S2 exceeds 1000 Nm/s. dtau_J of the verification equals finite differences of RNEA."""
+    state = reference_states(panda3)["S2"]
+    fine = 60   # the torque rate decides the stop only on a fine enough grid
+    frozen = OptimalBraking(panda3, intervals=fine).solve(state)
+    along = OptimalBraking(panda3, intervals=fine, torque_bounds="along").solve(state)
+    assert along.success and not along.flags, (along.status, along.flags)
+    assert along.verification.tau_J <= 1 + NODE_TOL
+    assert 1 - 1e-2 <= along.verification.dtau_J <= 1 + NODE_TOL
+    assert frozen.verification.dtau_J > 1.02
+    assert "torque_rate_limit_exceeded" not in frozen.flags   # not imposed in that mode
+    ts = np.linspace(0, along.duration, 4001)
+    s = along.sample_many(ts)
+    tau_J = np.array([panda3.inverse_dynamics(q, dq, ddq) for q, dq, ddq in zip(s.q, s.dq, s.ddq)])
+    rate = np.max(np.abs(np.diff(tau_J, axis=0) / np.diff(ts)[:, None]) / panda3.limits.dtau_max)
+    assert rate == pytest.approx(along.verification.dtau_J, abs=2e-3)
+
+
 def test_start_above_the_velocity_limit_is_flagged(solver, panda3):
     state = panda3.state(panda3.neutral(), 1.002 * panda3.limits.dq_max)
     stop = solver.solve(state)
@@ -247,7 +267,8 @@ def test_bad_input_raises_clearly(solver, panda3):
     for kwargs, match in ((dict(intervals=1), "intervals"), (dict(intervals=2.5), "intervals"),
                           (dict(tie_break=-1.0), "tie_break"), (dict(hessian="newton"), "hessian"),
                           (dict(verify_points=1), "verify_points"), (dict(tol=0.0), "tol"),
-                          (dict(warm_start_method="fast"), "warm_start_method")):
+                          (dict(warm_start_method="fast"), "warm_start_method"),
+                          (dict(torque_bounds="both"), "torque_bounds")):
         with pytest.raises(ValueError, match=match):
             OptimalBraking(panda3, **kwargs)
     with pytest.raises(TypeError):

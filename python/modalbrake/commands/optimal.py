@@ -20,6 +20,9 @@ def add_parser(sub) -> None:
     p.add_argument("--intervals", type=_intervals, default=100, help="grid intervals N >= 2 (100)")
     p.add_argument("--tie-break", type=_tie_break, default=1e-3,
                    help="weight of the integrated squared torque that makes the stop unique (1e-3)")
+    p.add_argument("--torque-bounds", choices=("trigger", "along"), default="trigger",
+                   help="'trigger': tau~ = M ddq and its rate bounded with n frozen at the trigger (paper "
+                        "Assumption 1, default); 'along': the actuator torque M ddq + n(q, dq) and its rate")
     p.set_defaults(run=run)
 
 
@@ -43,7 +46,7 @@ def run(args) -> int:
 
     robot, q, dq, ddq = robot_and_state(args)
     state = robot.state(q, dq, ddq)
-    solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break)
+    solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
     stop = solver.solve(state)
     methods = []
     for method in METHODS:
@@ -51,12 +54,13 @@ def run(args) -> int:
         methods.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags),
                             attainment=stop.duration / plan.duration if stop.success else None))
     result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,
+                  torque_bounds=args.torque_bounds,
                   build_time=solver.build_time, solve_time=stop.solve_time, flags=sorted(stop.flags),
                   methods=methods)
     if stop.success:
         result.update(T_optimal=stop.duration, stopping_angles=stop.stopping_angles.tolist(),
                       stop_positions=stop.stop_positions.tolist(),
-                      verification={k: float(v) for k, v in vars(stop.verification).items()})
+                      verification=dict(vars(stop.verification)))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0 if stop.success else 1
@@ -72,8 +76,8 @@ def run(args) -> int:
     print(f"  T_optimal = {stop.duration:.5f} s; stopping angles [rad] "
           + " ".join(f"{a:7.4f}" for a in stop.stopping_angles))
     print(f"  verified ({v.points} points), largest ratio to the limit: q {v.q:.4f}, dq {v.dq:.6f}, "
-          f"ddq {v.ddq:.6f}, dddq {v.dddq:.4f}, tau~ {v.tau:.4f}, dtau {v.dtau:.6f} (tau_J {v.tau_J:.4f}, "
-          "not imposed)")
+          f"ddq {v.ddq:.6f}, dddq {v.dddq:.4f}, tau~ {v.tau:.4f}, dtau~ {v.dtau:.6f}, tau_J {v.tau_J:.4f}, "
+          f"dtau_J {v.dtau_J:.6f} (imposed: {', '.join(v.imposed())})")
     print(f"  at rest: |dq(T)| = {v.final_dq:.1e} rad/s, |ddq(T)| = {v.final_ddq:.1e} rad/s^2; "
           f"flags: {', '.join(sorted(stop.flags)) or 'none'}")
     print(f"  {'method':<13}{'T [s]':>9}{'T_opt/T':>9}  flags")

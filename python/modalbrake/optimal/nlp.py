@@ -43,6 +43,12 @@ SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 HESSIANS = ("exact", "limited-memory")
 
+#: "trigger": tau~ = M(q) ddq in [tau_min - n0, tau_max - n0], |d tau~/dt| <= dtau_max, with
+#: n0 = n(q0, dq0) frozen (paper Assumption 1, as the real-time core); "along": the actuator
+#: torque tau_J = M(q) ddq + n(q, dq) in [tau_min, tau_max] and |d tau_J/dt| <= dtau_max with
+#: n evaluated along the stop.
+TORQUE_BOUNDS = ("trigger", "along")
+
 
 class OptimalBraking:
     """The minimum-time stop of ``robot`` from any trigger state, by CasADi + IPOPT.
@@ -67,16 +73,21 @@ class OptimalBraking:
             stop (the NLP imposes torque and torque rate only at the nodes).
         rest_tolerance: final |dq| [rad/s] and |ddq| [rad/s^2] above which the stop is
             flagged ``not_at_rest``.
+        torque_bounds: ``"trigger"`` (default): the compensated torque tau~ = M(q) ddq and
+            its rate are bounded, with the Coriolis and gravity torque n frozen at the
+            trigger (paper Assumption 1, as the real-time planner); ``"along"``: the
+            actuator torque tau_J = M(q) ddq + n(q, dq) and its rate, n along the stop.
     """
 
     def __init__(self, robot, intervals: int = 100, *, tie_break: float = 1e-3, hessian: str = "exact",
                  position_limits: bool = True, warm_start_method: str = "orthant", tol: float = 1e-10,
                  max_iter: int = 3000, ipopt_options: Optional[dict] = None, verify_points: int = 10,
-                 limit_tolerance: float = 1e-2, rest_tolerance: float = 1e-6):
+                 limit_tolerance: float = 1e-2, rest_tolerance: float = 1e-6, torque_bounds: str = "trigger"):
         self._check_options(intervals, dict(
             tie_break=tie_break, hessian=hessian, position_limits=position_limits,
             warm_start_method=warm_start_method, tol=tol, max_iter=max_iter, ipopt_options=ipopt_options,
-            verify_points=verify_points, limit_tolerance=limit_tolerance, rest_tolerance=rest_tolerance))
+            verify_points=verify_points, limit_tolerance=limit_tolerance, rest_tolerance=rest_tolerance,
+            torque_bounds=torque_bounds))
         self.robot = robot
         self.limits = robot.limits
         self.intervals = int(intervals)
@@ -87,6 +98,7 @@ class OptimalBraking:
         self.verify_points = int(verify_points)
         self.limit_tolerance = float(limit_tolerance)
         self.rest_tolerance = float(rest_tolerance)
+        self.torque_bounds = torque_bounds
         options = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "tol": float(tol),
                    "max_iter": int(max_iter), "mu_strategy": "adaptive",
                    "hessian_approximation": hessian}
@@ -123,6 +135,8 @@ class OptimalBraking:
             raise ValueError(f"hessian must be one of {HESSIANS}, not {o['hessian']!r}")
         if o["warm_start_method"] not in METHODS:
             raise ValueError(f"warm_start_method must be one of {METHODS}, not {o['warm_start_method']!r}")
+        if o["torque_bounds"] not in TORQUE_BOUNDS:
+            raise ValueError(f"torque_bounds must be one of {TORQUE_BOUNDS}, not {o['torque_bounds']!r}")
         if o["ipopt_options"] is not None and not isinstance(o["ipopt_options"], dict):
             raise ValueError(f"ipopt_options must be a dict, not {type(o['ipopt_options']).__name__}")
 
@@ -164,13 +178,14 @@ class OptimalBraking:
         # inside the bounds keeps the whole curve inside (convex hull), not only the nodes.
         dq_mid = (dqk + h / 2 * ddqk) / ca.repmat(Dq, 1, N)
 
-        # Per node: tau~ = M ddq, and the torque rate Mdot ddq + M u on both sides (the jerk
-        # of the interval before and after). One function shares the kinematics of the node.
+        # Per node: the bounded torque (tau~ = M ddq, or tau_J) and its rate on both sides (the
+        # jerk of the interval before and after). One function shares the kinematics of the node.
         node = self._node_function(ca)
         u_left = ca.horzcat(u[:, :1], u)            # node 0 has no interval before: unused
         u_right = ca.horzcat(u, u[:, N - 1:])       # node N has none after: unused
-        tau, dtau_left, dtau_right = node.map(N + 1)(q_all, dq_all, ddq_all, u_left, u_right)
+        tau, dtau_left, dtau_right, tau_tilde = node.map(N + 1)(q_all, dq_all, ddq_all, u_left, u_right)
         tau = tau / ca.repmat(ca.DM(self._tau_scale), 1, N + 1)
+        tau_tilde = tau_tilde / ca.repmat(ca.DM(self._tau_scale), 1, N + 1)
         dtau_scale = ca.repmat(ca.DM(np.asarray(lim.dtau_max, float)), 1, N)
         dtau_right = dtau_right[:, :N] / dtau_scale
         dtau_left = dtau_left[:, 1:] / dtau_scale
@@ -178,7 +193,7 @@ class OptimalBraking:
         # Trapezoidal integral of the squared normalised torque (node N is at rest).
         weights = np.ones(N + 1)
         weights[0] = weights[-1] = 0.5
-        effort = h * ca.mtimes(ca.sum1(tau ** 2), ca.DM(weights))
+        effort = h * ca.mtimes(ca.sum1(tau_tilde ** 2), ca.DM(weights))
         objective = T + tie_break * effort
 
         w = ca.vertcat(T, ca.vec(J), ca.vec(Q), ca.vec(V), ca.vec(A))
@@ -190,14 +205,21 @@ class OptimalBraking:
         self.constraints = int(g.numel())
 
     def _node_function(self, ca):
-        """(q, dq, ddq, u_left, u_right) -> (tau~, dtau~_left, dtau~_right) at one node."""
+        """(q, dq, ddq, u_left, u_right) -> (tau, dtau_left, dtau_right, tau~) at one node:
+        the torque the bounds apply to (tau~ or tau_J, see ``torque_bounds``), its rate on
+        both sides of the node, and tau~ = M ddq for the tie-break."""
         n, dyn = self.robot.dofs, self._dynamics
         q, dq, ddq, ul, ur = (ca.SX.sym(name, n) for name in ("q", "dq", "ddq", "u_left", "u_right"))
-        tau = dyn.inertia_torque(q, ddq)
-        mdot_ddq = ca.jtimes(tau, q, dq)   # Mdot(q, dq) ddq
-        return ca.Function("node", [q, dq, ddq, ul, ur],
-                           [tau, mdot_ddq + dyn.inertia_torque(q, ul), mdot_ddq + dyn.inertia_torque(q, ur)],
-                           {"cse": True})
+        if self.torque_bounds == "trigger":
+            tau = dyn.inertia_torque(q, ddq)
+            rate = ca.jtimes(tau, q, dq)   # Mdot(q, dq) ddq; the jerk part M u is linear in u
+            outputs = [tau, rate + dyn.inertia_torque(q, ul), rate + dyn.inertia_torque(q, ur), tau]
+        else:
+            tau = dyn.inverse_dynamics(q, dq, ddq)
+            rate = ca.jtimes(tau, ca.vertcat(q, dq), ca.vertcat(dq, ddq))   # dn/dt + Mdot ddq
+            outputs = [tau, rate + dyn.inertia_torque(q, ul), rate + dyn.inertia_torque(q, ur),
+                       dyn.inertia_torque(q, ddq)]
+        return ca.Function("node", [q, dq, ddq, ul, ur], outputs, {"cse": True})
 
     # -- one solve -------------------------------------------------------------------------
 
@@ -215,7 +237,12 @@ class OptimalBraking:
         started = time.perf_counter()
         n, N, lim = self.robot.dofs, self.intervals, self.limits
         q0, dq0, ddq0, nle = self._check_state(state)
-        tau0 = np.asarray(self._functions["tau"](q0, ddq0)).reshape(n)
+        if self.torque_bounds == "trigger":
+            tau0 = np.asarray(self._functions["tau"](q0, ddq0)).reshape(n)
+            tau_lo, tau_hi = lim.tau_min - nle, lim.tau_max - nle
+        else:
+            tau0 = np.asarray(self._functions["rnea"](q0, dq0, ddq0)).reshape(n)
+            tau_lo, tau_hi = np.array(lim.tau_min), np.array(lim.tau_max)
         flags = set()
 
         if not (np.any(dq0) or np.any(ddq0)):  # at rest already: the stop is empty, no NLP to solve
@@ -229,7 +256,6 @@ class OptimalBraking:
             flags.add("start_above_velocity_limit")
         if np.any(np.abs(ddq0) > lim.ddq_max):
             flags.add("start_above_acceleration_limit")
-        tau_lo, tau_hi = lim.tau_min - nle, lim.tau_max - nle
         if np.any(tau0 > tau_hi) or np.any(tau0 < tau_lo):
             flags.add("start_above_torque_limit")
         tau_lo, tau_hi = np.minimum(tau_lo, tau0), np.maximum(tau_hi, tau0)
@@ -284,7 +310,7 @@ class OptimalBraking:
         return self._finish(state, trajectory, status, True, iterations, solve_time, started, flags, nle)
 
     def _finish(self, state, trajectory, status, success, iterations, solve_time, started, flags, nle):
-        verification = verify(self.robot, trajectory, nle, self.verify_points)
+        verification = verify(self.robot, trajectory, nle, self.verify_points, self.torque_bounds)
         flags = set(flags) | verification.flags(self.limit_tolerance, self.rest_tolerance)
         return OptimalStop(trajectory=trajectory, status=status, success=success, iterations=iterations,
                            solve_time=solve_time, verification=verification, flags=frozenset(flags),
