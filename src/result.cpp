@@ -38,6 +38,8 @@ const char* to_string(Field field) noexcept {
     case Field::tau_min: return "tau_min";
     case Field::tau_max: return "tau_max";
     case Field::dtau_max: return "dtau_max";
+    case Field::M_path: return "M_path";
+    case Field::dtau_reserve: return "dtau_reserve";
   }
   return "unknown";
 }
@@ -49,8 +51,8 @@ const char* unit(Field field) noexcept {
     case Field::ddq: case Field::ddq_max: return "rad/s^2";
     case Field::dddq_max: return "rad/s^3";
     case Field::tau: case Field::n: case Field::tau_min: case Field::tau_max: return "Nm";
-    case Field::dtau_max: return "Nm/s";
-    case Field::M: return "kg m^2";
+    case Field::dtau_max: case Field::dtau_reserve: return "Nm/s";
+    case Field::M: case Field::M_path: return "kg m^2";
     case Field::Mdot: return "kg m^2/s";
     case Field::None: return "";
   }
@@ -102,7 +104,7 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
                            where, e.value, u);
     case Result::ErrorNumerical:
       return std::snprintf(buffer, size,
-                           "numerical failure computing the %s modal box (entry %g, needs a finite "
+                           "numerical failure planning from %s (entry %g, needs a finite "
                            "value >= %g): limits too extreme relative to each other",
                            where, e.value, e.bound);
   }

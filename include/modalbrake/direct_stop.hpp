@@ -21,6 +21,14 @@
 /// jerk and torque-rate limits allow; a short fixed-point iteration settles the weak
 /// coupling through c(r1). After the first ramp every joint's speed falls monotonically
 /// to zero (no sign change); during it a joint accelerating away speeds up first.
+///
+/// M frozen at the trigger (the paper's Assumption 1) is what breaks the limits in
+/// closed loop: the robot needs tau_J = M(q(t)) ddq + n(q, dq), and by the last ramp
+/// M(q) has moved (on the Panda the torque rate of joint 1 then reached 1.46 dtau_max),
+/// while the rate of n adds up to 7 %. A `DirectModel` carries what the caller's robot
+/// model knows (plan once, evaluate it along that plan, plan again): mass matrices at
+/// points of the stop, under every one of which the torque and torque-rate limits are
+/// then held, and a torque-rate reserve for the rate of n.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -30,6 +38,7 @@
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
+#include "modalbrake/modal.hpp"
 #include "modalbrake/plan_checks.hpp"
 
 namespace modalbrake {
@@ -94,15 +103,35 @@ class DirectPlan {
   }
 };
 
+/// What a robot model adds to the frozen-M plan (see the top of this file).
+template <int N>
+struct DirectModel {
+  static constexpr int kMaxMassMatrices = 4;
+  /// Mass matrices at points of the stop besides the trigger (e.g. the end of the first
+  /// ramp, the start of the last, the rest position of a first plan) [kg m^2].
+  Matrix<N> M[kMaxMassMatrices];
+  int mass_matrices = 0;  ///< how many of M are used
+  /// Torque rate kept free for the rate of n = C dq + g along the stop [Nm/s], >= 0.
+  Vector<N> dtau_reserve;
+
+  /// Allocates for `dofs` joints. Not real-time safe.
+  explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N)) : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))) {
+    for (auto& m : M) m = Matrix<N>::Identity(dofs, dofs);
+  }
+};
+
 /// Plans direct stops for fixed joint limits (see the top of this file).
 template <int N>
 class DirectPlanner {
  public:
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit DirectPlanner(const JointLimits<N>& limits)
-      : limits_(limits), llt_(limits.dofs()), lo_(limits.dofs()), hi_(limits.dofs()), c_(limits.dofs()),
-        Mc_(limits.dofs()), Mdc_(limits.dofs()), delta_(limits.dofs()), Mdelta_(limits.dofs()),
-        Md_e0_(limits.dofs()), Md_e1_(limits.dofs()), ddq_p_(limits.dofs()), sample_(limits.dofs()) {}
+      : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()), lo_(limits.dofs()),
+        hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mc_(limits.dofs()), Mdc_(limits.dofs()),
+        delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
+        ddq_p_(limits.dofs()), sample_(limits.dofs()) {
+    for (auto& v : Mc_all_) v = Vector<N>::Zero(limits.dofs());
+  }
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
@@ -111,20 +140,36 @@ class DirectPlanner {
   /// Bisection steps for a stop too short for a plateau (relative precision 2^-50).
   static constexpr int kBisections = 50;
 
-  /// Plans the direct stop from `in` into `out`. Real-time safe: no allocation, no
-  /// exception. A refused input leaves `out` untouched.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept {
+  /// Plans the direct stop from `in` into `out`, M frozen at the trigger. Real-time
+  /// safe: no allocation, no exception. A refused input leaves `out` untouched.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept { return plan(in, frozen_, out); }
+
+  /// The same, with every torque and torque-rate limit held under the mass matrices of
+  /// `model` as well as M, and `model.dtau_reserve` kept free of the torque rate.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, DirectPlan<N>& out) noexcept {
     const Index n = limits_.dofs();
     if (auto e = check_vector(in.q, n, Field::q); !e) return e;
     if (auto e = check_vector(in.dq, n, Field::dq); !e) return e;
     if (auto e = check_vector(in.ddq, n, Field::ddq); !e) return e;
-    if (auto e = check_matrix(in.M, n, Field::M); !e) return e;
-    if (auto e = check_symmetric(in.M, Field::M); !e) return e;
+    if (auto e = check_mass_matrix(in.M, Field::M); !e) return e;
+    if (model.mass_matrices < 0 || model.mass_matrices > DirectModel<N>::kMaxMassMatrices)
+      return make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, model.mass_matrices,
+                        DirectModel<N>::kMaxMassMatrices);
+    for (int k = 0; k < model.mass_matrices; ++k)
+      if (auto e = check_mass_matrix(model.M[k], Field::M_path); !e) return e;
+    if (auto e = check_vector(model.dtau_reserve, n, Field::dtau_reserve); !e) return e;
+    for (Index j = 0; j < n; ++j) {
+      if (!(model.dtau_reserve[j] >= 0.0))
+        return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), -1, model.dtau_reserve[j], 0.0);
+      if (!(model.dtau_reserve[j] < limits_.dtau_max[j]))
+        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1,
+                          limits_.dtau_max[j] - model.dtau_reserve[j], 0.0);
+    }
+    R_ = limits_.dtau_max - model.dtau_reserve;
+    mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
     if (auto e = check_matrix(in.Mdot, n, Field::Mdot); !e) return e;
     if (auto e = check_vector(in.n, n, Field::n); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
-    llt_.compute(in.M);
-    if (llt_.info() != Eigen::Success) return make_error(Result::ErrorNotPositiveDefinite, Field::M, -1, -1, 0.0, 0.0);
     lo_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
     hi_ = limits_.tau_max - in.n;
     for (Index k = 0; k < n; ++k) {
@@ -143,9 +188,9 @@ class DirectPlanner {
       bool settled = false;
       for (int it = 0; it < kMaxIterations && !settled; ++it) {
         c_ = in.dq + in.ddq * (0.5 * r1);
-        Mc_.noalias() = in.M * c_;
         Mdc_.noalias() = in.Mdot * c_;
         D = shortest_plateau();
+        last_ramp_rows();
         r2 = shortest_last_ramp(D);
         if (D < 0.5 * (r1 + r2)) {
           // No room for a plateau: the smallest D with D >= (r1 + r2(D)) / 2, by
@@ -197,55 +242,93 @@ class DirectPlanner {
  private:
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
-  /// Smallest D with |c|/D <= ddq_max, M c / D inside the torque bounds and
-  /// |Mdot c| / D <= dtau_max (the plateau's torque rate).
-  [[nodiscard]] double shortest_plateau() const noexcept {
+  /// Size, finiteness, symmetry and positive definiteness (Cholesky; on failure the
+  /// eigen-decomposition names the offending eigenvalue, as the modal planner does).
+  [[nodiscard]] InputError check_mass_matrix(const Matrix<N>& M, Field field) noexcept {
+    if (auto e = check_matrix(M, limits_.dofs(), field); !e) return e;
+    if (auto e = check_symmetric(M, field); !e) return e;
+    llt_.compute(M);
+    if (llt_.info() == Eigen::Success) return {};
+    InputError e = modal_.compute(M);
+    if (e.ok()) e = make_error(Result::ErrorNotPositiveDefinite, field, 0, -1, modal_.m()[0], 0.0);
+    e.field = field;
+    return e;
+  }
+
+  /// The mass matrices the limits are held under: M at the trigger, then the model's.
+  struct MassMatrices {
+    const Matrix<N>* trigger = nullptr;
+    const Matrix<N>* extra = nullptr;
+    int count = 0;
+    [[nodiscard]] int size() const noexcept { return 1 + count; }
+    [[nodiscard]] const Matrix<N>& operator[](int k) const noexcept { return k == 0 ? *trigger : extra[k - 1]; }
+  };
+
+  /// Smallest D with |c|/D <= ddq_max, M c / D inside the torque bounds (every M) and
+  /// |Mdot c| / D <= dtau_max - reserve (the plateau's torque rate).
+  [[nodiscard]] double shortest_plateau() noexcept {
     const JointLimits<N>& L = limits_;
     double D = 0.0;
     for (Index j = 0; j < L.dofs(); ++j) {
       D = std::max(D, std::abs(c_[j]) / L.ddq_max[j]);
+      D = std::max(D, std::abs(Mdc_[j]) / R_[j]);
+    }
+    for (int k = 0; k < mass_.size(); ++k) {
+      Mc_.noalias() = mass_[k] * c_;
       // tau_p = -Mc / D must stay inside [lo, hi] (lo < 0 < hi).
-      D = std::max(D, Mc_[j] > 0.0 ? Mc_[j] / -lo_[j] : -Mc_[j] / hi_[j]);
-      D = std::max(D, std::abs(Mdc_[j]) / L.dtau_max[j]);
+      for (Index j = 0; j < L.dofs(); ++j) D = std::max(D, Mc_[j] > 0.0 ? Mc_[j] / -lo_[j] : -Mc_[j] / hi_[j]);
     }
     return D;
   }
 
   /// Shortest last ramp for plateau D: jerk c/(D r2) within dddq_max, and torque rate
-  /// M c/(D r2) - Mdot c/D (at the ramp's start) and M c/(D r2) (at rest) within dtau_max.
+  /// M c/(D r2) - Mdot c/D (at the ramp's start) and M c/(D r2) (at rest) within
+  /// dtau_max - reserve, for every M. Linear in D: 1/r2 = D * x_D + x_0, kept as the
+  /// tightest of the rows in last_ramp_rows().
   [[nodiscard]] double shortest_last_ramp(double D) const noexcept {
     const JointLimits<N>& L = limits_;
     double x = kInf;  // 1 / r2
-    for (Index j = 0; j < L.dofs(); ++j) {
+    for (Index j = 0; j < L.dofs(); ++j)
       if (c_[j] != 0.0) x = std::min(x, L.dddq_max[j] * D / std::abs(c_[j]));
-      if (Mc_[j] != 0.0) {
-        const double s = Mc_[j] > 0.0 ? 1.0 : -1.0;
-        x = std::min(x, L.dtau_max[j] * D / std::abs(Mc_[j]));
-        x = std::min(x, std::max(L.dtau_max[j] * D + s * Mdc_[j], 0.0) / std::abs(Mc_[j]));
+    for (int k = 0; k < mass_.size(); ++k) {
+      for (Index j = 0; j < L.dofs(); ++j) {
+        const double Mc = Mc_all_[k][j];
+        if (Mc == 0.0) continue;
+        const double s = Mc > 0.0 ? 1.0 : -1.0;
+        x = std::min(x, R_[j] * D / std::abs(Mc));
+        x = std::min(x, std::max(R_[j] * D + s * Mdc_[j], 0.0) / std::abs(Mc));
       }
     }
     if (x == kInf) return 0.0;
     return 1.0 / std::max(x, std::numeric_limits<double>::min());
   }
 
+  /// M c for every mass matrix, for shortest_last_ramp (called many times per c).
+  void last_ramp_rows() noexcept {
+    for (int k = 0; k < mass_.size(); ++k) Mc_all_[k].noalias() = mass_[k] * c_;
+  }
+
   /// Shortest first ramp from ddq0 to `target`: jerk within dddq_max and torque rate
-  /// M (target - ddq0)/r1 + Mdot ddq (ddq at either end) within dtau_max.
+  /// M (target - ddq0)/r1 + Mdot ddq (ddq at either end) within dtau_max - reserve, for
+  /// every M.
   [[nodiscard]] double shortest_first_ramp(const BrakeInput<N>& in, const Vector<N>& target) noexcept {
     const JointLimits<N>& L = limits_;
     delta_ = target - in.ddq;
-    Mdelta_.noalias() = in.M * delta_;
     Md_e0_.noalias() = in.Mdot * in.ddq;
     Md_e1_.noalias() = in.Mdot * target;
     double x = kInf;  // 1 / r1
-    for (Index j = 0; j < L.dofs(); ++j) {
+    for (Index j = 0; j < L.dofs(); ++j)
       if (delta_[j] != 0.0) x = std::min(x, L.dddq_max[j] / std::abs(delta_[j]));
-      if (Mdelta_[j] != 0.0) {
+    for (int k = 0; k < mass_.size(); ++k) {
+      Mdelta_.noalias() = mass_[k] * delta_;
+      for (Index j = 0; j < L.dofs(); ++j) {
+        if (Mdelta_[j] == 0.0) continue;
         const double s = Mdelta_[j] > 0.0 ? 1.0 : -1.0;
         // A trigger state whose Mdot ddq0 alone breaks the torque-rate limit keeps a
         // thin margin: the ramp is then slow, and the excess at t = 0 is the caller's.
-        const double floor = 1e-3 * L.dtau_max[j];
-        x = std::min(x, std::max(L.dtau_max[j] - s * Md_e0_[j], floor) / std::abs(Mdelta_[j]));
-        x = std::min(x, std::max(L.dtau_max[j] - s * Md_e1_[j], floor) / std::abs(Mdelta_[j]));
+        const double floor = 1e-3 * R_[j];
+        x = std::min(x, std::max(R_[j] - s * Md_e0_[j], floor) / std::abs(Mdelta_[j]));
+        x = std::min(x, std::max(R_[j] - s * Md_e1_[j], floor) / std::abs(Mdelta_[j]));
       }
     }
     if (x == kInf) return 0.0;
@@ -268,8 +351,12 @@ class DirectPlanner {
   }
 
   JointLimits<N> limits_;
+  DirectModel<N> frozen_;  // no model: M frozen at the trigger, no reserve
   Eigen::LLT<Matrix<N>> llt_;
-  Vector<N> lo_, hi_, c_, Mc_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
+  ModalDecomposition<N> modal_;  // only to report a mass matrix that is not positive definite
+  MassMatrices mass_;
+  Vector<N> lo_, hi_, R_, c_, Mc_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
+  Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
   BrakeSample<N> sample_;
 };
 

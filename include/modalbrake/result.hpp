@@ -30,6 +30,8 @@ enum class Field : int {
   None = 0,
   q, dq, ddq, tau, M, Mdot, n,
   q_min, q_max, dq_max, ddq_max, dddq_max, tau_min, tau_max, dtau_max,
+  M_path,        ///< a mass matrix along the stop (DirectModel)
+  dtau_reserve,  ///< torque rate kept for the rate of n (DirectModel)
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

@@ -1,5 +1,10 @@
 // The direct stop and its planner (direct_stop.hpp).
 #include <nanobind/eigen/dense.h>
+#include <optional>
+#include <vector>
+
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/vector.h>
 #include <nanobind/stl/string.h>
 
 #include "bind_sampling.hpp"
@@ -33,13 +38,24 @@ void bind_direct(nb::module_& m) {
       .def(
           "plan",
           [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
-             const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n) {
+             const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n,
+             const std::vector<Eigen::MatrixXd>& M_path, const std::optional<Eigen::VectorXd>& dtau_reserve) {
             const Index dofs = planner.limits().dofs();
+            const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
+            DirectModel<Dynamic> model(dofs);
+            if (M_path.size() > size_t(DirectModel<Dynamic>::kMaxMassMatrices))
+              raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
+                                        DirectModel<Dynamic>::kMaxMassMatrices));
+            for (const auto& Mk : M_path) model.M[model.mass_matrices++] = to_core(Mk, dofs, Field::M_path);
+            if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
             Plan plan(dofs);
-            raise_if_error(planner.plan(make_input(dofs, q, dq, ddq, M, Mdot, n), plan));
+            raise_if_error(planner.plan(in, model, plan));
             return plan;
           },
-          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "Plans the stop from the state at the trigger.");
+          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "M_path"_a = std::vector<Eigen::MatrixXd>(),
+          "dtau_reserve"_a = nb::none(),
+          "Plans the stop from the state at the trigger; M_path (up to 4 mass matrices along the stop) and "
+          "dtau_reserve [Nm/s] as in DirectModel.");
 }
 
 }  // namespace modalbrake::python

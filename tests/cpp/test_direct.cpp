@@ -182,6 +182,75 @@ TEST(Direct, ReplanOnThePlateauPredictsTheSameStop) {
   EXPECT_GT(replanned, 0);
 }
 
+TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
+  // With extra mass matrices (M perturbed by up to 30 %) and a torque-rate reserve, the
+  // torque and torque-rate limits hold under every matrix, the rate with the reserve.
+  std::mt19937 rng(options().seed + 8);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < std::max(50, options().count / 4); ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    DirectModel<Dynamic> model(dofs);
+    model.mass_matrices = 1 + k % DirectModel<Dynamic>::kMaxMassMatrices;
+    for (int i = 0; i < model.mass_matrices; ++i) model.M[i] = s.M + 0.3 * u(rng) * random_spd(rng, dofs) * s.M.norm() / 10.0;
+    for (Index j = 0; j < dofs; ++j) model.dtau_reserve[j] = 0.2 * u(rng) * s.L.dtau_max[j];
+    DirectPlanner<Dynamic> planner(s.L);
+    DirectPlan<Dynamic> plan(dofs), frozen(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
+    ASSERT_TRUE(planner.plan(to_input(s), frozen).ok());
+    EXPECT_GE(plan.duration, frozen.duration * (1 - 1e-12)) << "more constraints cannot stop sooner";
+    RandomState reserved = s;
+    reserved.L.dtau_max = s.L.dtau_max - model.dtau_reserve;
+    for (int i = -1; i < model.mass_matrices; ++i) {
+      RandomState under = reserved;
+      if (i >= 0) under.M = model.M[i];
+      Ratios all;
+      BrakeSample<Dynamic> y(dofs);
+      for (int step = 0; step <= 400; ++step) {
+        plan.sample(plan.duration * step / 400.0, y);
+        y.tau = under.M * y.ddq;  // the stop's torque under this mass matrix
+        accumulate(under, y, all);
+      }
+      const double t1 = plan.r1, t2 = plan.r1 + plan.h;
+      for (auto [a, b] : {std::pair{0.0, t1}, {t1, t2}, {t2, plan.duration}}) {
+        if (b <= a) continue;
+        for (double t : {a + 1e-12, b - 1e-12}) {
+          plan.sample(t, y);
+          y.tau = under.M * y.ddq;
+          accumulate(under, y, all);
+        }
+      }
+      EXPECT_LE(all.tau, 1 + kLimitTol) << "matrix " << i << " of state " << k;
+      EXPECT_LE(all.dtau, 1 + kLimitTol) << "matrix " << i << " of state " << k;
+    }
+  }
+}
+
+TEST(Direct, BadModelInputsAreRefused) {
+  std::mt19937 rng(options().seed + 9);
+  const RandomState s = random_state(rng, 3);
+  DirectPlanner<Dynamic> planner(s.L);
+  DirectPlan<Dynamic> plan(3);
+  DirectModel<Dynamic> model(3);
+  model.dtau_reserve[1] = -1.0;
+  InputError e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNonPositiveLimit);
+  EXPECT_EQ(e.field, Field::dtau_reserve);
+  EXPECT_EQ(e.index, 1);
+  model.dtau_reserve[1] = s.L.dtau_max[1];
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorInfeasibleLimits);
+  EXPECT_EQ(e.field, Field::dtau_max);
+  model.dtau_reserve.setZero();
+  model.mass_matrices = 1;
+  model.M[0] = -Eigen::MatrixXd::Identity(3, 3);
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotPositiveDefinite);
+  EXPECT_EQ(e.field, Field::M_path);
+  model.mass_matrices = DirectModel<Dynamic>::kMaxMassMatrices + 1;
+  EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorWrongSize);
+}
+
 TEST(Direct, FixedSizeEqualsDynamic) {
   std::mt19937 rng(options().seed + 3);
   const RandomState s = random_state(rng, 7);
