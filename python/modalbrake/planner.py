@@ -125,13 +125,25 @@ class BrakePlanner:
         self._core = (_core.CoreDirectPlanner(limits.core) if method == "direct"
                       else _core.CoreBrakePlanner(limits.core, method))
 
-    def plan(self, state: BrakeState) -> BrakePlan:
+    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
-        refused field; a state above a limit still gets a plan, flagged."""
+        refused field; a state above a limit still gets a plan, flagged.
+
+        Method ``"direct"`` only, what a robot model adds to M frozen at the trigger:
+        ``M_path``, up to four mass matrices at points of the stop (e.g. of a first plan),
+        under every one of which the torque and torque-rate limits are held too; and
+        ``dtau_reserve`` [Nm/s] per joint, torque rate kept free for the rate of
+        n = C dq + g. ``robot.plan(planner, state)`` computes both from the model."""
+        if (M_path is not None or dtau_reserve is not None) and self.method != "direct":
+            raise ValueError(f"M_path and dtau_reserve are used by method 'direct' only, not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
         n = zeros if state.n is None else _optional_vector(state.n)
-        return BrakePlan(self._core.plan(_optional_vector(state.q), _optional_vector(state.dq),
-                                         _optional_vector(state.ddq), M, Mdot, n))
+        args = (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq), M, Mdot, n)
+        if self.method != "direct":
+            return BrakePlan(self._core.plan(*args))
+        M_path = [] if M_path is None else [_matrix(Mk, "M_path") for Mk in M_path]
+        reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)
+        return BrakePlan(self._core.plan(*args, M_path, reserve))

@@ -194,6 +194,13 @@ class Robot:
         return np.array(pin.nonLinearEffects(self.model, self.data, _vector(q, "q", self.dofs),
                                              _vector(dq, "dq", self.dofs)))
 
+    def nonlinear_effects_rate(self, q, dq, ddq) -> np.ndarray:
+        """Time derivative of n(q, dq) along a motion with acceleration ddq (size dofs)
+        [Nm/s]: dn/dq dq + dn/ddq ddq (Pinocchio's RNEA derivatives at zero acceleration)."""
+        q, dq, ddq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs), _vector(ddq, "ddq", self.dofs)
+        dn_dq, dn_ddq, _ = pin.computeRNEADerivatives(self.model, self.data, q, dq, np.zeros(self.dofs))
+        return dn_dq @ dq + dn_ddq @ ddq
+
     def gravity(self, q) -> np.ndarray:
         """Gravity torques g(q) (size dofs) [Nm]."""
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, _vector(q, "q", self.dofs)))
@@ -230,6 +237,24 @@ class Robot:
         ddq = np.zeros(self.dofs) if ddq is None else _vector(ddq, "ddq", self.dofs)
         return BrakeState(q=q, dq=dq, ddq=ddq, M=self.mass_matrix(q), Mdot=self.mass_matrix_dot(q, dq),
                           n=self.nonlinear_effects(q, dq))
+
+    def plan(self, planner, state):
+        """``planner.plan(state)`` with what only the model knows. For method ``"direct"``
+        a second pass holds the torque and torque-rate limits under the mass matrices at
+        the first plan's ramp ends and rest position as well, and keeps the rate of n
+        free (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`), so the real
+        robot, whose M changes along the stop, keeps them too. The modal methods keep
+        the paper's frozen M."""
+        plan = planner.plan(state)
+        if planner.method != "direct" or plan.duration == 0:
+            return plan
+        core = plan.core
+        points = plan.sample_many([core.r1, core.r1 + core.h, plan.duration]).q
+        # The rate of n is largest while the robot is fast: at the trigger, with ddq moving
+        # from ddq0 to the plateau (n's rate is linear in ddq).
+        reserve = np.maximum(np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq)),
+                             np.abs(self.nonlinear_effects_rate(state.q, state.dq, core.ddq_p)))
+        return planner.plan(state, M_path=[self.mass_matrix(q) for q in points], dtau_reserve=reserve)
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""

@@ -132,7 +132,7 @@ def _brake(method: str, intervals: int):
     from .planner import BrakePlanner
 
     planner = BrakePlanner(_robot().limits, method)
-    return lambda robot, state: planner.plan(state)
+    return lambda robot, state: robot.plan(planner, state)
 
 
 def _planner_time(method: str, state, repeats: int):
@@ -143,11 +143,12 @@ def _planner_time(method: str, state, repeats: int):
     core alone)."""
     from .planner import BrakePlanner
 
-    planner = BrakePlanner(_robot().limits, method)
+    robot = _robot()
+    planner = BrakePlanner(robot.limits, method)
     times = []
     for _ in range(max(1, repeats)):
         start = time.perf_counter()
-        planner.plan(state)
+        robot.plan(planner, state)
         times.append(time.perf_counter() - start)
     return float(np.median(times)), float(np.percentile(times, 90))
 

@@ -156,6 +156,18 @@ def test_mass_matrix_dot_equals_finite_differences(robot, count, seed):
         np.testing.assert_array_equal(Mdot, Mdot.T)
 
 
+def test_nonlinear_effects_rate_equals_finite_differences(robot, count, seed):
+    """d/dt n(q, dq) along (dq, ddq) = (n(q + h dq, dq + h ddq) - n(q - h dq, dq - h ddq)) / 2h,
+    h = 1e-6 s, to 1e-5 relative (max(1, |rate|))."""
+    h = 1e-6
+    rng = np.random.default_rng(seed)
+    for q, dq, _ in states(robot, count, seed):
+        ddq = rng.uniform(-1, 1, robot.dofs) * robot.limits.ddq_max
+        rate = robot.nonlinear_effects_rate(q, dq, ddq)
+        fd = (robot.nonlinear_effects(q + h * dq, dq + h * ddq) - robot.nonlinear_effects(q - h * dq, dq - h * ddq)) / (2 * h)
+        np.testing.assert_allclose(rate, fd, rtol=0, atol=1e-5 * max(1.0, np.abs(rate).max()))
+
+
 def test_ee_jacobian_equals_finite_differences(robot, count, seed):
     """J_v column i = d ee_position / d q_i (central, h = 1e-6 rad) to 1e-6 m/rad; v = J_v dq to 1e-12 m/s."""
     h = 1e-6

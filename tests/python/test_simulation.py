@@ -202,3 +202,22 @@ def test_simulate_refuses_bad_options(panda3):
         simulate(panda3, motion, planner_brake("conservative"), 0.5, substeps=0)
     with pytest.raises(InvalidInputError, match="rest_threshold = -1 must be finite and > 0"):
         simulate(panda3, motion, planner_brake("conservative"), 0.5, rest_threshold=-1.0)
+
+
+def test_direct_with_the_model_keeps_the_torque_rate_in_closed_loop(panda3):
+    """robot.plan(planner, state) for "direct" (mass matrices along the stop, the rate of n reserved):
+    the applied torque's rate stays within dtau_max on the real, changing M(q), at every setting
+    of motion 2 (the fast one); with M frozen it does not (the paper's Assumption 1)."""
+    motion = paper_motions(panda3)[1]
+    planner = mb.BrakePlanner(panda3.limits, "direct")
+    frozen_worst = 0.0
+    for phase in ("acc", "cruise", "dec"):
+        t0, t1 = motion.phase_interval(phase)
+        run = simulate(panda3, motion, lambda r, s: r.plan(planner, s), 0.5 * (t0 + t1))
+        assert run.metrics.rest_reached and not run.stop.flags
+        assert run.metrics.dtau_ratio <= 1.0, f"{phase}: {run.metrics.dtau_ratio}"
+        assert run.metrics.tau_ratio <= 1.0 and run.metrics.jerk_ratio <= 1.0
+        assert run.metrics.ddq_ratio <= 1.0 + CLOSED_LOOP_SLACK
+        frozen = simulate(panda3, motion, lambda r, s: planner.plan(s), 0.5 * (t0 + t1))
+        frozen_worst = max(frozen_worst, frozen.metrics.dtau_ratio)
+    assert frozen_worst > 1.0  # what the model fixes is real
