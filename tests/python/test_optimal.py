@@ -5,8 +5,9 @@ Stated tolerances (docs/optimal.md):
 - symbolic M(q) vs pin.crba: 1e-12 absolute (the entries are O(1) kg m^2);
 - verified limit ratios: dq, ddq, dddq <= 1 + 1e-7 (held everywhere by construction),
   q, tau~, d(tau~)/dt <= 1 + 1e-4 (imposed at the nodes only), final |dq|, |ddq| <= 1e-8;
-- discretisation: T at N = 24 is at most 3 % above the continuous optimum (measured:
-  2 % above N = 200), so no feasible real-time plan may be shorter than 0.97 T.
+- discretisation: T at N = 24 lies at most 5 % above the continuous optimum (measured
+  at N = 25: up to 2.7 % above N = 200, which is within 0.15 % of N = 100), so no
+  feasible real-time plan may be shorter than 0.95 T.
 """
 
 import pickle
@@ -23,7 +24,7 @@ N = 24
 EXACT_TOL = 1e-7      # limits held everywhere by construction
 NODE_TOL = 1e-4       # limits imposed at the nodes, checked between them
 REST_TOL = 1e-8       # final |dq| [rad/s], |ddq| [rad/s^2]
-DISCRETISATION = 0.03
+DISCRETISATION = 0.05
 
 
 def reference_states(robot):

@@ -13,8 +13,9 @@ Formulation (docs/optimal.md has the derivation and the measured effect of each 
   everywhere through its middle Bezier control point; tau~ at every node and
   d(tau~)/dt = Mdot ddq + M u at both ends of every interval, against the compensated
   bounds [tau_min - n, tau_max - n] with n the Coriolis and gravity torque at the
-  trigger (paper Assumption 1, as the real-time core); what q, tau~ and d(tau~)/dt do
-  between the nodes is measured by the verification;
+  trigger (paper Assumption 1, as the real-time core), or with ``torque_bounds="along"``
+  the actuator torque tau_J = M ddq + n(q, dq) and its rate with n along the stop; what
+  q and the torques do between the nodes is measured by the verification;
 - boundary conditions of eq. (7): the initial state is the NLP *parameter* (so the
   solver is built once), the initial torque M(q0) ddq0 follows; final dq = ddq = 0, and
   so tau~ = 0; final q free;
@@ -53,8 +54,8 @@ TORQUE_BOUNDS = ("trigger", "along")
 class OptimalBraking:
     """The minimum-time stop of ``robot`` from any trigger state, by CasADi + IPOPT.
 
-    Construction builds the NLP and the IPOPT solver once (about 1.5 s for 3 joints and
-    N = 100, 7 s for 7 joints); every
+    Construction builds the NLP and the IPOPT solver once (1-2 s for 3 joints and
+    N = 100, 7-10 s for 7 joints); every
     :meth:`solve` reuses it with the trigger state as a parameter.
 
     Args:
@@ -284,9 +285,11 @@ class OptimalBraking:
             if warm_start != "cold":
                 raise ValueError(f"warm_start must be None, a stop or 'cold', not {warm_start!r}")
             guess = cold_guess(q0, dq0, ddq0, lim, N)
+        elif warm_start is None:
+            plan = self._plan(state)
+            guess = guess_from_stop(plan, q0, dq0, ddq0, N) if plan is not None else cold_guess(q0, dq0, ddq0, lim, N)
         else:
-            stop = warm_start if warm_start is not None else self._plan(state)
-            guess = guess_from_stop(stop, q0, dq0, ddq0, N)
+            guess = guess_from_stop(warm_start, q0, dq0, ddq0, N)
         T_guess, U, Qg, dQg, ddQg = guess
         x0 = np.concatenate([[max(T_guess, T_lower * 1.001 + 1e-9)],
                              np.clip(U / lim.dddq_max, -1, 1).ravel(),
@@ -317,12 +320,18 @@ class OptimalBraking:
                            tau_function=self._functions["tau"], total_time=time.perf_counter() - started)
 
     def _plan(self, state):
-        """The real-time plan used as the default warm start."""
+        """The real-time plan used as the default warm start, or None where the planner
+        refuses the state (the NLP then starts cold: a guess only, never the answer)."""
+        from ..errors import ModalbrakeError
         from ..planner import BrakePlanner
 
         if getattr(self, "_planner", None) is None:
             self._planner = BrakePlanner(self.limits, self.warm_start_method)
-        return self._planner.plan(state)
+        try:
+            plan = self._planner.plan(state)
+        except ModalbrakeError:
+            return None
+        return plan if np.isfinite(plan.duration) and plan.duration > 0 else None
 
     def _check_state(self, state):
         """(q0, dq0, ddq0, n) of ``state`` as float vectors, or an InvalidInputError naming the field."""
