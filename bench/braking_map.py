@@ -14,7 +14,10 @@ Steps, all in the same run so that the machine load is shared:
    whether the table is identical; then the same with 2 local processes
    (``workers=2``). The three sweeps run interleaved ``--repeats`` times; the fastest
    run of each counts (other load only ever slows a run down);
-3. ``BrakingMap.query`` at ``--queries`` seeded random configurations in each mode:
+3. a calibration in the same loop: fixed pure-Python CPU work in 1 and in 2 fresh
+   processes, the speed-up two processes can get on this machine at the time, whatever
+   the code (other jobs on a shared machine lower it);
+4. ``BrakingMap.query`` at ``--queries`` seeded random configurations in each mode:
    median, 99th percentile and worst per call, beside what the map replaces: the core's
    modal limits computed at q, and the worst-case stop over the velocity vertices
    (planner + prediction) computed at q.
@@ -59,6 +62,28 @@ def _warm():
     return True
 
 
+def spin(count: int) -> int:
+    """Fixed pure-Python CPU work (no I/O, no memory traffic): the calibration job."""
+    total = 0
+    for i in range(count):
+        total += i * i % 7
+    return total
+
+
+def calibration_seconds(workers: int, jobs: int = 8, count: int = 5_000_000) -> float:
+    """Wall time of ``jobs`` spin jobs in ``workers`` fresh processes (1: in this process):
+    the speed-up two processes get on this machine right now, whatever the code."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    started = time.perf_counter()
+    if workers == 1:
+        [spin(count) for _ in range(jobs)]
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            list(pool.map(spin, [count] * jobs))
+    return time.perf_counter() - started
+
+
 def cpu_seconds(client=None) -> float:
     """CPU seconds used so far by this process, its finished child processes (the local
     process pool, reaped after each sweep) and, with a Dask ``client``, its workers."""
@@ -98,6 +123,7 @@ def main() -> None:
     names = ("one process (workers=1)", "Dask LocalCluster, 2 workers", "local processes (workers=2)")
     seconds = {name: [] for name in names}
     cpu = {name: [] for name in names}
+    calibration = {1: [], 2: []}
     same = {name: True for name in names[1:]}
     phase("starting a LocalCluster with 2 worker processes")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
@@ -116,9 +142,16 @@ def main() -> None:
                     serial = result
                 else:
                     same[name] &= result.table.equals(serial.table)
+            phase(f"calibration, run {repeat + 1} of {args.repeats}")
+            for workers in (1, 2):
+                calibration[workers].append(calibration_seconds(workers))
 
     n = serial.robot.dofs
-    print(f"\nbraking map sweep: Panda, moving joints {moving}, {args.samples} configurations (Halton), "
+    ceiling = min(calibration[1]) / min(calibration[2])
+    print(f"\ncalibration: fixed pure-Python CPU work, 8 jobs, 1 process {min(calibration[1]):.2f} s, 2 processes "
+          f"{min(calibration[2]):.2f} s: 2 processes get {ceiling:.2f}x on this machine now (fastest of "
+          f"{args.repeats} runs each)")
+    print(f"braking map sweep: Panda, moving joints {moving}, {args.samples} configurations (Halton), "
           f"{2 ** n} velocity vertices at {100 * args.speed:g} % of dq_max, {len(serial.methods)} methods, "
           f"dt {args.dt:g} s, {args.chunk_size} configurations per task")
     print(f"fastest of {args.repeats} interleaved runs each (every run in the last column); load average now "
@@ -137,6 +170,7 @@ def main() -> None:
         workers = 1 if name == names[0] else 2
         print(f"{name:<32}{best:9.2f}{args.samples / best:11.1f}{base / best:9.2f}x{used:8.2f}"
               f"{base_cpu / used:12.2f}{workers * base_cpu / used:8.2f}x  {mark:<10}  {runs}")
+    print(f"the Dask sweep reaches {base / min(seconds[names[1]]) / ceiling:.0%} of the calibration's speed-up")
 
     # Queries, beside what the map replaces.
     robot = serial.robot
