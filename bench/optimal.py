@@ -195,12 +195,13 @@ def main(argv=None) -> int:
                   f"{v.final_dq:10.1e}{v.final_ddq:10.1e}  {', '.join(sorted(rows[name]['stop'].flags)) or '-'}")
         print("tau~ = M(q) ddq against [tau_min - n0, tau_max - n0] (n0 at the trigger) and its rate: imposed;")
         print("tau_J = M ddq + n(q, dq) against [tau_min, tau_max] and its rate, n along the stop: not imposed "
-              "(Assumption 1; see torque_bounds='along' below).")
+              "(Assumption 1; torque_bounds='along' imposes them).")
         print()
         attainment = {m: [] for m in mb.METHODS}
         for name, state in states.items():
             for m in mb.METHODS:
-                attainment[m].append(rows[name]["stop"].duration / mb.BrakePlanner(robot.limits, m).plan(state).duration)
+                plan = mb.BrakePlanner(robot.limits, m).plan(state)
+                attainment[m].append(rows[name]["stop"].duration / plan.duration)
         print("Minimum-time attainment T_opt / T_method: " + "; ".join(
             f"{m} {' '.join(f'{a:.3f}' for a in values)}" for m, values in attainment.items()))
         print()
@@ -222,13 +223,13 @@ def main(argv=None) -> int:
             tie_break_table(robot, states, args.intervals, solver, rows)
             along_table(robot, states, args.intervals, rows)
 
-    if args.random:
-        random_batch(mb, args)
+    batch = random_batch(mb, args) if args.random else []
 
     print("Targets (issue 4):")
-    all_ok = all(t[2].success for t in targets)
-    print(f"  every solve succeeds: {'yes' if all_ok else 'NO'} "
-          f"({sum(t[2].success for t in targets)}/{len(targets)})")
+    solved = sum(t[2].success for t in targets) + sum(s.success for s in batch)
+    total = len(targets) + len(batch)
+    print(f"  every solve succeeds: {'yes' if solved == total else 'NO'} ({solved}/{total}: the reference "
+          f"states and the random batch)")
     for dofs in sorted({t[0] for t in targets}):
         medians = [t[3]["median"] for t in targets if t[0] == dofs]
         speedups = [t[5] for t in targets if t[0] == dofs]
@@ -250,22 +251,24 @@ def tie_break_table(robot, states, intervals, solver, rows) -> None:
     for w in (0.0, 1e-4, solver.tie_break, 1e-2):
         stops = default if w == solver.tie_break else {
             name: OptimalBraking(robot, intervals, tie_break=w).solve(state) for name, state in states.items()}
-        print(f"{w:8g}" + "".join(
-            f"{f'{stops[n].duration:.7f} {np.max(np.abs(stops[n].stopping_angles - default[n].stopping_angles)):.1e}':>22}"
-            for n in states))
+        print(f"{w:8g}" + "".join(_tie_break_cell(stops[n], default[n]) for n in states))
     cold = {name: solver.solve(state, warm_start="cold") for name, state in states.items()}
-    print(f"{'cold':>8}" + "".join(
-        f"{f'{cold[n].duration:.7f} {np.max(np.abs(cold[n].stopping_angles - default[n].stopping_angles)):.1e}':>22}"
-        for n in states))
+    print(f"{'cold':>8}" + "".join(_tie_break_cell(cold[n], default[n]) for n in states))
     print("(cold = default w from the cold start instead of the real-time plan: the reproducibility of the angles.)")
     print()
+
+
+def _tie_break_cell(stop, default) -> str:
+    angle = np.max(np.abs(stop.stopping_angles - default.stopping_angles))
+    return f"{f'{stop.duration:.7f} {angle:.1e}':>22}"
 
 
 def along_table(robot, states, intervals, rows) -> None:
     """torque_bounds="along": the actuator torque and its rate bounded with n(q, dq) along the stop."""
     _, along = ours(robot, states, intervals, 0, torque_bounds="along")
     print("torque_bounds='along' (tau_J = M ddq + n(q, dq) and d tau_J/dt bounded along the stop):")
-    ah = f"{'state':<6}{'T_along [s]':>12}{'vs trigger':>12}{'it':>4}{'solve [s]':>10}{'tau_J':>8}{'dtau_J':>12}{'dtau~':>8}"
+    ah = (f"{'state':<6}{'T_along [s]':>12}{'vs trigger':>12}{'it':>4}{'solve [s]':>10}{'tau_J':>8}{'dtau_J':>12}"
+          f"{'dtau~':>8}")
     print(ah)
     print("-" * len(ah))
     for name in states:
@@ -276,7 +279,7 @@ def along_table(robot, states, intervals, rows) -> None:
     print()
 
 
-def random_batch(mb, args) -> None:
+def random_batch(mb, args) -> list:
     """--random seeded 3-DoF states (q in the middle half of the position range, |dq| up to
     dq_max, |ddq| up to ddq_max / 2) through solve_many: success count, statuses, times."""
     from collections import Counter
@@ -296,7 +299,8 @@ def random_batch(mb, args) -> None:
     print(f"Random batch: {len(states)} seeded 3-DoF states (seed {args.seed}), N = {args.intervals}, "
           f"solve_many wall time {wall:.1f} s (solver built once per worker)")
     print(f"  solved {len(solved)}/{len(stops)}; statuses {dict(Counter(s.status for s in stops))}; "
-          f"iterations median {statistics.median(s.iterations for s in stops):.0f}, max {max(s.iterations for s in stops)}")
+          f"iterations median {statistics.median(s.iterations for s in stops):.0f}, "
+          f"max {max(s.iterations for s in stops)}")
     print(f"  IPOPT wall time per state: median {statistics.median(times):.3f} s, worst {times[-1]:.3f} s")
     if solved:
         worst = max(solved, key=lambda s: s.verification.max_ratio)
@@ -304,6 +308,7 @@ def random_batch(mb, args) -> None:
               f"{max(s.verification.final_dq for s in solved):.1e} rad/s; "
               f"flagged {sum(bool(s.flags) for s in solved)}")
     print()
+    return stops
 
 
 def _short(status: str) -> str:

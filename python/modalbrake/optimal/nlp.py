@@ -303,7 +303,7 @@ class OptimalBraking:
         status = str(stats["return_status"])
         iterations = int(stats["iter_count"])
         if status not in SOLVED:
-            return OptimalStop.failed(status, iterations, time.perf_counter() - t_solve, q0, dq0, ddq0, sorted(flags),
+            return OptimalStop.failed(status, iterations, time.perf_counter() - t_solve, q0, sorted(flags),
                                       time.perf_counter() - started)
         x = np.asarray(result["x"]).reshape(-1)
         solve_time = time.perf_counter() - t_solve

@@ -57,8 +57,7 @@ class OptimalStop:
         self._q0.setflags(write=False)
 
     @classmethod
-    def failed(cls, status: str, iterations: int, solve_time: float, q0, dq0, ddq0, flags,
-               total_time: float) -> "OptimalStop":
+    def failed(cls, status: str, iterations: int, solve_time: float, q0, flags, total_time: float) -> "OptimalStop":
         """The record of a solve IPOPT did not finish: status and effort, no trajectory."""
         return cls(None, status, False, iterations, solve_time, None, frozenset(flags), total_time=total_time, q0=q0)
 
