@@ -152,6 +152,9 @@ def test_stop_protocol(solved, panda3):
         np.testing.assert_array_equal(rest.ddq, 0.0)
         np.testing.assert_array_equal(rest.q, stop.stop_positions)
     np.testing.assert_allclose(stop.stopping_angles, stop.stop_positions - state.q)
+    np.testing.assert_array_equal(stop.sample(-0.1).q, state.q)   # before the trigger: clamped, as BrakePlan
+    with pytest.raises(ValueError, match="finite"):
+        stop.sample(float("nan"))
     ts = np.linspace(0, T, 301)
     s = stop.sample_many(ts)
     assert s.q.shape == (301, panda3.dofs)

@@ -44,13 +44,12 @@ class JerkTrajectory:
     def duration(self) -> float:
         return float(self.intervals * self.h)
 
-    def evaluate(self, ts, side: str = "right"):
+    def evaluate(self, ts):
         """(q, dq, ddq, dddq) at the times ``ts`` [s], arrays (len(ts), dofs).
 
-        Times are clamped to [0, duration] for the polynomials; at and after the end the
-        motion is taken as rest at the final node position (dq = ddq = dddq = 0). At a node
-        the jerk of the following interval is used (``side="right"``) or of the preceding
-        one (``side="left"``): jerk, and so the torque rate, jumps there.
+        Times are clamped to [0, duration]; at and after the end the motion is rest at the
+        final node position (dq = ddq = dddq = 0). At a node the jerk of the following
+        interval is used.
         """
         ts = np.asarray(ts, dtype=float).reshape(-1)
         if not np.all(np.isfinite(ts)):
@@ -61,24 +60,23 @@ class JerkTrajectory:
             zeros = np.zeros_like(rest)
             return rest, zeros, zeros.copy(), zeros.copy()
         t = np.clip(ts, 0.0, self.duration)
-        if side == "right":
-            k = np.floor(t / h).astype(int)
-        elif side == "left":
-            k = np.ceil(t / h).astype(int) - 1
-        else:
-            raise ValueError(f"side must be 'right' or 'left', not {side!r}")
-        k = np.clip(k, 0, N - 1)
-        s = (t - k * h)[:, None]
+        k = np.clip(np.floor(t / h).astype(int), 0, N - 1)
+        q, dq, ddq, u = self.in_interval(k, t - k * h)
+        rest = ts >= self.duration
+        q = np.where(rest[:, None], self.q_nodes[-1], q)
+        dq, ddq, u = (np.where(rest[:, None], 0.0, x) for x in (dq, ddq, u))
+        return q, dq, ddq, u
+
+    def in_interval(self, k, s):
+        """(q, dq, ddq, dddq) at time ``s`` [s] into interval ``k`` (arrays of the same
+        length), on that interval's polynomials: what the verification samples."""
+        k = np.asarray(k, dtype=int)
+        s = np.asarray(s, dtype=float)[:, None]
         u = self.jerk[k]
         q0, dq0, ddq0 = self.q_nodes[k], self.dq_nodes[k], self.ddq_nodes[k]
         ddq = ddq0 + s * u
         dq = dq0 + s * ddq0 + s ** 2 / 2 * u
         q = q0 + s * dq0 + s ** 2 / 2 * ddq0 + s ** 3 / 6 * u
-        rest = ts >= self.duration
-        if side == "left":
-            rest = ts > self.duration
-        q = np.where(rest[:, None], self.q_nodes[-1], q)
-        dq, ddq, u = (np.where(rest[:, None], 0.0, x) for x in (dq, ddq, u))
         return q, dq, ddq, u
 
 

@@ -92,16 +92,10 @@ def verify(robot, trajectory, n0, points: int = 10, torque_bounds: str = "trigge
     N, h = trajectory.intervals, trajectory.h
     if N == 0 or h == 0:
         return Verification(*(0.0,) * 10, points=0, torque_bounds=torque_bounds)
+    # Every interval sampled on its own polynomial, both ends included: jerk jumps at the nodes.
     local = np.linspace(0.0, 1.0, points)
-    # Every interval sampled on its own polynomial, ends included: jerk jumps at the nodes.
-    ts = ((np.arange(N)[:, None] + local[None, :]) * h).ravel()
     k = np.repeat(np.arange(N), points)
-    q, dq, ddq, dddq = trajectory.evaluate(ts, side="right")
-    at_end = local[None, :].repeat(N, 0).ravel() == 1.0
-    if np.any(at_end):  # interval ends: the polynomial of the interval that ends there
-        ql, dql, ddql, dddql = trajectory.evaluate(ts[at_end], side="left")
-        q[at_end], dq[at_end], ddq[at_end], dddq[at_end] = ql, dql, ddql, dddql
-    dddq = trajectory.jerk[k]
+    q, dq, ddq, dddq = trajectory.in_interval(k, np.tile(local, N) * h)
 
     centre, half = (lim.q_max + lim.q_min) / 2, (lim.q_max - lim.q_min) / 2
     tau_lo, tau_hi = lim.tau_min - n0, lim.tau_max - n0
@@ -109,7 +103,7 @@ def verify(robot, trajectory, n0, points: int = 10, torque_bounds: str = "trigge
     dtau = np.empty_like(q)
     tau_J = np.empty_like(q)
     dtau_J = np.empty_like(q)
-    for i in range(ts.size):
+    for i in range(k.size):
         M = robot.mass_matrix(q[i])
         tau[i] = M @ ddq[i]
         dtau[i] = robot.mass_matrix_dot(q[i], dq[i]) @ ddq[i] + M @ dddq[i]
@@ -117,7 +111,7 @@ def verify(robot, trajectory, n0, points: int = 10, torque_bounds: str = "trigge
         # d tau_J/dt = dtau/dq dq + dtau/d(dq) ddq + M dddq (Pinocchio's RNEA derivatives).
         dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(robot.model, robot.data, q[i], dq[i], ddq[i])
         dtau_J[i] = dtau_dq @ dq[i] + dtau_dv @ ddq[i] + M @ dddq[i]
-    final = trajectory.evaluate([trajectory.duration], side="left")
+    final = trajectory.in_interval([N - 1], [h])
     return Verification(
         q=float(np.max(np.abs(q - centre) / half)),
         dq=float(np.max(np.abs(dq) / lim.dq_max)),
@@ -129,6 +123,6 @@ def verify(robot, trajectory, n0, points: int = 10, torque_bounds: str = "trigge
         dtau_J=float(np.max(np.abs(dtau_J) / lim.dtau_max)),
         final_dq=float(np.max(np.abs(final[1]))),
         final_ddq=float(np.max(np.abs(final[2]))),
-        points=int(ts.size),
+        points=int(k.size),
         torque_bounds=torque_bounds,
     )
