@@ -48,7 +48,8 @@ def test_cli_plan_prints_every_method():
     assert result.returncode == 0, result.stderr
     import json
     rows = json.loads(result.stdout)
-    assert [r["requested"] for r in rows] == ["conservative", "optimized", "orthant"]
+    import modalbrake as mb
+    assert [r["requested"] for r in rows] == list(mb.METHODS)
     for r in rows:
         assert r["stopping_time"] >= 0.1450 - 1e-9  # the kinematic bound of state S1 (NOTES.md §7)
         assert r["path_length"] >= r["displacement"] > 0

@@ -27,7 +27,7 @@ def run(args) -> int:
     state = robot.state(q, dq, ddq)
     rows = []
     for method in METHODS:
-        plan = BrakePlanner(robot.limits, method).plan(state)
+        plan = robot.plan(BrakePlanner(robot.limits, method), state)
         pred = robot.predict(plan, args.dt)
         rows.append(dict(method=plan.method, requested=method, stopping_time=pred.stopping_time,
                          path_length=pred.path_length, displacement=pred.displacement,
