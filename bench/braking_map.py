@@ -203,7 +203,7 @@ def main() -> None:
         t0 = time.perf_counter()
         for planner in planners.values():
             for dq in bm.velocity_vertices(L.dq_max, args.speed):
-                robot.predict(planner.plan(robot.state(q, dq)), args.dt)
+                robot.predict(robot.plan(planner, robot.state(q, dq)), args.dt)
         t.append(time.perf_counter() - t0)
     timings[f"direct: worst-case stop at q ({2 ** n} vertices x {len(planners)} methods, planner + predict)"] = \
         (t, None)

@@ -370,7 +370,7 @@ def _configuration(robot, planners: dict, job: _Job, q: np.ndarray) -> dict:
         angles = np.zeros(dofs)
         flags, worst = 0, -1
         for k, dq in enumerate(velocity_vertices(L.dq_max, job.speed)):
-            plan = planners[method].plan(robot.state(q, dq))
+            plan = robot.plan(planners[method], robot.state(q, dq))  # 'direct': checked along the stop
             pred = robot.predict(plan, job.dt)
             time_ = max(time_, pred.stopping_time)
             if pred.path_length > path:

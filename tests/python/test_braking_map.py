@@ -143,7 +143,7 @@ def test_stopping_values_are_the_worst_case_over_the_velocity_vertices(local_map
     q = local_map.configurations[row]
     for method in local_map.methods:
         planner = mb.BrakePlanner(robot.limits, method)
-        plans = [planner.plan(robot.state(q, dq)) for dq in bm.velocity_vertices(robot.limits.dq_max, 1.0)]
+        plans = [robot.plan(planner, robot.state(q, dq)) for dq in bm.velocity_vertices(robot.limits.dq_max, 1.0)]
         preds = [robot.predict(p, SETTINGS["dt"]) for p in plans]
         paths = [p.path_length for p in preds]
         assert local_map.column(f"{method}_stopping_time")[row] == max(p.duration for p in plans)
