@@ -56,6 +56,10 @@ class Limits:
             object.__setattr__(self, f.name, array)
         object.__setattr__(self, "core", _core.JointLimits(**{name: getattr(self, name) for name in _UNITS}))
 
+    def __reduce__(self):
+        # The core object does not pickle; the arrays rebuild (and re-validate) it.
+        return Limits, tuple(getattr(self, f.name) for f in fields(self) if f.name != "core")
+
     @property
     def dofs(self) -> int:
         return int(self.dq_max.size)

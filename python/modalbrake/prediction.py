@@ -35,8 +35,7 @@ def predict(robot, plan, dt: float = 1e-3) -> Prediction:
     T = plan.duration
     t = np.append(np.arange(0.0, T, dt), T) if T > 0 else np.zeros(1)
     s = plan.sample_many(t)
-    p = np.array([robot.ee_position(q) for q in s.q])
-    v = np.array([robot.ee_velocity(q, dq) for q, dq in zip(s.q, s.dq)])
+    p, v = robot.ee_trajectory(s.q, s.dq)
     return Prediction(t=t, q=s.q, dq=s.dq, ee_position=p, ee_velocity=v, stopping_time=T,
                       path_length=float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))),
                       displacement=float(np.linalg.norm(p[-1] - p[0])), stopping_angles=plan.stopping_angles)

@@ -228,6 +228,27 @@ class Robot:
         """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
         return self.ee_jacobian(q) @ _vector(dq, "dq", self.dofs)
 
+    def ee_trajectory(self, qs, dqs) -> tuple:
+        """:meth:`ee_position` and :meth:`ee_velocity` along a joint trajectory: ``qs``,
+        ``dqs`` of shape (k, dofs) -> positions and velocities of shape (k, 3). Checked once,
+        not per sample (the prediction's hot loop)."""
+        qs, dqs = np.asarray(qs, dtype=float), np.asarray(dqs, dtype=float)
+        for name, a in (("qs", qs), ("dqs", dqs)):
+            if a.ndim != 2 or a.shape[1] != self.dofs or a.shape[0] != qs.shape[0]:
+                raise InvalidInputError(f"{name} has shape {a.shape}, expected ({qs.shape[0]}, {self.dofs})",
+                                        code=-101, field=name)
+            if not np.all(np.isfinite(a)):
+                row, col = np.argwhere(~np.isfinite(a))[0]
+                unit = "rad" if name == "qs" else "rad/s"
+                raise InvalidInputError(f"{name}[{row},{col}] = {a[row, col]:g} must be finite [{unit}]", code=-100,
+                                        field=name, index=int(row), column=int(col), value=float(a[row, col]))
+        p, v = np.empty((len(qs), 3)), np.empty((len(qs), 3))
+        for k, (q, dq) in enumerate(zip(qs, dqs)):
+            J = pin.computeFrameJacobian(self.model, self.data, q, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
+            p[k] = self.data.oMf[self._ee_id].translation  # computeFrameJacobian updated the placement
+            v[k] = np.asarray(J[:3]).reshape(3, self.dofs) @ dq
+        return p, v
+
     def state(self, q, dq, ddq=None):
         """The :class:`~modalbrake.BrakeState` at (q, dq, ddq): M, Mdot and n from the model."""
         from .planner import BrakeState

@@ -243,3 +243,30 @@ def test_from_urdf_refuses_bad_arguments(kwargs, message):
 def test_panda_keeps_fingers_locked():
     with pytest.raises(ValueError, match="fingers"):
         Robot.panda(moving_joints=[1, 8])
+
+
+def test_ee_trajectory_equals_the_per_sample_queries_and_checks_once(panda7, count, seed):
+    rng = np.random.default_rng(seed)
+    L = panda7.limits
+    qs = rng.uniform(L.q_min, L.q_max, (max(5, count // 10), panda7.dofs))
+    dqs = rng.uniform(-1, 1, qs.shape) * L.dq_max
+    p, v = panda7.ee_trajectory(qs, dqs)
+    np.testing.assert_allclose(p, [panda7.ee_position(q) for q in qs], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(v, [panda7.ee_velocity(q, dq) for q, dq in zip(qs, dqs)], rtol=0, atol=1e-13)
+    bad = dqs.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(InvalidInputError, match=re.escape("dqs[2,3] = nan must be finite [rad/s]")):
+        panda7.ee_trajectory(qs, bad)
+    with pytest.raises(InvalidInputError, match="qs has shape"):
+        panda7.ee_trajectory(qs[:, :3], dqs)
+
+
+def test_limits_and_robot_pickle(panda3):
+    import pickle
+    again = pickle.loads(pickle.dumps(panda3.limits))
+    for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(panda3.limits, name))
+    assert again.core is not None
+    robot = pickle.loads(pickle.dumps(panda3))
+    q = panda3.neutral()
+    np.testing.assert_array_equal(robot.mass_matrix(q), panda3.mass_matrix(q))
