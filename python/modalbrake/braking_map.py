@@ -42,12 +42,7 @@ import numpy as np
 from .errors import InfeasibleLimitsError, InvalidInputError, ModalbrakeError, TorqueBoundsError
 from .limits import Limits
 from .modal_limits import ModalLimits, modal_decomposition, modal_limits
-from .planner import FLAGS
-
-try:  # the planner's methods: the modal-limit methods and any planner mode beyond them
-    from .planner import METHODS
-except ImportError:  # a package where the planner offers the modal-limit methods only
-    from .modal_limits import METHODS
+from .planner import FLAGS, METHODS  # METHODS: every planner method, the modal-limit ones and beyond
 
 #: Methods whose modal limits the map stores (symmetric boxes: a function of q alone).
 LIMIT_METHODS = ("conservative", "optimized")
