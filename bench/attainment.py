@@ -1,0 +1,101 @@
+"""Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
+
+    PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
+
+For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
+every planner method of mb.METHODS (through robot.plan, so "direct" holds its limits under
+the model's M along the stop), and Ruckig's velocity-interface stop on the same state, whose
+torque-rate use max |M(q0) dddq| / dtau_max is checked as in bench/planner.py. Prints per
+method the median, the 5th percentile and the minimum attainment, and the share of states at
+or above 97 %. A state whose NLP fails is counted and left out (never replaced by a guess).
+
+States (3-DoF paper robot, joints 1, 2, 4): q uniform in the middle half of the position
+range, dq uniform within dq_max, and ddq: "along" (default) a uniform fraction in [-0.5, 0.5]
+of ddq_max_j / |dq|_inf along dq (the robot tracking a straight joint-space motion, as in
+the study), "free" uniform within 0.3 ddq_max in any direction, or "zero".
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from planner import ruckig_input, torque_rate_use  # noqa: E402  (the checks bench/planner.py applies)
+
+TARGET = 0.97
+
+
+def draw_states(robot, count: int, seed: int, ddq_mode: str) -> list:
+    L, rng = robot.limits, np.random.default_rng(seed)
+    lo, hi = 0.75 * L.q_min + 0.25 * L.q_max, 0.25 * L.q_min + 0.75 * L.q_max
+    states = []
+    for _ in range(count):
+        q = rng.uniform(lo, hi)
+        dq = rng.uniform(-1, 1, robot.dofs) * L.dq_max
+        if ddq_mode == "along":
+            ddq = rng.uniform(-0.5, 0.5) * np.min(L.ddq_max / np.maximum(np.abs(dq), 1e-9)) * dq
+        elif ddq_mode == "free":
+            ddq = rng.uniform(-0.3, 0.3, robot.dofs) * L.ddq_max
+        else:
+            ddq = np.zeros(robot.dofs)
+        states.append(robot.state(q, dq, ddq))
+    return states
+
+
+def ruckig_stop(robot, state) -> tuple:
+    """(duration, torque-rate use) of Ruckig's stop from ``state``."""
+    import ruckig
+    otg, trajectory = ruckig.Ruckig(robot.dofs), ruckig.Trajectory(robot.dofs)
+    inp = ruckig_input(robot.limits, dict(q=state.q, dq=state.dq, ddq=state.ddq))
+    otg.calculate(inp, trajectory)
+    return trajectory.duration, torque_rate_use(trajectory, state.M, robot.limits.dtau_max)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--states", type=int, default=200)
+    p.add_argument("--intervals", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
+    args = p.parse_args()
+
+    import modalbrake as mb
+    from modalbrake.optimal import solve_many
+
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4])
+    states = draw_states(robot, args.states, args.seed, args.ddq)
+    print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}")
+    started = time.perf_counter()
+    stops = solve_many(robot, states, args.intervals, workers=args.workers)
+    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; "
+          f"{sum(s.success for s in stops)} of {len(stops)} solved")
+    solved = [i for i, s in enumerate(stops) if s.success]
+    T_opt = np.array([stops[i].duration for i in solved])
+
+    rows = []
+    for method in mb.METHODS:
+        planner = mb.BrakePlanner(robot.limits, method)
+        T = np.array([robot.plan(planner, states[i]).duration for i in solved])
+        rows.append((method, T_opt / T, None))
+    ruck = [ruckig_stop(robot, states[i]) for i in solved]
+    rows.append(("Ruckig", T_opt / np.array([d for d, _ in ruck]), np.array([u for _, u in ruck])))
+
+    print(f"\n{'method':<13} {'median':>7} {'p5':>7} {'min':>7} {'>= 97 %':>8}  torque-rate use (median / max)")
+    for name, a, use in rows:
+        extra = f"{np.median(use):.2f} / {np.max(use):.2f}" if use is not None else "<= 1 by construction"
+        print(f"{name:<13} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.min(a):7.3f} "
+              f"{np.mean(a >= TARGET):8.1%}  {extra}")
+    print("attainment = T_optimal / T_method over the solved states; above 1 means shorter than the optimum "
+          "(possible only by breaking a limit the NLP keeps).")
+    print(f"Target (issue 6): direct >= {TARGET:.0%} on >= 95 % of the states.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
