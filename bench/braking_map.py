@@ -39,7 +39,8 @@ from common import ROOT, machine_context, phase_timer, print_header
 
 def parse_args() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--samples", type=int, default=96, help="configurations of the sweep (96)")
+    p.add_argument("--samples", type=int, default=384,
+                   help="configurations of the sweep (384: some 3 s per parallel run, so Dask's fixed cost is small)")
     p.add_argument("--moving-joints", default="1,2,4", help="Panda joints that move (1,2,4)")
     p.add_argument("--speed", type=float, default=1.0, help="fraction of dq_max (1.0)")
     p.add_argument("--dt", type=float, default=1e-2, help="prediction grid [s] (0.01)")

@@ -10,10 +10,8 @@ import numpy as np
 from . import _core
 from .limits import Limits
 
-#: How modal limits can be chosen (the modal planner methods).
+#: How modal limits can be chosen (the modal planner methods; mb.METHODS adds "direct").
 LIMITS_METHODS = ("conservative", "optimized", "orthant")
-#: Deprecated spelling of LIMITS_METHODS, kept while callers move to planner.METHODS.
-METHODS = LIMITS_METHODS
 
 
 def modal_decomposition(M) -> tuple[np.ndarray, np.ndarray]:

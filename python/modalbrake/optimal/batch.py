@@ -9,45 +9,13 @@ solved which state (workers=1 and workers=2 agree; the tests check it).
 from __future__ import annotations
 
 import uuid
-from dataclasses import dataclass
 from typing import Any, Iterable, Optional, Union
-
-import numpy as np
 
 from ..sweep import map_jobs
 
 # Solvers built in this process, by batch token: {token: OptimalBraking}. Only the most
 # recent batch is kept, so a long-lived Dask worker does not accumulate solvers.
 _SOLVERS: dict = {}
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """What a worker needs to rebuild the robot: the reduced Pinocchio model (picklable)
-    and the limits as arrays. (``Robot`` itself does not pickle: its limits hold the C++
-    limits object.)"""
-
-    model: Any
-    limits: dict
-    name: str
-    ee_frame: str
-
-    @classmethod
-    def from_robot(cls, robot) -> "RobotSpec":
-        from ..limits import _UNITS
-
-        return cls(model=robot.model, limits={k: np.array(getattr(robot.limits, k)) for k in _UNITS},
-                   name=robot.name, ee_frame=robot.ee_frame)
-
-    def build(self):
-        """The robot: the reduced model with every joint moving (nothing left to lock)."""
-        import pinocchio as pin
-
-        from ..limits import Limits
-        from ..robot import Robot
-
-        return Robot(self.model, Limits(**self.limits), moving_joints=list(range(1, self.model.njoints)),
-                     locked_configuration=pin.neutral(self.model), ee_frame=self.ee_frame, name=self.name)
 
 
 def solve_many(robot, states: Iterable, intervals: int = 100, *, scheduler: Union[None, str, Any] = None,
@@ -70,9 +38,8 @@ def solve_many(robot, states: Iterable, intervals: int = 100, *, scheduler: Unio
     from .nlp import OptimalBraking
 
     OptimalBraking._check_options(intervals, options)  # bad options fail here, not in every worker
-    spec = RobotSpec.from_robot(robot)
     token = uuid.uuid4().hex
-    jobs = [(token, spec, int(intervals), dict(options), state) for state in states]
+    jobs = [(token, robot, int(intervals), dict(options), state) for state in states]
     return map_jobs(_solve_job, jobs, scheduler=scheduler, workers=workers, progress=progress,
                     description=f"optimal stops (N={intervals})")
 
@@ -81,9 +48,9 @@ def _solve_job(job):
     """One state of a batch: the worker's solver for this batch (built on first use)."""
     from .nlp import OptimalBraking
 
-    token, spec, intervals, options, state = job
+    token, robot, intervals, options, state = job
     solver = _SOLVERS.get(token)
     if solver is None:
         _SOLVERS.clear()
-        solver = _SOLVERS[token] = OptimalBraking(spec.build(), intervals, **options)
+        solver = _SOLVERS[token] = OptimalBraking(robot, intervals, **options)
     return solver.solve(state)
