@@ -137,20 +137,22 @@ _register(RobotSpec(
     },
     sources="all limits: Franka FCI documentation (Nov 2022); inertias: Gaz et al. 2019 (example-robot-data)"))
 
+#: Annex B poses of the UR arms (UR5 and UR10 share their kinematic layout).
+_UR_POSES = {
+    # Base and shoulder: arm horizontal and straight (the UR zero pose), wrist 1 raised.
+    1: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, -PI / 2, 2.8, 0.0, 0.0, 0.0)),
+    2: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, 0.0, 2.8, 0.0, 0.0, 0.0)),
+    # Elbow: upper arm upright, forearm horizontal; folded: wrist 1 bent back.
+    3: AnnexBPose(stretched=(0.0, -PI / 2, PI / 2, -PI / 2, 0.0, 0.0), folded=(0.0, -PI / 2, PI / 2, PI / 2, 0.0, 0.0)),
+}
+
 _register(RobotSpec(
     name="ur5", urdf="ur_description/urdf/ur5_robot.urdf", ee_frame="tool0",
     limits=_chosen(dq_max=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2], tau_max=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
                    q_min=[-_TWO_PI, -_TWO_PI, -PI, -_TWO_PI, -_TWO_PI, -_TWO_PI],
                    q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
     ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=5.0, reach=0.85, annexb_joints=(1, 2, 3),
-    annexb_poses={
-        # Base and shoulder: arm horizontal and straight (the UR zero pose), wrist 1 raised.
-        1: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, -PI / 2, 2.8, 0.0, 0.0, 0.0)),
-        2: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, 0.0, 2.8, 0.0, 0.0, 0.0)),
-        # Elbow: upper arm upright, forearm horizontal; folded: wrist 1 bent back.
-        3: AnnexBPose(stretched=(0.0, -PI / 2, PI / 2, -PI / 2, 0.0, 0.0),
-                      folded=(0.0, -PI / 2, PI / 2, PI / 2, 0.0, 0.0)),
-    },
+    annexb_poses=_UR_POSES,
     sources="q, dq, tau: URDF (= UR5 CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)"))
 
 _register(RobotSpec(
@@ -159,12 +161,7 @@ _register(RobotSpec(
                    q_min=[-_TWO_PI, -_TWO_PI, -PI, -_TWO_PI, -_TWO_PI, -_TWO_PI],
                    q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
     ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=10.0, reach=1.3, annexb_joints=(1, 2, 3),
-    annexb_poses={
-        1: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, -PI / 2, 2.8, 0.0, 0.0, 0.0)),
-        2: AnnexBPose(stretched=(0.0, 0.0, 0.0, -PI / 2, 0.0, 0.0), folded=(0.0, 0.0, 2.8, 0.0, 0.0, 0.0)),
-        3: AnnexBPose(stretched=(0.0, -PI / 2, PI / 2, -PI / 2, 0.0, 0.0),
-                      folded=(0.0, -PI / 2, PI / 2, PI / 2, 0.0, 0.0)),
-    },
+    annexb_poses=_UR_POSES,
     sources="q, dq, tau: URDF (= UR10 CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)"))
 
 _register(RobotSpec(

@@ -141,11 +141,16 @@ def _fig7(result, path) -> bool:
     return True
 
 
+def _fig8_runs(result) -> dict:
+    """The series of every method at the Fig. 8 setting that has one."""
+    runs = {m: result.series.get((FIG8_SETTING, m)) for m in result.methods}
+    return {m: s for m, s in runs.items() if s is not None}
+
+
 def _fig8(result, path) -> bool:
     import matplotlib.pyplot as plt
 
-    runs = {m: result.series.get((FIG8_SETTING, m)) for m in result.methods}
-    runs = {m: s for m, s in runs.items() if s is not None}
+    runs = _fig8_runs(result)
     if not runs:
         return False
     from .study import _robot
@@ -179,8 +184,7 @@ def _fig8(result, path) -> bool:
 def _ee_path(result, path) -> bool:
     import matplotlib.pyplot as plt
 
-    runs = {m: result.series.get((FIG8_SETTING, m)) for m in result.methods}
-    runs = {m: s for m, s in runs.items() if s is not None}
+    runs = _fig8_runs(result)
     if not runs:
         return False
     colors = _colors(result.methods)
