@@ -19,3 +19,9 @@ print(f"end effector: path {prediction.path_length:.4f} m, displacement {predict
 for t in (0.0, 0.5 * plan.duration, plan.duration):
     s = plan.sample(t)
     print(f"t = {t:.4f} s: dq = {np.round(s.dq, 4)}, tau~ = {np.round(s.tau, 3)} Nm")
+
+# The near-time-optimal direct stop, planned with the model's M along the stop so that the
+# real robot keeps the torque-rate limit too.
+direct = mb.BrakePlanner(robot.limits, method="direct")
+fast = robot.plan(direct, state)
+print(fast, f"({plan.duration / fast.duration:.2f}x faster than {plan.method})")
