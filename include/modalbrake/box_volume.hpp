@@ -39,7 +39,10 @@ void scale_box(const Eigen::MatrixBase<DerivedA>& A, const Eigen::MatrixBase<Der
 /// at exit the log-volume sum log b is within `gap_tolerance` of the optimum.
 struct MaxVolumeSettings {
   int max_iterations = 60;
-  double sigma = 0.1;            ///< fixed centring (adaptive centring failed often here)
+  /// Fixed centring. On 3000 random 3-12 DoF problems (eigenvalues 1e-4..1e2, limits
+  /// 1e-3..1e3) 0.01 took 10 iterations on average (at most 19) against 14 for 0.1, none
+  /// stalled and none ended worse; Mehrotra's adaptive centring stalled on some of them.
+  double sigma = 0.01;
   double gap_tolerance = 1e-12;  ///< bound on log-volume below the optimum at exit
   double step_to_boundary = 0.99;
 };
