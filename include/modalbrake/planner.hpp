@@ -55,12 +55,21 @@ class BrakePlan {
   }
 };
 
+/// Interior-point settings of the planner: a log-volume within 1e-9 of the optimum is a
+/// box within 1e-9 relative of the volume-maximal one, far below anything a stop can
+/// notice (`modal_limits` keeps 1e-12).
+inline MaxVolumeSettings planning_settings() noexcept {
+  MaxVolumeSettings s;
+  s.gap_tolerance = 1e-9;
+  return s;
+}
+
 template <int N>
 class BrakePlanner {
  public:
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
-                        MaxVolumeSettings settings = {})
+                        MaxVolumeSettings settings = planning_settings())
       : limits_(limits), method_(method), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
         state_(limits.dofs()), limits_Q_(limits.dofs()), sample_(limits.dofs()) {}
 
