@@ -127,7 +127,7 @@ class DirectPlanner {
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit DirectPlanner(const JointLimits<N>& limits)
       : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()), lo_(limits.dofs()),
-        hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mc_(limits.dofs()), Mdc_(limits.dofs()),
+        hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
         ddq_p_(limits.dofs()), sample_(limits.dofs()) {
     for (auto& v : Mc_all_) v = Vector<N>::Zero(limits.dofs());
@@ -189,8 +189,8 @@ class DirectPlanner {
       for (int it = 0; it < kMaxIterations && !settled; ++it) {
         c_ = in.dq + in.ddq * (0.5 * r1);
         Mdc_.noalias() = in.Mdot * c_;
+        mass_rows();
         D = shortest_plateau();
-        last_ramp_rows();
         r2 = shortest_last_ramp(D);
         if (D < 0.5 * (r1 + r2)) {
           // No room for a plateau: the smallest D with D >= (r1 + r2(D)) / 2, by
@@ -266,7 +266,7 @@ class DirectPlanner {
 
   /// Smallest D with |c|/D <= ddq_max, M c / D inside the torque bounds (every M) and
   /// |Mdot c| / D <= dtau_max - reserve (the plateau's torque rate).
-  [[nodiscard]] double shortest_plateau() noexcept {
+  [[nodiscard]] double shortest_plateau() const noexcept {
     const JointLimits<N>& L = limits_;
     double D = 0.0;
     for (Index j = 0; j < L.dofs(); ++j) {
@@ -274,17 +274,16 @@ class DirectPlanner {
       D = std::max(D, std::abs(Mdc_[j]) / R_[j]);
     }
     for (int k = 0; k < mass_.size(); ++k) {
-      Mc_.noalias() = mass_[k] * c_;
+      const Vector<N>& Mc = Mc_all_[k];
       // tau_p = -Mc / D must stay inside [lo, hi] (lo < 0 < hi).
-      for (Index j = 0; j < L.dofs(); ++j) D = std::max(D, Mc_[j] > 0.0 ? Mc_[j] / -lo_[j] : -Mc_[j] / hi_[j]);
+      for (Index j = 0; j < L.dofs(); ++j) D = std::max(D, Mc[j] > 0.0 ? Mc[j] / -lo_[j] : -Mc[j] / hi_[j]);
     }
     return D;
   }
 
   /// Shortest last ramp for plateau D: jerk c/(D r2) within dddq_max, and torque rate
   /// M c/(D r2) - Mdot c/D (at the ramp's start) and M c/(D r2) (at rest) within
-  /// dtau_max - reserve, for every M. Linear in D: 1/r2 = D * x_D + x_0, kept as the
-  /// tightest of the rows in last_ramp_rows().
+  /// dtau_max - reserve, for every M (rows from mass_rows()).
   [[nodiscard]] double shortest_last_ramp(double D) const noexcept {
     const JointLimits<N>& L = limits_;
     double x = kInf;  // 1 / r2
@@ -303,8 +302,9 @@ class DirectPlanner {
     return 1.0 / std::max(x, std::numeric_limits<double>::min());
   }
 
-  /// M c for every mass matrix, for shortest_last_ramp (called many times per c).
-  void last_ramp_rows() noexcept {
+  /// M c for every mass matrix, once per c: the plateau and the last ramp (bisected,
+  /// so called many times per c) both read them.
+  void mass_rows() noexcept {
     for (int k = 0; k < mass_.size(); ++k) Mc_all_[k].noalias() = mass_[k] * c_;
   }
 
@@ -355,7 +355,7 @@ class DirectPlanner {
   Eigen::LLT<Matrix<N>> llt_;
   ModalDecomposition<N> modal_;  // only to report a mass matrix that is not positive definite
   MassMatrices mass_;
-  Vector<N> lo_, hi_, R_, c_, Mc_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
+  Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
   BrakeSample<N> sample_;
 };

@@ -220,8 +220,11 @@ class Robot:
 
         Expressed in LOCAL_WORLD_ALIGNED: the frame origin's velocity in world axes is J_v dq.
         """
-        J = pin.computeFrameJacobian(self.model, self.data, _vector(q, "q", self.dofs), self._ee_id,
-                                     pin.LOCAL_WORLD_ALIGNED)
+        return self._ee_jacobian(_vector(q, "q", self.dofs))
+
+    def _ee_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """ee_jacobian of a checked q; also updates the frame placement data.oMf."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
         return np.array(J[:3]).reshape(3, self.dofs)  # Pinocchio hands a 6 x 1 Jacobian back as a vector
 
     def ee_velocity(self, q, dq) -> np.ndarray:
@@ -244,9 +247,8 @@ class Robot:
                                         field=name, index=int(row), column=int(col), value=float(a[row, col]))
         p, v = np.empty((len(qs), 3)), np.empty((len(qs), 3))
         for k, (q, dq) in enumerate(zip(qs, dqs)):
-            J = pin.computeFrameJacobian(self.model, self.data, q, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
-            p[k] = self.data.oMf[self._ee_id].translation  # computeFrameJacobian updated the placement
-            v[k] = np.asarray(J[:3]).reshape(3, self.dofs) @ dq
+            v[k] = self._ee_jacobian(q) @ dq
+            p[k] = self.data.oMf[self._ee_id].translation  # placed by _ee_jacobian
         return p, v
 
     def state(self, q, dq, ddq=None):
