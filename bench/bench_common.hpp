@@ -240,12 +240,50 @@ inline FILE* open_output(const char* path) {
   return f;
 }
 
+/// One line of a benchmark's table: an operation's timing for one DoF count and size.
+struct TimingRow : Timing {
+  int dofs = 0;
+  std::string size;       // "fixed" | "dynamic"
+  std::string operation;  // e.g. "plan/optimized", "decomp+optimized"
+  double iterations_mean = -1;  // -1: not an iterative operation
+  int iterations_max = -1;
+};
+
+/// Prints the table of `rows` (an iterations column if any row has one) and, if
+/// `csv_path` is given, writes them as CSV with every column.
+inline void report_rows(const std::vector<TimingRow>& rows, const char* csv_path) {
+  const bool iterative = std::any_of(rows.begin(), rows.end(), [](const TimingRow& r) { return r.iterations_mean >= 0; });
+  std::printf("\n%4s %-7s %-20s %8s %8s %8s %11s %9s", "dofs", "size", "operation", "calls", "median", "p99",
+              "worst-state", "max-call");
+  if (iterative) std::printf(" %11s", "iters mean");
+  std::printf(" %8s\n", "failures");
+  for (const auto& r : rows) {
+    std::printf("%4d %-7s %-20s %8zu %8.2f %8.2f %11.2f %9.2f", r.dofs, r.size.c_str(), r.operation.c_str(), r.calls,
+                r.median_us, r.p99_us, r.worst_state_us, r.max_call_us);
+    if (iterative) {
+      char iters[32] = "-";
+      if (r.iterations_mean >= 0) std::snprintf(iters, sizeof iters, "%.1f (<=%d)", r.iterations_mean, r.iterations_max);
+      std::printf(" %11s", iters);
+    }
+    std::printf(" %8zu\n", r.failures);
+  }
+  if (FILE* csv = open_output(csv_path)) {
+    std::fprintf(csv, "dofs,size,operation,calls,median_us,p99_us,worst_state_us,max_call_us,iterations_mean,"
+                      "iterations_max,failures\n");
+    for (const auto& r : rows)
+      std::fprintf(csv, "%d,%s,%s,%zu,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%zu\n", r.dofs, r.size.c_str(), r.operation.c_str(),
+                   r.calls, r.median_us, r.p99_us, r.worst_state_us, r.max_call_us, r.iterations_mean,
+                   r.iterations_max, r.failures);
+    std::fclose(csv);
+  }
+}
+
 /// Runs one block through the fixed-size instantiation matching its DoF count (3 or 7;
 /// others: dynamic only, said on stdout) and the dynamic one, appending their rows.
 /// `run(std::integral_constant<int, N>{}, results)` returns the rows of instantiation N.
-template <class Row, class Results, class Run>
-void run_block(const Block& block, std::vector<Row>& rows, Results& fixed, Results& dynamic, Run&& run) {
-  std::vector<Row> r;
+template <class Results, class Run>
+void run_block(const Block& block, std::vector<TimingRow>& rows, Results& fixed, Results& dynamic, Run&& run) {
+  std::vector<TimingRow> r;
   switch (block.dofs) {
     case 3: r = run(std::integral_constant<int, 3>{}, fixed); break;
     case 7: r = run(std::integral_constant<int, 7>{}, fixed); break;

@@ -38,13 +38,7 @@ using bench::fail;
 // ---------------------------------------------------------------------------------------
 // Timing.
 
-struct Row : bench::Timing {
-  int dofs = 0;
-  std::string size;       // "fixed" | "dynamic"
-  std::string operation;  // e.g. "decomposition", "decomp+optimized"
-  double iterations_mean = -1;  // -1: not an iterative operation
-  int iterations_max = -1;
-};
+using Row = bench::TimingRow;
 
 /// Times `op(s)` for every state s, `repeats` cycles over all states. `op` returns the
 /// number of interior-point iterations (>= 0) or -1 on a failed call.
@@ -244,25 +238,7 @@ int main(int argc, char** argv) {
   }
   if (per_state) std::fclose(per_state);
 
-  std::printf("\n%4s %-7s %-20s %8s %8s %8s %11s %9s %11s %8s\n", "dofs", "size", "operation", "calls", "median",
-              "p99", "worst-state", "max-call", "iters mean", "failures");
-  for (const auto& r : rows) {
-    char iters[32] = "-";
-    if (r.iterations_mean >= 0) std::snprintf(iters, sizeof iters, "%.1f (<=%d)", r.iterations_mean, r.iterations_max);
-    std::printf("%4d %-7s %-20s %8zu %8.2f %8.2f %11.2f %9.2f %11s %8zu\n", r.dofs, r.size.c_str(),
-                r.operation.c_str(), r.calls, r.median_us, r.p99_us, r.worst_state_us, r.max_call_us, iters,
-                r.failures);
-  }
+  bench::report_rows(rows, args.csv_path);
   std::printf("(checksum %.6g)\n", sink);
-
-  if (FILE* csv = bench::open_output(args.csv_path)) {
-    std::fprintf(csv, "dofs,size,operation,calls,median_us,p99_us,worst_state_us,max_call_us,iterations_mean,"
-                      "iterations_max,failures\n");
-    for (const auto& r : rows)
-      std::fprintf(csv, "%d,%s,%s,%zu,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%zu\n", r.dofs, r.size.c_str(), r.operation.c_str(),
-                   r.calls, r.median_us, r.p99_us, r.worst_state_us, r.max_call_us, r.iterations_mean,
-                   r.iterations_max, r.failures);
-    std::fclose(csv);
-  }
   return 0;
 }

@@ -54,11 +54,7 @@ constexpr double kCheckStep = 1e-3;  // [s] sampling of the torque-rate check
 // ---------------------------------------------------------------------------------------
 // Timing.
 
-struct Row : bench::Timing {
-  int dofs = 0;
-  std::string size;       // "fixed" | "dynamic"
-  std::string operation;  // "plan/conservative", ..., "sample"
-};
+using Row = bench::TimingRow;
 
 /// Per-state results of one instantiation (untimed), per method.
 struct PerMethod {
@@ -250,19 +246,7 @@ int main(int argc, char** argv) {
   }
   if (per_state) std::fclose(per_state);
 
-  std::printf("\n%4s %-7s %-18s %8s %8s %8s %11s %9s %8s\n", "dofs", "size", "operation", "calls", "median", "p99",
-              "worst-state", "max-call", "failures");
-  for (const auto& r : rows)
-    std::printf("%4d %-7s %-18s %8zu %8.2f %8.2f %11.2f %9.2f %8zu\n", r.dofs, r.size.c_str(), r.operation.c_str(),
-                r.calls, r.median_us, r.p99_us, r.worst_state_us, r.max_call_us, r.failures);
+  bench::report_rows(rows, args.csv_path);
   std::printf("(checksum %.6g)\n", sink);
-
-  if (FILE* csv = bench::open_output(args.csv_path)) {
-    std::fprintf(csv, "dofs,size,operation,calls,median_us,p99_us,worst_state_us,max_call_us,failures\n");
-    for (const auto& r : rows)
-      std::fprintf(csv, "%d,%s,%s,%zu,%.6g,%.6g,%.6g,%.6g,%zu\n", r.dofs, r.size.c_str(), r.operation.c_str(),
-                   r.calls, r.median_us, r.p99_us, r.worst_state_us, r.max_call_us, r.failures);
-    std::fclose(csv);
-  }
   return 0;
 }

@@ -34,7 +34,10 @@ class BrakeState:
     """The state at the brake trigger: ``q`` [rad], ``dq`` [rad/s], ``ddq`` [rad/s^2],
     the mass matrix ``M`` = M(q) [kg m^2], optionally ``Mdot`` [kg m^2/s] (torque-rate
     rows) and ``n`` = C dq + g [Nm] (shifts the torque bounds). ``robot.state(q, dq, ddq)``
-    fills M, Mdot and n from the model."""
+    fills M, Mdot and n from the model.
+
+    A controller that measures the joint torque at the trigger can give ``tau`` [Nm]
+    instead of ``n``: the state then holds ``n = tau - M ddq`` (eq. 2 solved for n)."""
 
     q: np.ndarray
     dq: np.ndarray
@@ -42,6 +45,25 @@ class BrakeState:
     M: np.ndarray
     Mdot: Optional[np.ndarray] = None
     n: Optional[np.ndarray] = None
+    tau: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        if self.tau is None:
+            return
+        from .errors import InvalidInputError
+        if self.n is not None:
+            raise InvalidInputError("give n (= C dq + g) or tau (the joint torque), not both", code=-101, field="tau")
+        M, ddq = _matrix(self.M, "M"), _optional_vector(self.ddq)
+        tau = _optional_vector(self.tau)
+        if tau.shape != ddq.shape or M.shape != (ddq.size, ddq.size):
+            raise InvalidInputError(f"tau must have {ddq.size} entries like ddq (M {M.shape}), got {tau.size}",
+                                    code=-101, field="tau")
+        bad = np.flatnonzero(~np.isfinite(tau))
+        if bad.size:
+            j = int(bad[0])
+            raise InvalidInputError(f"tau[{j}] = {tau[j]} is not finite", code=-100, field="tau", index=j,
+                                    value=float(tau[j]))
+        object.__setattr__(self, "n", tau - M @ ddq)
 
 
 class Sample(NamedTuple):

@@ -146,23 +146,22 @@ _UR_POSES = {
     3: AnnexBPose(stretched=(0.0, -PI / 2, PI / 2, -PI / 2, 0.0, 0.0), folded=(0.0, -PI / 2, PI / 2, PI / 2, 0.0, 0.0)),
 }
 
-_register(RobotSpec(
-    name="ur5", urdf="ur_description/urdf/ur5_robot.urdf", ee_frame="tool0",
-    limits=_chosen(dq_max=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2], tau_max=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
-                   q_min=[-_TWO_PI, -_TWO_PI, -PI, -_TWO_PI, -_TWO_PI, -_TWO_PI],
-                   q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
-    ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=5.0, reach=0.85, annexb_joints=(1, 2, 3),
-    annexb_poses=_UR_POSES,
-    sources="q, dq, tau: URDF (= UR5 CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)"))
+def _ur(model: str, dq_max, tau_max, rated_payload: float, reach: float) -> RobotSpec:
+    """A Universal Robots CB3 arm: the URDF's limits (= its data sheet), the shared layout."""
+    return RobotSpec(
+        name=model, urdf=f"ur_description/urdf/{model}_robot.urdf", ee_frame="tool0",
+        limits=_chosen(dq_max=dq_max, tau_max=tau_max,
+                       q_min=[-_TWO_PI, -_TWO_PI, -PI, -_TWO_PI, -_TWO_PI, -_TWO_PI],
+                       q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
+        ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=rated_payload, reach=reach,
+        annexb_joints=(1, 2, 3), annexb_poses=_UR_POSES,
+        sources=f"q, dq, tau: URDF (= {model.upper()} CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)")
 
-_register(RobotSpec(
-    name="ur10", urdf="ur_description/urdf/ur10_robot.urdf", ee_frame="tool0",
-    limits=_chosen(dq_max=[2.16, 2.16, 3.15, 3.2, 3.2, 3.2], tau_max=[330.0, 330.0, 150.0, 54.0, 54.0, 54.0],
-                   q_min=[-_TWO_PI, -_TWO_PI, -PI, -_TWO_PI, -_TWO_PI, -_TWO_PI],
-                   q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
-    ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=10.0, reach=1.3, annexb_joints=(1, 2, 3),
-    annexb_poses=_UR_POSES,
-    sources="q, dq, tau: URDF (= UR10 CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)"))
+
+_register(_ur("ur5", dq_max=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2], tau_max=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
+              rated_payload=5.0, reach=0.85))
+_register(_ur("ur10", dq_max=[2.16, 2.16, 3.15, 3.2, 3.2, 3.2], tau_max=[330.0, 330.0, 150.0, 54.0, 54.0, 54.0],
+              rated_payload=10.0, reach=1.3))
 
 _register(RobotSpec(
     name="xarm7", urdf="xarm_description/urdf/xarm7.urdf", ee_frame="link_eef",

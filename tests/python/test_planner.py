@@ -416,3 +416,25 @@ def test_wrong_size_dq_is_refused(robots):
 def test_unknown_method_is_refused(robots):
     with pytest.raises(ValueError, match="method"):
         mb.BrakePlanner(robots["panda3"].limits, "fastest")
+
+
+def test_state_from_measured_torque_gives_n():
+    """BrakeState(tau=...) holds n = tau - M ddq, so a planner sees the same state as with n."""
+    robot = mb.Robot.panda()
+    state = robot.state(PANDA_READY, 0.5 * robot.limits.dq_max, 0.1 * robot.limits.ddq_max)
+    tau = state.M @ state.ddq + state.n
+    from_tau = mb.BrakeState(q=state.q, dq=state.dq, ddq=state.ddq, M=state.M, Mdot=state.Mdot, tau=tau)
+    np.testing.assert_allclose(from_tau.n, state.n, atol=1e-12)
+    planner = mb.BrakePlanner(robot.limits, "orthant")  # the torque bounds depend on n
+    assert planner.plan(from_tau).duration == pytest.approx(planner.plan(state).duration, rel=1e-12)
+
+
+@pytest.mark.parametrize("tau, field, index", [("both", "tau", -1), ("short", "tau", -1), ("nan", "tau", 2)])
+def test_state_from_measured_torque_rejects_bad_tau(tau, field, index):
+    robot = mb.Robot.panda()
+    state = robot.state(PANDA_READY, 0.5 * robot.limits.dq_max, np.zeros(7))
+    value = {"both": state.n, "short": state.n[:3], "nan": np.where(np.arange(7) == 2, np.nan, state.n)}[tau]
+    with pytest.raises(mb.InvalidInputError) as error:
+        mb.BrakeState(q=state.q, dq=state.dq, ddq=state.ddq, M=state.M, n=state.n if tau == "both" else None,
+                      tau=value)
+    assert error.value.field == field and error.value.index == index
