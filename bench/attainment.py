@@ -1,6 +1,7 @@
 """Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
 
     PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
+                                                 [--frozen-lp 40]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
 every planner method of mb.METHODS (through robot.plan, so "direct" holds its limits under
@@ -63,6 +64,8 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
+    p.add_argument("--frozen-lp", type=int, default=0, metavar="K",
+                   help="also the frozen-M LP bound with K jerk intervals (0: off)")
     args = p.parse_args()
 
     import modalbrake as mb
@@ -83,6 +86,14 @@ def main() -> int:
         planner = mb.BrakePlanner(robot.limits, method)
         T = np.array([robot.plan(planner, states[i]).duration for i in solved])
         rows.append((method, T_opt / T, None))
+    if args.frozen_lp > 0:
+        from frozen_lp import min_stop_time_job
+        from modalbrake.sweep import map_jobs
+        direct = mb.BrakePlanner(robot.limits, "direct")
+        jobs = [(states[i], robot.limits, args.frozen_lp, 1.05 * direct.plan(states[i]).duration) for i in solved]
+        T_lp = np.array(map_jobs(min_stop_time_job, jobs, workers=args.workers,
+                                 description=f"frozen-M LP (K={args.frozen_lp})"))
+        rows.append((f"frozen LP {args.frozen_lp}", T_opt / T_lp, None))
     ruck = [ruckig_stop(robot, states[i]) for i in solved]
     rows.append(("Ruckig", T_opt / np.array([d for d, _ in ruck]), np.array([u for _, u in ruck])))
 

@@ -1,0 +1,96 @@
+"""The shortest stop any frozen-M method can plan: a linear program (issue 6, bench only).
+
+With M and Mdot frozen at the trigger (the paper's Assumption 1, which every real-time
+method here uses), the joint accelerations are linear in the jerk, and so are the torque
+M ddq and the torque rate M dddq + Mdot ddq. With the jerk piecewise constant on K equal
+intervals of a given duration T, "can the robot be at rest at T within every limit?" is
+an LP feasibility problem; bisection on T gives the minimum. The limits are held where
+they are exact for this control: acceleration, torque and speed at the nodes (acceleration
+and torque are piecewise linear, speed is checked at the nodes only), jerk on each
+interval (bounds of the variables), torque rate at both ends of each interval (it is
+linear in between). Solved with SciPy's HiGHS.
+
+What it answers: how close a planner that only knows the frozen-M model can come to the
+NLP's optimum on the full dynamics. It is a bound, not a planner: K = 40 takes about a
+second per state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import linprog
+
+
+def _integrators(K: int, h: float, n: int):
+    """Sparse maps from the jerks u (K n, interval-major) to ddq and dq at nodes 1..K:
+    ddq_k = ddq0 + h sum_{i<k} u_i,  dq_k = dq0 + k h ddq0 + h^2 sum_{i<k} (k - i - 1/2) u_i."""
+    k = np.arange(1, K + 1)[:, None]
+    i = np.arange(K)[None, :]
+    below = (i < k).astype(float)
+    A_ddq = sparse.kron(sparse.csr_matrix(h * below), sparse.eye(n))
+    A_dq = sparse.kron(sparse.csr_matrix(h * h * (k - i - 0.5) * below), sparse.eye(n))
+    return A_ddq.tocsr(), A_dq.tocsr()
+
+
+def stop_is_feasible(T: float, K: int, state, limits) -> bool:
+    """Whether a piecewise-constant jerk on K intervals of T / K brings ``state`` to rest
+    at T within every limit (M, Mdot and n frozen at the trigger)."""
+    n = state.dq.size
+    h = T / K
+    M, Mdot = np.asarray(state.M), np.asarray(state.Mdot)
+    A_ddq, A_dq = _integrators(K, h, n)
+    ddq_0 = np.tile(state.ddq, K)                                   # ddq0 at nodes 1..K
+    dq_0 = np.concatenate([state.dq + k * h * state.ddq for k in range(1, K + 1)])
+    inner = slice(0, (K - 1) * n)                                   # nodes 1..K-1 (K is rest)
+    MK = sparse.kron(sparse.eye(K), sparse.csr_matrix(M)).tocsr()   # blockdiag(M)
+    MdotK = sparse.kron(sparse.eye(K), sparse.csr_matrix(Mdot)).tocsr()
+    tau_lo, tau_hi = np.tile(limits.tau_min - state.n, K), np.tile(limits.tau_max - state.n, K)
+    speed = np.tile(np.maximum(limits.dq_max, np.abs(state.dq)), K)
+    rows, bounds = [], []
+
+    def box(A, offset, lo, hi):  # lo <= A u + offset <= hi
+        rows.extend([A, -A])
+        bounds.extend([hi - offset, offset - lo])
+
+    acc = np.tile(limits.ddq_max, K)
+    box(A_ddq[inner], ddq_0[inner], -acc[inner], acc[inner])
+    box((MK @ A_ddq).tocsr()[inner], (MK @ ddq_0)[inner], tau_lo[inner], tau_hi[inner])
+    box(A_dq[inner], dq_0[inner], -speed[inner], speed[inner])
+    # Torque rate on interval k: M u_k + Mdot ddq at its start (node k, k = 0 is ddq0) and end.
+    rate = np.tile(limits.dtau_max, K)
+    shift = sparse.vstack([sparse.csr_matrix((n, K * n)), A_ddq[:-n]]).tocsr()  # ddq at node k, minus ddq0
+    start_offset = MdotK @ np.tile(state.ddq, K)
+    box(MK + MdotK @ shift, start_offset, -rate, rate)
+    box(MK + MdotK @ A_ddq, MdotK @ ddq_0, -rate, rate)
+    A_eq = sparse.vstack([A_ddq[-n:], A_dq[-n:]])
+    b_eq = -np.concatenate([ddq_0[-n:], dq_0[-n:]])
+    jerk = np.tile(limits.dddq_max, K)
+    result = linprog(np.zeros(K * n), A_ub=sparse.vstack(rows).tocsr(), b_ub=np.concatenate(bounds),
+                     A_eq=A_eq.tocsr(), b_eq=b_eq, bounds=np.column_stack([-jerk, jerk]), method="highs")
+    return result.status == 0
+
+
+def min_stop_time(state, limits, K: int = 40, upper: float = None, rel_tol: float = 1e-3) -> float:
+    """Shortest T (to ``rel_tol``) with :func:`stop_is_feasible`, by bisection between the
+    kinematic bound max_j |dq_j| / ddq_max_j and ``upper`` (default: doubled until feasible).
+    NaN if even 10 s is infeasible."""
+    lower = float(np.max(np.abs(state.dq) / limits.ddq_max))
+    upper = upper if upper is not None else max(2.0 * lower, 1e-3)
+    while not stop_is_feasible(upper, K, state, limits):
+        lower, upper = upper, 2.0 * upper
+        if upper > 10.0:
+            return float("nan")
+    while upper - lower > rel_tol * upper:
+        middle = 0.5 * (lower + upper)
+        if stop_is_feasible(middle, K, state, limits):
+            upper = middle
+        else:
+            lower = middle
+    return upper
+
+
+def min_stop_time_job(job) -> float:
+    """``min_stop_time(*job)`` for ``modalbrake.sweep.map_jobs`` (module level: picklable)."""
+    state, limits, K, upper = job
+    return min_stop_time(state, limits, K, upper)
