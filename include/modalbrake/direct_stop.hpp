@@ -29,6 +29,18 @@
 /// model knows (plan once, evaluate it along that plan, plan again): mass matrices at
 /// points of the stop, under every one of which the torque and torque-rate limits are
 /// then held, and a torque-rate reserve for the rate of n.
+///
+/// Position limits (issue 6). A direct stop that carries joints past a position limit
+/// is split in two groups: the crossing joints get their own trapezoid, which is no
+/// longer tied to the slowest joint of the whole arm, and the others keep one. The two
+/// share the torque and torque-rate limits: the crossing group gets the share `phi`,
+/// the others 1 - phi, so that by linearity (M frozen, and every model matrix) the sum
+/// of the two stops stays within every limit (the torque is checked on the sum as well:
+/// the trigger torque is given, not shared). The planner takes the smallest phi
+/// (bisection) with which the crossing joints stay inside, so that the others lose as
+/// little as possible. Where no split keeps every joint inside (a crossing joint that is
+/// itself the slowest, or the others then crossing), the direct stop is kept and stays
+/// flagged `kPositionLimitCrossed`: it is the fastest, so it goes least far past.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -43,27 +55,74 @@
 
 namespace modalbrake {
 
-/// A planned direct stop. Sample it like a BrakePlan (the modal fields of BrakeSample
-/// are left zero).
+/// One group's acceleration trapezoid (the top of this file): the trigger state of its
+/// joints (zero for the others) and displacements from the trigger position.
+template <int N>
+struct DirectRamps {
+  double r1 = 0.0, h = 0.0, r2 = 0.0;  ///< first ramp, plateau, last ramp [s]
+  Vector<N> dq0, ddq0;      ///< this group's part of the trigger state
+  Vector<N> ddq_p;          ///< plateau acceleration [rad/s^2]
+  Vector<N> p1, dq1;        ///< displacement and velocity at the end of the first ramp (t = r1)
+  Vector<N> p2, dq2;        ///< the same at the start of the last ramp (t = r1 + h)
+  Vector<N> p_stop;         ///< displacement at rest [rad]
+
+  /// Allocates for `dofs` joints. Not real-time safe.
+  explicit DirectRamps(Index dofs = (N == Dynamic ? 0 : N))
+      : dq0(Vector<N>::Zero(dofs)), ddq0(Vector<N>::Zero(dofs)), ddq_p(Vector<N>::Zero(dofs)),
+        p1(Vector<N>::Zero(dofs)), dq1(Vector<N>::Zero(dofs)), p2(Vector<N>::Zero(dofs)), dq2(Vector<N>::Zero(dofs)),
+        p_stop(Vector<N>::Zero(dofs)) {}
+
+  [[nodiscard]] double duration() const noexcept { return r1 + h + r2; }
+
+  /// Adds this group's displacement (to out.q), velocity, acceleration and jerk t after
+  /// the trigger (t <= 0: the trigger state, with the first ramp's jerk). Real-time safe.
+  void add_to(double t, BrakeSample<N>& out) const noexcept {
+    t = std::max(t, 0.0);
+    if (t >= duration()) {
+      out.q += p_stop;
+    } else if (t < r1) {  // cubic in q: ddq from ddq0 to ddq_p
+      const double g = 1.0 / r1;
+      out.dddq += (ddq_p - ddq0) * g;
+      out.ddq += ddq0 + (ddq_p - ddq0) * (g * t);
+      out.dq += dq0 + ddq0 * t + (ddq_p - ddq0) * (g * 0.5 * t * t);
+      out.q += dq0 * t + ddq0 * (0.5 * t * t) + (ddq_p - ddq0) * (g * t * t * t / 6.0);
+    } else if (t < r1 + h) {
+      const double s = t - r1;
+      out.ddq += ddq_p;
+      out.dq += dq1 + ddq_p * s;
+      out.q += p1 + dq1 * s + ddq_p * (0.5 * s * s);
+    } else {  // ddq from ddq_p to 0
+      const double s = t - r1 - h, g = -1.0 / r2;
+      out.dddq += ddq_p * g;
+      out.ddq += ddq_p * (1.0 + g * s);
+      out.dq += dq2 + ddq_p * s + ddq_p * (g * 0.5 * s * s);
+      out.q += p2 + dq2 * s + ddq_p * (0.5 * s * s) + ddq_p * (g * s * s * s / 6.0);
+    }
+  }
+};
+
+/// A planned direct stop: one trapezoid for every joint, or two groups of joints (a
+/// position-limit split, see the top of this file). Sample it like a BrakePlan (the
+/// modal fields of BrakeSample are left zero).
 template <int N>
 class DirectPlan {
  public:
+  static constexpr int kMaxGroups = 2;
+
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectPlan(Index dofs = (N == Dynamic ? 0 : N))
       : q0(Vector<N>::Zero(checked_dofs<N>(dofs))), dq0(Vector<N>::Zero(dofs)), ddq0(Vector<N>::Zero(dofs)),
-        ddq_p(Vector<N>::Zero(dofs)), q1(Vector<N>::Zero(dofs)), dq1(Vector<N>::Zero(dofs)),
-        q2(Vector<N>::Zero(dofs)), dq2(Vector<N>::Zero(dofs)), q_stop(Vector<N>::Zero(dofs)),
-        M(Matrix<N>::Identity(dofs, dofs)) {}
+        q_stop(Vector<N>::Zero(dofs)), M(Matrix<N>::Identity(dofs, dofs)),
+        group{DirectRamps<N>(dofs), DirectRamps<N>(dofs)} {}
 
-  double duration = 0.0;  ///< T = r1 + h + r2, trigger to rest [s]
+  double duration = 0.0;  ///< trigger to rest of the last group [s]
   unsigned flags = kPlanOk;
-  double r1 = 0.0, h = 0.0, r2 = 0.0;  ///< first ramp, plateau, last ramp [s]
+  int groups = 1;         ///< 1, or 2 for a position-limit split (group 1: the joints that crossed)
+  double share = 1.0;     ///< group 0's share of the torque and torque-rate limits (1 - phi)
   Vector<N> q0, dq0, ddq0;  ///< trigger state
-  Vector<N> ddq_p;          ///< plateau acceleration [rad/s^2]
-  Vector<N> q1, dq1;        ///< state at the end of the first ramp (t = r1)
-  Vector<N> q2, dq2;        ///< state at the start of the last ramp (t = r1 + h)
   Vector<N> q_stop;         ///< predicted rest position [rad]
   Matrix<N> M;              ///< mass matrix frozen at the trigger
+  DirectRamps<N> group[kMaxGroups];
 
   [[nodiscard]] Index dofs() const noexcept { return q0.size(); }
   [[nodiscard]] bool has(PlanFlag flag) const noexcept { return (flags & flag) != 0u; }
@@ -75,30 +134,11 @@ class DirectPlan {
     out.v_Q.setZero();
     out.a_Q.setZero();
     out.j_Q.setZero();
-    t = std::max(t, 0.0);
-    if (t >= duration) {
-      out.q = q_stop;
-      out.dq.setZero();
-      out.ddq.setZero();
-      out.dddq.setZero();
-    } else if (t < r1) {  // cubic in q: ddq from ddq0 to ddq_p
-      out.dddq = (ddq_p - ddq0) / r1;
-      out.ddq = ddq0 + out.dddq * t;
-      out.dq = dq0 + ddq0 * t + out.dddq * (0.5 * t * t);
-      out.q = q0 + dq0 * t + ddq0 * (0.5 * t * t) + out.dddq * (t * t * t / 6.0);
-    } else if (t < r1 + h) {
-      const double s = t - r1;
-      out.dddq.setZero();
-      out.ddq = ddq_p;
-      out.dq = dq1 + ddq_p * s;
-      out.q = q1 + dq1 * s + ddq_p * (0.5 * s * s);
-    } else {  // ddq from ddq_p to 0
-      const double s = t - r1 - h;
-      out.dddq = ddq_p * (-1.0 / r2);
-      out.ddq = ddq_p + out.dddq * s;
-      out.dq = dq2 + ddq_p * s + out.dddq * (0.5 * s * s);
-      out.q = q2 + dq2 * s + ddq_p * (0.5 * s * s) + out.dddq * (s * s * s / 6.0);
-    }
+    out.q = q0;
+    out.dq.setZero();
+    out.ddq.setZero();
+    out.dddq.setZero();
+    for (int g = 0; g < groups; ++g) group[g].add_to(t, out);
     out.tau.noalias() = M * out.ddq;
   }
 };
@@ -129,7 +169,9 @@ class DirectPlanner {
       : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()), lo_(limits.dofs()),
         hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
-        ddq_p_(limits.dofs()), sample_(limits.dofs()) {
+        ddq_p_(limits.dofs()), lo_base_(limits.dofs()), hi_base_(limits.dofs()), R_base_(limits.dofs()),
+        crossing_(limits.dofs()), crossing_in_(limits.dofs()), others_in_(limits.dofs()), split_(limits.dofs()),
+        sample_(limits.dofs()) {
     for (auto& v : Mc_all_) v = Vector<N>::Zero(limits.dofs());
   }
 
@@ -141,7 +183,8 @@ class DirectPlanner {
   static constexpr int kBisections = 50;
 
   /// Plans the direct stop from `in` into `out`, M frozen at the trigger. Real-time
-  /// safe: no allocation, no exception. A refused input leaves `out` untouched.
+  /// safe: no allocation, no exception. A refused input leaves `out` untouched (an
+  /// ErrorNumerical of the fixed point, not seen in testing, leaves it unspecified).
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept { return plan(in, frozen_, out); }
 
   /// The same, with every torque and torque-rate limit held under the mass matrices of
@@ -165,18 +208,47 @@ class DirectPlanner {
         return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1,
                           limits_.dtau_max[j] - model.dtau_reserve[j], 0.0);
     }
-    R_ = limits_.dtau_max - model.dtau_reserve;
+    R_base_ = limits_.dtau_max - model.dtau_reserve;
     mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
     if (auto e = check_matrix(in.Mdot, n, Field::Mdot); !e) return e;
     if (auto e = check_vector(in.n, n, Field::n); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
-    lo_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
-    hi_ = limits_.tau_max - in.n;
+    lo_base_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
+    hi_base_ = limits_.tau_max - in.n;
     for (Index k = 0; k < n; ++k) {
-      if (!(hi_[k] > 0.0)) return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_max, int(k), -1, hi_[k], 0.0);
-      if (!(lo_[k] < 0.0)) return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(k), -1, lo_[k], 0.0);
+      if (!(hi_base_[k] > 0.0))
+        return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_max, int(k), -1, hi_base_[k], 0.0);
+      if (!(lo_base_[k] < 0.0))
+        return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(k), -1, lo_base_[k], 0.0);
     }
+    if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
+    out.groups = 1;
+    out.share = 1.0;
+    out.q0 = in.q;
+    out.dq0 = in.dq;
+    out.ddq0 = in.ddq;
+    out.M = in.M;
+    finish(in, out);
+    if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
+    return {};
+  }
 
+  /// Largest share of the limits the crossing group of a split may take: the others
+  /// keep at least 1 % (a zero share would stop them never).
+  static constexpr double kMaxShare = 0.99;
+  /// Bisection steps for the share (resolution 0.99 / 2^12, 2.4e-4).
+  static constexpr int kShareBisections = 12;
+
+ private:
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+
+  /// The trapezoid of the joints that move in `in` (the others have dq = ddq = 0 there),
+  /// within `share` of the torque and torque-rate limits.
+  [[nodiscard]] InputError plan_group(const BrakeInput<N>& in, double share, DirectRamps<N>& out) noexcept {
+    const Index n = limits_.dofs();
+    R_ = R_base_ * share;
+    lo_ = lo_base_ * share;
+    hi_ = hi_base_ * share;
     double r1 = 0.0, D = 0.0, r2 = 0.0;
     const bool moving = !(in.dq.array() == 0.0).all() || !(in.ddq.array() == 0.0).all();
     if (moving) {
@@ -216,31 +288,119 @@ class DirectPlanner {
     out.r1 = r1;
     out.r2 = r2;
     out.h = std::max(0.0, D - 0.5 * (r1 + r2));
-    out.duration = r1 + out.h + r2;
-    out.q0 = in.q;
     out.dq0 = in.dq;
     out.ddq0 = in.ddq;
-    out.M = in.M;
-    out.ddq_p = moving ? ddq_p_ : Vector<N>::Zero(n);
+    if (moving) {
+      out.ddq_p = ddq_p_;
+    } else {
+      out.ddq_p.setZero(n);
+    }
     const Vector<N>& a = out.ddq_p;
     if (r1 > 0.0) {
-      out.q1 = in.q + in.dq * r1 + in.ddq * (r1 * r1 / 3.0) + a * (r1 * r1 / 6.0);
+      out.p1 = in.dq * r1 + in.ddq * (r1 * r1 / 3.0) + a * (r1 * r1 / 6.0);
       out.dq1 = in.dq + (in.ddq + a) * (0.5 * r1);
     } else {
-      out.q1 = in.q;
+      out.p1.setZero(n);
       out.dq1 = in.dq;
     }
-    out.q2 = out.q1 + out.dq1 * out.h + a * (0.5 * out.h * out.h);
+    out.p2 = out.p1 + out.dq1 * out.h + a * (0.5 * out.h * out.h);
     out.dq2 = out.dq1 + a * out.h;
-    out.q_stop = out.q2 + out.dq2 * r2 + a * (r2 * r2 / 3.0);
-    unsigned flags = start_flags(in, limits_) | stop_flags(out, in.dq, limits_, sample_);
-    if (first_ramp_speeds_up(out)) flags |= kVelocityLimitExceeded;
-    out.flags = flags;
+    out.p_stop = out.p2 + out.dq2 * r2 + a * (r2 * r2 / 3.0);
     return {};
   }
 
- private:
-  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  /// Duration, rest position and flags of `out` from its groups.
+  void finish(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept {
+    out.duration = 0.0;
+    out.q_stop = out.q0;
+    for (int g = 0; g < out.groups; ++g) {
+      out.duration = std::max(out.duration, out.group[g].duration());
+      out.q_stop += out.group[g].p_stop;
+    }
+    unsigned flags = start_flags(in, limits_) | stop_flags(out, in.dq, limits_, sample_);
+    for (int g = 0; g < out.groups; ++g)
+      if (first_ramp_speeds_up(out.group[g], in.dq)) flags |= kVelocityLimitExceeded;
+    out.flags = flags;
+  }
+
+  /// The position-limit split (top of this file): replaces `out` by a split stop that
+  /// keeps every joint inside its position limits, where one is found.
+  void split_at_position_limits(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept {
+    const Index n = limits_.dofs();
+    // The crossing joints: beyond a limit at rest or at one of the instants stop_flags checks.
+    crossing_.setZero();
+    for (int k = 1; k <= kPlanChecks; ++k) {
+      out.sample(out.duration * double(k) / double(kPlanChecks), sample_);
+      for (Index j = 0; j < n; ++j)
+        if (sample_.q[j] < limits_.q_min[j] || sample_.q[j] > limits_.q_max[j]) crossing_[j] = 1.0;
+    }
+    bool others_move = false;
+    for (Index j = 0; j < n; ++j) others_move |= crossing_[j] == 0.0 && (in.dq[j] != 0.0 || in.ddq[j] != 0.0);
+    if (!others_move) return;  // nothing to take the limits from
+    crossing_in_ = in;
+    others_in_ = in;
+    for (Index j = 0; j < n; ++j) {
+      BrakeInput<N>& zeroed = crossing_[j] != 0.0 ? others_in_ : crossing_in_;
+      zeroed.dq[j] = 0.0;
+      zeroed.ddq[j] = 0.0;
+    }
+    // Larger shares stop the crossing joints sooner; the smallest that keeps them inside
+    // leaves the most to the others. inside() is only ever true at the upper end.
+    DirectRamps<N>& crossing = split_.group[1];
+    auto inside = [&](double phi) {
+      return plan_group(crossing_in_, phi, crossing).ok() && group_inside(crossing, in.q);
+    };
+    if (!inside(kMaxShare)) return;
+    double lo = 0.0, hi = kMaxShare;
+    for (int k = 0; k < kShareBisections; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (inside(mid) ? hi : lo) = mid;
+    }
+    if (!plan_group(crossing_in_, hi, crossing).ok()) return;
+    if (!plan_group(others_in_, 1.0 - hi, split_.group[0]).ok()) return;
+    split_.groups = 2;
+    split_.share = 1.0 - hi;
+    split_.q0 = in.q;
+    split_.dq0 = in.dq;
+    split_.ddq0 = in.ddq;
+    split_.M = in.M;
+    finish(in, split_);
+    if (!split_.has(kPositionLimitCrossed) && torque_within_limits(split_)) out = split_;
+  }
+
+  /// Whether the torque of a split stop stays within the bounds under every mass matrix.
+  /// Each group holds its share at its ramp ends, but not at the trigger, whose torque
+  /// is given: where the groups' trigger torques cancel, their sum can leave the bounds
+  /// on the way. The sum is piecewise linear between the groups' ramp ends, so those
+  /// (and the given trigger torque) are where to look.
+  [[nodiscard]] bool torque_within_limits(const DirectPlan<N>& plan) noexcept {
+    for (int g = 0; g < plan.groups; ++g) {
+      for (double t : {plan.group[g].r1, plan.group[g].r1 + plan.group[g].h}) {
+        plan.sample(t, sample_);
+        for (int k = 0; k < mass_.size(); ++k) {
+          sample_.tau.noalias() = mass_[k] * sample_.ddq;
+          if ((sample_.tau.array() > hi_base_.array()).any() || (sample_.tau.array() < lo_base_.array()).any())
+            return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  /// Whether the joints of `group` stay inside their position limits from q0, at rest
+  /// and at the instants stop_flags checks (over the group's own duration).
+  [[nodiscard]] bool group_inside(const DirectRamps<N>& group, const Vector<N>& q0) noexcept {
+    const double T = group.duration();
+    for (int k = 1; k <= kPlanChecks; ++k) {
+      sample_.q = q0;
+      sample_.dq.setZero();
+      sample_.ddq.setZero();
+      sample_.dddq.setZero();
+      group.add_to(T * double(k) / double(kPlanChecks), sample_);
+      if (!within_position_limits(sample_.q, limits_)) return false;
+    }
+    return true;
+  }
 
   /// Size, finiteness, symmetry and positive definiteness (Cholesky; on failure the
   /// eigen-decomposition names the offending eigenvalue, as the modal planner does).
@@ -337,15 +497,15 @@ class DirectPlanner {
 
   /// Whether some joint's speed peaks inside the first ramp above its bound (a joint
   /// accelerating away at the trigger). Closed form: dq_j is quadratic there.
-  [[nodiscard]] bool first_ramp_speeds_up(const DirectPlan<N>& plan) const noexcept {
-    if (plan.r1 <= 0.0) return false;
-    for (Index j = 0; j < plan.dofs(); ++j) {
-      const double g = (plan.ddq_p[j] - plan.ddq0[j]) / plan.r1;
+  [[nodiscard]] bool first_ramp_speeds_up(const DirectRamps<N>& group, const Vector<N>& dq0) const noexcept {
+    if (group.r1 <= 0.0) return false;
+    for (Index j = 0; j < dq0.size(); ++j) {
+      const double g = (group.ddq_p[j] - group.ddq0[j]) / group.r1;
       if (g == 0.0) continue;
-      const double t = -plan.ddq0[j] / g;  // where ddq_j crosses zero
-      if (t <= 0.0 || t >= plan.r1) continue;
-      const double peak = plan.dq0[j] + plan.ddq0[j] * t + 0.5 * g * t * t;
-      if (std::abs(peak) > speed_bound(plan.dq0, limits_, j)) return true;
+      const double t = -group.ddq0[j] / g;  // where ddq_j crosses zero
+      if (t <= 0.0 || t >= group.r1) continue;
+      const double peak = group.dq0[j] + group.ddq0[j] * t + 0.5 * g * t * t;
+      if (std::abs(peak) > speed_bound(dq0, limits_, j)) return true;
     }
     return false;
   }
@@ -356,7 +516,11 @@ class DirectPlanner {
   ModalDecomposition<N> modal_;  // only to report a mass matrix that is not positive definite
   MassMatrices mass_;
   Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
+  Vector<N> lo_base_, hi_base_, R_base_;  // compensated torque bounds and torque rate, whole share
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
+  Vector<N> crossing_;                   // split: 1 for a joint that crossed a position limit, else 0
+  BrakeInput<N> crossing_in_, others_in_;  // split: the trigger state of each group
+  DirectPlan<N> split_;                   // split: the candidate stop
   BrakeSample<N> sample_;
 };
 

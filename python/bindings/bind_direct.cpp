@@ -19,16 +19,32 @@ using Planner = DirectPlanner<Dynamic>;
 using Plan = DirectPlan<Dynamic>;
 
 void bind_direct(nb::module_& m) {
-  auto plan = nb::class_<Plan>(m, "CoreDirectPlan", "A planned direct stop: one joint-space acceleration trapezoid.")
+  auto plan = nb::class_<Plan>(m, "CoreDirectPlan",
+                               "A planned direct stop: one joint-space acceleration trapezoid, or two groups of "
+                               "joints when a position limit split it.")
                   .def_ro("duration", &Plan::duration, "trigger to rest [s]")
                   .def_ro("flags", &Plan::flags, "PlanFlag bits")
                   .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
                   .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
                   .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]")
-                  .def_ro("r1", &Plan::r1, "first ramp [s]")
-                  .def_ro("h", &Plan::h, "plateau [s]")
-                  .def_ro("r2", &Plan::r2, "last ramp [s]")
-                  .def_ro("ddq_p", &Plan::ddq_p, "plateau acceleration [rad/s^2]")
+                  .def_ro("groups", &Plan::groups, "1, or 2 after a position-limit split")
+                  .def_ro("share", &Plan::share, "group 0's share of the torque and torque-rate limits")
+                  .def_prop_ro("r1", [](const Plan& p) { return p.group[0].r1; }, "first ramp of group 0 [s]")
+                  .def_prop_ro("h", [](const Plan& p) { return p.group[0].h; }, "plateau of group 0 [s]")
+                  .def_prop_ro("r2", [](const Plan& p) { return p.group[0].r2; }, "last ramp of group 0 [s]")
+                  .def_prop_ro("split_ramps",
+                               [](const Plan& p) {
+                                 const auto& g = p.group[1];
+                                 return std::vector<double>{g.r1, g.h, g.r2};
+                               },
+                               "r1, h, r2 of group 1 (the joints that crossed a position limit; zeros unless split) [s]")
+                  .def_prop_ro("ddq_p",
+                               [](const Plan& p) {
+                                 Eigen::VectorXd a = p.group[0].ddq_p;
+                                 if (p.groups > 1) a += p.group[1].ddq_p;
+                                 return a;
+                               },
+                               "plateau acceleration of every joint (each in its group) [rad/s^2]")
                   .def_prop_ro("method", [](const Plan&) { return std::string("direct"); });
   def_sampling<Plan>(plan);
 

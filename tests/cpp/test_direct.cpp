@@ -4,6 +4,9 @@
 // refused inputs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "modalbrake/instantiations.hpp"
 #include "test_support.hpp"
 
@@ -26,6 +29,24 @@ DirectPlan<Dynamic> plan_ok(const RandomState& s) {
   const InputError e = planner.plan(to_input(s), plan);
   EXPECT_TRUE(e.ok()) << message(e);
   return plan;
+}
+
+/// Every phase end of every group, sorted, from 0 to the duration.
+std::vector<double> knots(const DirectPlan<Dynamic>& plan) {
+  std::vector<double> t{0.0, plan.duration};
+  for (int g = 0; g < plan.groups; ++g) {
+    const DirectRamps<Dynamic>& r = plan.group[g];
+    for (double x : {r.r1, r.r1 + r.h, r.duration()}) t.push_back(x);
+  }
+  std::sort(t.begin(), t.end());
+  return t;
+}
+
+/// The last first ramp of the plan's groups: after it every speed falls monotonically.
+double first_ramps_end(const DirectPlan<Dynamic>& plan) {
+  double t = 0.0;
+  for (int g = 0; g < plan.groups; ++g) t = std::max(t, plan.group[g].r1);
+  return t;
 }
 
 /// Largest ratio to its limit, over the samples at t, of the acceleration, torque,
@@ -67,7 +88,8 @@ TEST(Direct, RandomStatesStopWithinLimits) {
     const DirectPlan<Dynamic> plan = plan_ok(s);
     BrakeSample<Dynamic> y(dofs);
     ASSERT_TRUE(std::isfinite(plan.duration) && plan.duration > 0.0);
-    EXPECT_NEAR(plan.r1 + plan.h + plan.r2, plan.duration, 1e-15 * (1.0 + plan.duration));
+    const DirectRamps<Dynamic>& g0 = plan.group[0];
+    if (plan.groups == 1) EXPECT_NEAR(g0.r1 + g0.h + g0.r2, plan.duration, 1e-15 * (1.0 + plan.duration));
     plan.sample(0.0, y);
     EXPECT_LT((y.q - s.q).cwiseAbs().maxCoeff(), 1e-12);
     EXPECT_LT((y.dq - s.dq).cwiseAbs().maxCoeff(), 1e-12);
@@ -80,10 +102,11 @@ TEST(Direct, RandomStatesStopWithinLimits) {
     }
     // Limits: exact at the phase ends, and on a grid.
     Ratios all;
-    const double T = plan.duration, t1 = plan.r1, t2 = plan.r1 + plan.h;
-    for (auto [a, b] : {std::pair{0.0, t1}, {t1, t2}, {t2, T}}) {
-      if (b <= a) continue;
-      const Ratios r = phase_ratios(s, plan, a, b);
+    const double T = plan.duration, t1 = first_ramps_end(plan);
+    const std::vector<double> t = knots(plan);
+    for (std::size_t i = 0; i + 1 < t.size(); ++i) {
+      if (t[i + 1] <= t[i]) continue;
+      const Ratios r = phase_ratios(s, plan, t[i], t[i + 1]);
       all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
       all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
     }
@@ -120,15 +143,17 @@ TEST(Direct, EveryPhaseIsAsShortAsItsTightestLimit) {
   for (int k = 0; k < options().count; ++k) {
     const RandomState s = random_state(rng, k % 2 ? 7 : 3);
     const DirectPlan<Dynamic> plan = plan_ok(s);
-    const double T = plan.duration, t1 = plan.r1, t2 = plan.r1 + plan.h;
-    const bool plateau = plan.h > 1e-6 * T;  // else a triangle: no plateau limit is reached
+    if (plan.groups > 1) continue;  // a split shares the limits (Direct.PositionLimitSplit)
+    const DirectRamps<Dynamic>& g = plan.group[0];
+    const double T = plan.duration, t1 = g.r1, t2 = g.r1 + g.h;
+    const bool plateau = g.h > 1e-6 * T;  // else a triangle: no plateau limit is reached
     if (plateau) {
       const Ratios p = phase_ratios(s, plan, t1, t2);
       EXPECT_NEAR(std::max({p.ddq, p.tau, p.dtau}), 1.0, kTightTol) << "plateau of state " << k;
     }
     const Ratios last = phase_ratios(s, plan, t2, T);
     if (plateau) EXPECT_NEAR(std::max(last.dddq, last.dtau), 1.0, kTightTol) << "last ramp of state " << k;
-    if (plan.r1 > 0.0) {
+    if (g.r1 > 0.0) {
       const Ratios first = phase_ratios(s, plan, 0.0, t1);
       EXPECT_LE(std::max(first.dddq, first.dtau), 1.0 + kLimitTol);
       EXPECT_GE(std::max(first.dddq, first.dtau), 1.0 - kTightTol) << "first ramp of state " << k;
@@ -144,11 +169,11 @@ TEST(Direct, SampleDerivativesAgree) {
     const DirectPlan<Dynamic> plan = plan_ok(s);
     const Index n = plan.dofs();
     BrakeSample<Dynamic> mid(n), up(n), down(n);
-    const double knots[] = {0.0, plan.r1, plan.r1 + plan.h, plan.duration};
+    const std::vector<double> ends = knots(plan);
     for (int i = 1; i < 40; ++i) {
       const double t = plan.duration * i / 40.0;
       bool near_knot = false;
-      for (double c : knots) near_knot |= std::abs(t - c) < 2 * h;
+      for (double c : ends) near_knot |= std::abs(t - c) < 2 * h;
       if (near_knot) continue;
       plan.sample(t, mid); plan.sample(t + h, up); plan.sample(t - h, down);
       for (Index j = 0; j < n; ++j) {
@@ -169,14 +194,16 @@ TEST(Direct, ReplanOnThePlateauPredictsTheSameStop) {
     RandomState s = random_state(rng, k % 2 ? 7 : 3);
     s.ddq.setZero();  // the stop is then along dq0: the plateau keeps its direction
     const DirectPlan<Dynamic> plan = plan_ok(s);
-    if (plan.h < 4 * plan.r2) continue;
+    const DirectRamps<Dynamic>& g = plan.group[0];
+    // (A re-plan from a slower state may find a position-limit split the first could not.)
+    if (plan.groups > 1 || plan.has(kPositionLimitCrossed) || g.h < 4 * g.r2) continue;
     BrakeSample<Dynamic> x(plan.dofs());
-    plan.sample(plan.r1 + 0.25 * plan.h, x);
+    plan.sample(g.r1 + 0.25 * g.h, x);
     RandomState later = s;
     later.q = x.q; later.dq = x.dq; later.ddq = x.ddq;
     const DirectPlan<Dynamic> again = plan_ok(later);
     EXPECT_LT((again.q_stop - plan.q_stop).cwiseAbs().maxCoeff(), 1e-9) << "state " << k;
-    EXPECT_NEAR(again.duration, plan.duration - (plan.r1 + 0.25 * plan.h), 1e-9) << "state " << k;
+    EXPECT_NEAR(again.duration, plan.duration - (g.r1 + 0.25 * g.h), 1e-9) << "state " << k;
     ++replanned;
   }
   EXPECT_GT(replanned, 0);
@@ -198,7 +225,8 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
     DirectPlan<Dynamic> plan(dofs), frozen(dofs);
     ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
     ASSERT_TRUE(planner.plan(to_input(s), frozen).ok());
-    EXPECT_GE(plan.duration, frozen.duration * (1 - 1e-12)) << "more constraints cannot stop sooner";
+    if (plan.groups == 1 && frozen.groups == 1)  // (a position-limit split may stop sooner)
+      EXPECT_GE(plan.duration, frozen.duration * (1 - 1e-12)) << "more constraints cannot stop sooner";
     RandomState reserved = s;
     reserved.L.dtau_max = s.L.dtau_max - model.dtau_reserve;
     for (int i = -1; i < model.mass_matrices; ++i) {
@@ -211,8 +239,9 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
         y.tau = under.M * y.ddq;  // the stop's torque under this mass matrix
         accumulate(under, y, all);
       }
-      const double t1 = plan.r1, t2 = plan.r1 + plan.h;
-      for (auto [a, b] : {std::pair{0.0, t1}, {t1, t2}, {t2, plan.duration}}) {
+      const std::vector<double> ends = knots(plan);
+      for (std::size_t e = 0; e + 1 < ends.size(); ++e) {
+        const double a = ends[e], b = ends[e + 1];
         if (b <= a) continue;
         for (double t : {a + 1e-12, b - 1e-12}) {
           plan.sample(t, y);
@@ -223,6 +252,85 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
       EXPECT_LE(all.tau, 1 + kLimitTol) << "matrix " << i << " of state " << k;
       EXPECT_LE(all.dtau, 1 + kLimitTol) << "matrix " << i << " of state " << k;
     }
+  }
+}
+
+TEST(Direct, PositionLimitSplitKeepsEveryJointInside) {
+  // Move the position limit of the least critical moving joint (the one with the most
+  // time to spare) to 90 % of its travel in the unsplit stop: the split must stop it
+  // inside, keep every other limit, and cost the others only their share.
+  std::mt19937 rng(options().seed + 10);
+  int split = 0, tried = 0;
+  for (int k = 0; k < std::max(100, options().count / 10); ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    RandomState s = random_state(rng, dofs);
+    s.L.q_min.setConstant(-1e3);
+    s.L.q_max.setConstant(1e3);
+    s.q.setZero();
+    const DirectPlan<Dynamic> unsplit = plan_ok(s);
+    Index j = 0;
+    for (Index i = 1; i < dofs; ++i)
+      if (std::abs(s.dq[i]) / s.L.ddq_max[i] < std::abs(s.dq[j]) / s.L.ddq_max[j]) j = i;
+    const double travel = unsplit.q_stop[j];
+    if (std::abs(travel) < 1e-3 || travel * s.dq[j] <= 0.0) continue;  // a joint that reverses is not this case
+    ++tried;
+    (travel > 0 ? s.L.q_max[j] : s.L.q_min[j]) = 0.9 * travel;
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    if (plan.groups == 1) {
+      EXPECT_TRUE(plan.has(kPositionLimitCrossed)) << "state " << k;
+      continue;
+    }
+    ++split;
+    EXPECT_FALSE(plan.has(kPositionLimitCrossed)) << "state " << k;
+    EXPECT_GT(plan.share, 0.0);
+    EXPECT_LT(plan.share, 1.0);
+    // (The split may even stop sooner than the one trapezoid: the groups no longer share one direction.)
+    EXPECT_GE(plan.duration, (s.dq.cwiseAbs().cwiseQuotient(s.L.ddq_max)).maxCoeff()) << "kinematic bound";
+    Ratios all;
+    BrakeSample<Dynamic> y(dofs);
+    const std::vector<double> ends = knots(plan);
+    for (std::size_t e = 0; e + 1 < ends.size(); ++e) {
+      if (ends[e + 1] <= ends[e]) continue;
+      const Ratios r = phase_ratios(s, plan, ends[e], ends[e + 1]);
+      all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
+      all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
+    }
+    double excursion = 0.0;
+    for (int i = 0; i <= 400; ++i) {
+      plan.sample(plan.duration * i / 400.0, y);
+      for (Index i2 = 0; i2 < dofs; ++i2)
+        excursion = std::max({excursion, y.q[i2] - s.L.q_max[i2], s.L.q_min[i2] - y.q[i2]});
+    }
+    plan.sample(plan.duration, y);
+    EXPECT_LE(y.dq.cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LE(excursion, 1e-12) << "state " << k;
+    EXPECT_LE(all.ddq, 1 + kLimitTol);
+    EXPECT_LE(all.tau, 1 + kLimitTol);
+    EXPECT_LE(all.dddq, 1 + kLimitTol);
+    EXPECT_LE(all.dtau, 1 + kLimitTol);
+  }
+  EXPECT_GT(tried, 20);
+  EXPECT_GT(split, tried / 2) << "the least critical joint can nearly always stop sooner on its own";
+}
+
+TEST(Direct, PositionLimitNoStopCanKeepStaysFlagged) {
+  // A limit closer than dq^2 / (2 ddq_max), where no stop of that joint can end: the plan
+  // stays the (fastest) direct stop, flagged.
+  std::mt19937 rng(options().seed + 11);
+  for (int k = 0; k < 50; ++k) {
+    RandomState s = random_state(rng, k % 2 ? 7 : 3);
+    s.L.q_min.setConstant(-1e3);
+    s.L.q_max.setConstant(1e3);
+    s.q.setZero();
+    const DirectPlan<Dynamic> unsplit = plan_ok(s);
+    const Index j = k % s.q.size();
+    if (s.dq[j] == 0.0) continue;
+    const double reach = 0.5 * s.dq[j] * std::abs(s.dq[j]) / (2.0 * s.L.ddq_max[j]);  // half the shortest
+    (s.dq[j] > 0 ? s.L.q_max[j] : s.L.q_min[j]) = reach;
+    const DirectPlan<Dynamic> plan = plan_ok(s);
+    EXPECT_EQ(plan.groups, 1) << "state " << k;
+    EXPECT_TRUE(plan.has(kPositionLimitCrossed)) << "state " << k;
+    EXPECT_DOUBLE_EQ(plan.duration, unsplit.duration);
   }
 }
 

@@ -129,6 +129,31 @@ void plan_without_allocation(int dofs) {
     EXPECT_EQ(g_allocations.load(), 0) << "allocation in DirectPlanner::plan() or sample()";
   }
   ASSERT_TRUE(e.ok()) << message(e);
+  // A position limit just short of one joint's rest position: the planner splits the
+  // stop (direct_stop.hpp), still without allocating. The first random state with a split.
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    const RandomState r = random_state(rng, dofs);
+    BrakeInput<N> at(dofs);
+    at.q = r.q; at.dq = r.dq; at.ddq = r.ddq; at.M = r.M; at.Mdot = r.Mdot; at.n = r.n;
+    DirectPlanner<N> free_planner{JointLimits<N>(r.L)};
+    ASSERT_TRUE(free_planner.plan(at, stop).ok());
+    Index j = 0;
+    for (Index i = 1; i < dofs; ++i)
+      if (std::abs(r.dq[i]) / r.L.ddq_max[i] < std::abs(r.dq[j]) / r.L.ddq_max[j]) j = i;
+    JointLimits<N> tight(r.L);
+    const double travel = stop.q_stop[j] - r.q[j];
+    (travel > 0 ? tight.q_max[j] : tight.q_min[j]) = r.q[j] + 0.9 * travel;
+    DirectPlanner<N> limited(tight);
+    {
+      NoAllocation guard;
+      e = limited.plan(at, stop);
+      for (int k = 0; k <= 10; ++k) stop.sample(0.1 * k * stop.duration, x);
+      EXPECT_EQ(g_allocations.load(), 0) << "allocation in a split DirectPlanner::plan() or sample()";
+    }
+    ASSERT_TRUE(e.ok()) << message(e);
+    if (stop.groups == 2) return;
+  }
+  ADD_FAILURE() << "no random state gave a position-limit split";
 }
 
 TEST(NoAllocation, TheNetCatchesMalloc) {  // the counter would see an allocation

@@ -10,6 +10,8 @@ Tolerances: limits 1e-9 relative on a dense grid; the reference states S1-S4 (NO
 NOTES.md §7 (measured 97.0-99.5 %, printed).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,33 @@ def test_direct_plan_exposes_its_phases(panda3):
     # Against the motion: ddq0 = 0, so the plateau is exactly -dq0 / D.
     direction = -state.dq / np.linalg.norm(state.dq)
     np.testing.assert_allclose(core.ddq_p / np.linalg.norm(core.ddq_p), direction, rtol=0, atol=1e-12)
+
+
+def test_position_limit_splits_the_stop_and_keeps_every_joint_inside(panda3):
+    """The position limit of the least critical joint (joint 1, fastest to stop on its own)
+    moved to 90 % of its unsplit travel: the crossing joint gets its own trapezoid
+    (core.groups == 2), every joint stays inside on a dense grid, and every other limit holds."""
+    L = panda3.limits
+    state = panda3.state(PANDA_READY[[0, 1, 3]], L.dq_max * np.array([0.3, 1.0, 0.5]))
+    unsplit = mb.BrakePlanner(L, "direct").plan(state)
+    assert unsplit.core.groups == 1 and "position_limit_crossed" not in unsplit.flags
+    j = 0  # |dq_j| / ddq_max_j: 0.044 s for joint 1, 0.29 s for joint 2, 0.087 s for joint 4
+    travel = unsplit.stop_positions[j] - state.q[j]
+    q_max = L.q_max.copy()
+    q_max[j] = state.q[j] + 0.9 * travel
+    tight = dataclasses.replace(L, q_max=q_max)
+    plan = mb.BrakePlanner(tight, "direct").plan(state)
+    assert plan.core.groups == 2 and 0.0 < plan.core.share < 1.0
+    assert "position_limit_crossed" not in plan.flags
+    s = plan.sample_many(np.linspace(0.0, plan.duration, GRID))
+    assert np.all(s.q <= tight.q_max + 1e-12) and np.all(s.q >= tight.q_min - 1e-12)
+    assert plan.stop_positions[j] <= q_max[j]
+    r = ratios(panda3, state, plan)
+    assert max(r.values()) <= 1 + LIMIT_TOL, r
+    # A limit closer than dq^2 / (2 ddq_max) no stop can keep: the plan is the direct stop, flagged.
+    q_max = L.q_max.copy()
+    q_max[1] = state.q[1] + 0.5 * state.dq[1] ** 2 / (2 * L.ddq_max[1])
+    tight = dataclasses.replace(L, q_max=q_max)
+    kept = mb.BrakePlanner(tight, "direct").plan(state)
+    assert kept.core.groups == 1 and "position_limit_crossed" in kept.flags
+    assert kept.duration == pytest.approx(unsplit.duration, rel=1e-12)
