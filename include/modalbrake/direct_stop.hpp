@@ -38,9 +38,9 @@
 /// of the two stops stays within every limit (the torque is checked on the sum as well:
 /// the trigger torque is given, not shared). The planner takes the smallest phi
 /// (bisection) with which the crossing joints stay inside, so that the others lose as
-/// little as possible. Where no split keeps every joint inside (a crossing joint that is
-/// itself the slowest, or the others then crossing), the direct stop is kept and stays
-/// flagged `kPositionLimitCrossed`: it is the fastest, so it goes least far past.
+/// little as possible. Where no split keeps every joint inside (a crossing joint that
+/// does not stop in time even with 99 % of the limits, or the others then crossing), the
+/// direct stop is kept and stays flagged `kPositionLimitCrossed`.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -179,8 +179,6 @@ class DirectPlanner {
 
   /// Iterations of the r1 fixed point before giving up (ErrorNumerical; not seen in testing).
   static constexpr int kMaxIterations = 30;
-  /// Bisection steps for a stop too short for a plateau (relative precision 2^-50).
-  static constexpr int kBisections = 50;
 
   /// Plans the direct stop from `in` into `out`, M frozen at the trigger. Real-time
   /// safe: no allocation, no exception. A refused input leaves `out` untouched (an
@@ -265,14 +263,8 @@ class DirectPlanner {
         D = shortest_plateau();
         r2 = shortest_last_ramp(D);
         if (D < 0.5 * (r1 + r2)) {
-          // No room for a plateau: the smallest D with D >= (r1 + r2(D)) / 2, by
-          // bisection (r2 falls as D grows; the upper end is feasible for that reason).
-          double lo = D, hi = 0.5 * (r1 + r2);
-          for (int k = 0; k < kBisections; ++k) {
-            const double mid = 0.5 * (lo + hi);
-            (mid < 0.5 * (r1 + shortest_last_ramp(mid)) ? lo : hi) = mid;
-          }
-          D = hi;
+          // No room for a plateau: the smallest D with D >= (r1 + r2(D)) / 2.
+          D = std::max(D, shortest_plateau_without_hold(r1));
           r2 = shortest_last_ramp(D);
         }
         ddq_p_ = c_ * (D > 0.0 ? -1.0 / D : 0.0);
@@ -460,6 +452,34 @@ class DirectPlanner {
     }
     if (x == kInf) return 0.0;
     return 1.0 / std::max(x, std::numeric_limits<double>::min());
+  }
+
+  /// The smallest D with 2 D - r1 >= r2(D) = 1 / x(D), for a stop with no plateau. Every
+  /// bound of shortest_last_ramp is x <= alpha D + beta (alpha > 0), so each gives
+  /// (2 D - r1)(alpha D + beta) >= 1, a quadratic whose larger root is above r1 / 2 (the
+  /// product is -1 there and grows): D is the largest of those roots. Closed form; it
+  /// replaced a 50-step bisection that made some plans take 30 us.
+  [[nodiscard]] double shortest_plateau_without_hold(double r1) const noexcept {
+    const JointLimits<N>& L = limits_;
+    double D = 0.5 * r1;
+    auto bound = [&](double alpha, double beta) {  // larger root of 2a D^2 + (2b - a r1) D - (b r1 + 1)
+      const double b = 2.0 * beta - alpha * r1, c = -(beta * r1 + 1.0);
+      const double root = std::sqrt(b * b - 8.0 * alpha * c);
+      // The larger root, without cancellation: (-b + root) / (4 alpha) = 2 c / (-b - root).
+      D = std::max(D, b <= 0.0 ? (root - b) / (4.0 * alpha) : 2.0 * c / (-b - root));
+    };
+    for (Index j = 0; j < L.dofs(); ++j)
+      if (c_[j] != 0.0) bound(L.dddq_max[j] / std::abs(c_[j]), 0.0);
+    for (int k = 0; k < mass_.size(); ++k) {
+      for (Index j = 0; j < L.dofs(); ++j) {
+        const double Mc = Mc_all_[k][j];
+        if (Mc == 0.0) continue;
+        const double s = Mc > 0.0 ? 1.0 : -1.0;
+        bound(R_[j] / std::abs(Mc), 0.0);
+        bound(R_[j] / std::abs(Mc), s * Mdc_[j] / std::abs(Mc));
+      }
+    }
+    return D;
   }
 
   /// M c for every mass matrix, once per c: the plateau and the last ramp (bisected,

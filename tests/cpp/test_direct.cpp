@@ -79,6 +79,19 @@ Ratios phase_ratios(const RandomState& s, const DirectPlan<Dynamic>& plan, doubl
   return r;
 }
 
+/// Ratios over every phase of every group, each sampled at its ends (phase_ratios).
+Ratios all_phase_ratios(const RandomState& s, const DirectPlan<Dynamic>& plan) {
+  Ratios all;
+  const std::vector<double> t = knots(plan);
+  for (std::size_t i = 0; i + 1 < t.size(); ++i) {
+    if (t[i + 1] <= t[i]) continue;
+    const Ratios r = phase_ratios(s, plan, t[i], t[i + 1]);
+    all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
+    all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
+  }
+  return all;
+}
+
 TEST(Direct, RandomStatesStopWithinLimits) {
   std::mt19937 rng(options().seed);
   BrakeSample<Dynamic> x(7);
@@ -101,15 +114,8 @@ TEST(Direct, RandomStatesStopWithinLimits) {
       EXPECT_LT((y.q - plan.q_stop).cwiseAbs().maxCoeff(), 1e-9);
     }
     // Limits: exact at the phase ends, and on a grid.
-    Ratios all;
+    Ratios all = all_phase_ratios(s, plan);
     const double T = plan.duration, t1 = first_ramps_end(plan);
-    const std::vector<double> t = knots(plan);
-    for (std::size_t i = 0; i + 1 < t.size(); ++i) {
-      if (t[i + 1] <= t[i]) continue;
-      const Ratios r = phase_ratios(s, plan, t[i], t[i + 1]);
-      all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
-      all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
-    }
     for (int i = 0; i <= 200; ++i) {
       plan.sample(T * i / 200.0, y);
       ASSERT_TRUE(y.q.allFinite() && y.dq.allFinite() && y.ddq.allFinite() && y.dddq.allFinite() && y.tau.allFinite());
@@ -286,15 +292,8 @@ TEST(Direct, PositionLimitSplitKeepsEveryJointInside) {
     EXPECT_LT(plan.share, 1.0);
     // (The split may even stop sooner than the one trapezoid: the groups no longer share one direction.)
     EXPECT_GE(plan.duration, (s.dq.cwiseAbs().cwiseQuotient(s.L.ddq_max)).maxCoeff()) << "kinematic bound";
-    Ratios all;
+    const Ratios all = all_phase_ratios(s, plan);
     BrakeSample<Dynamic> y(dofs);
-    const std::vector<double> ends = knots(plan);
-    for (std::size_t e = 0; e + 1 < ends.size(); ++e) {
-      if (ends[e + 1] <= ends[e]) continue;
-      const Ratios r = phase_ratios(s, plan, ends[e], ends[e + 1]);
-      all.ddq = std::max(all.ddq, r.ddq); all.tau = std::max(all.tau, r.tau);
-      all.dddq = std::max(all.dddq, r.dddq); all.dtau = std::max(all.dtau, r.dtau);
-    }
     double excursion = 0.0;
     for (int i = 0; i <= 400; ++i) {
       plan.sample(plan.duration * i / 400.0, y);
