@@ -337,7 +337,7 @@ class DirectPlanner {
       zeroed.ddq[j] = 0.0;
     }
     // Larger shares stop the crossing joints sooner; the smallest that keeps them inside
-    // leaves the most to the others. inside() is only ever true at the upper end.
+    // leaves the most to the others. hi always holds a share with which they stay inside.
     DirectRamps<N>& crossing = split_.group[1];
     auto inside = [&](double phi) {
       return plan_group(crossing_in_, phi, crossing).ok() && group_inside(crossing, in.q);
