@@ -35,8 +35,8 @@
 /// longer tied to the slowest joint of the whole arm, and the others keep one. The two
 /// share the torque and torque-rate limits: the crossing group gets the share `phi`,
 /// the others 1 - phi, so that by linearity (M frozen, and every model matrix) the sum
-/// of the two stops stays within every limit (the torque is checked on the sum as well:
-/// the trigger torque is given, not shared). The planner takes the smallest phi
+/// of the two stops stays within every limit (the torque and torque rate are checked on
+/// the sum as well: the trigger state is given, not shared). The planner takes the smallest phi
 /// (bisection) with which the crossing joints stay inside, so that the others lose as
 /// little as possible. Where no split keeps every joint inside (a crossing joint that
 /// does not stop in time even with 99 % of the limits, or the others then crossing), the
@@ -170,8 +170,8 @@ class DirectPlanner {
         hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
         ddq_p_(limits.dofs()), lo_base_(limits.dofs()), hi_base_(limits.dofs()), R_base_(limits.dofs()),
-        crossing_(limits.dofs()), crossing_in_(limits.dofs()), others_in_(limits.dofs()), split_(limits.dofs()),
-        sample_(limits.dofs()) {
+        crossing_(limits.dofs()), jerk_(limits.dofs()), rate_(limits.dofs()), crossing_in_(limits.dofs()),
+        others_in_(limits.dofs()), split_(limits.dofs()), sample_(limits.dofs()) {
     for (auto& v : Mc_all_) v = Vector<N>::Zero(limits.dofs());
   }
 
@@ -250,12 +250,18 @@ class DirectPlanner {
     double r1 = 0.0, D = 0.0, r2 = 0.0;
     const bool moving = !(in.dq.array() == 0.0).all() || !(in.ddq.array() == 0.0).all();
     if (moving) {
-      // Start from the ramp that only removes ddq0, then iterate r1 <- the ramp the
-      // resulting plateau needs. c(r1) depends on r1 only weakly, so this contracts
-      // fast; stop when r1 is long enough and at most 1e-9 longer than needed.
+      // r1 must be the ramp its own plateau needs: a root of f(r1) = needed(r1) - r1.
+      // Start from the ramp that only removes ddq0 and step r1 <- needed(r1); c(r1)
+      // depends on r1 only weakly, so f falls with r1 and the step mostly contracts,
+      // but it can oscillate slowly (factor -0.6 on some Panda states, more than 30
+      // steps), so once two values are known the step is the secant, kept inside the
+      // bracket of the root. Stop when r1 is long enough and at most 1e-9 longer than
+      // needed.
       ddq_p_.setZero();
       r1 = shortest_first_ramp(in, ddq_p_);
       bool settled = false;
+      double lo = 0.0, hi = kInf;  // f > 0 (too short) at lo, f <= 0 at hi
+      double r_prev = 0.0, f_prev = 0.0;
       for (int it = 0; it < kMaxIterations && !settled; ++it) {
         c_ = in.dq + in.ddq * (0.5 * r1);
         Mdc_.noalias() = in.Mdot * c_;
@@ -272,7 +278,18 @@ class DirectPlanner {
         // (1e-12 of the stop absolute: a plateau already at ddq_p needs a ramp of zero,
         // which rounding only approaches.)
         settled = needed <= r1 && r1 <= needed * (1.0 + 1e-9) + 1e-12 * (D + r2);
-        if (!settled) r1 = needed * (1.0 + 1e-12);
+        if (settled) break;
+        const double f = needed - r1;
+        (f > 0.0 ? lo : hi) = r1;
+        double next = needed;
+        if (std::abs(f) > 1e-10 * needed) {
+          if (it > 0 && f != f_prev) next = r1 - f * (r1 - r_prev) / (f - f_prev);
+          if (!(next > lo && next < hi)) next = hi < kInf ? 0.5 * (lo + hi) : needed;
+        }
+        // (Within 1e-10 of the root the plain step lands inside the stop window.)
+        r_prev = r1;
+        f_prev = f;
+        r1 = next * (1.0 + 1e-12);
       }
       if (!settled) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, r1, D);
     }
@@ -357,22 +374,40 @@ class DirectPlanner {
     split_.ddq0 = in.ddq;
     split_.M = in.M;
     finish(in, split_);
-    if (!split_.has(kPositionLimitCrossed) && torque_within_limits(split_)) out = split_;
+    if (!split_.has(kPositionLimitCrossed) && split_within_limits(split_, in.Mdot)) out = split_;
   }
 
-  /// Whether the torque of a split stop stays within the bounds under every mass matrix.
-  /// Each group holds its share at its ramp ends, but not at the trigger, whose torque
-  /// is given: where the groups' trigger torques cancel, their sum can leave the bounds
-  /// on the way. The sum is piecewise linear between the groups' ramp ends, so those
-  /// (and the given trigger torque) are where to look.
-  [[nodiscard]] bool torque_within_limits(const DirectPlan<N>& plan) noexcept {
+  /// Whether a split stop's torque and torque rate stay within the limits under every
+  /// mass matrix. Each group holds its share at its ramp ends, but the trigger state is
+  /// given, not shared: where the groups' trigger torques cancel, their sum can leave
+  /// the bounds on the way, and a group whose Mdot ddq0 exceeds its share of the torque
+  /// rate keeps only the thin margin of shortest_first_ramp. Between the groups' ramp
+  /// ends the jerk is constant and the acceleration linear, so the segment ends are
+  /// where to look (the torque at t = 0 is the caller's).
+  [[nodiscard]] bool split_within_limits(const DirectPlan<N>& plan, const Matrix<N>& Mdot) noexcept {
+    constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly
+    double knots[1 + 3 * DirectPlan<N>::kMaxGroups] = {0.0};
+    int count = 1;
     for (int g = 0; g < plan.groups; ++g) {
-      for (double t : {plan.group[g].r1, plan.group[g].r1 + plan.group[g].h}) {
-        plan.sample(t, sample_);
+      const DirectRamps<N>& r = plan.group[g];
+      for (double t : {r.r1, r.r1 + r.h, r.duration()}) knots[count++] = t;
+    }
+    std::sort(knots, knots + count);
+    for (int i = 0; i + 1 < count; ++i) {
+      if (!(knots[i + 1] > knots[i])) continue;
+      plan.sample(knots[i], sample_);  // the segment's jerk, and its start
+      jerk_ = sample_.dddq;
+      for (int end = 0; end < 2; ++end) {
+        if (end == 1) plan.sample(knots[i + 1], sample_);
+        rate_.noalias() = Mdot * sample_.ddq;
         for (int k = 0; k < mass_.size(); ++k) {
           sample_.tau.noalias() = mass_[k] * sample_.ddq;
-          if ((sample_.tau.array() > hi_base_.array()).any() || (sample_.tau.array() < lo_base_.array()).any())
+          if (end == 1 && ((sample_.tau.array() > kSlack * hi_base_.array()).any() ||
+                           (sample_.tau.array() < kSlack * lo_base_.array()).any()))
             return false;
+          sample_.tau.noalias() = mass_[k] * jerk_;  // (reused for the torque rate)
+          sample_.tau += rate_;
+          if ((sample_.tau.cwiseAbs().array() > kSlack * R_base_.array()).any()) return false;
         }
       }
     }
@@ -539,6 +574,7 @@ class DirectPlanner {
   Vector<N> lo_base_, hi_base_, R_base_;  // compensated torque bounds and torque rate, whole share
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
   Vector<N> crossing_;                   // split: 1 for a joint that crossed a position limit, else 0
+  Vector<N> jerk_, rate_;                // split: a segment's jerk, Mdot ddq
   BrakeInput<N> crossing_in_, others_in_;  // split: the trigger state of each group
   DirectPlan<N> split_;                   // split: the candidate stop
   BrakeSample<N> sample_;

@@ -333,6 +333,42 @@ TEST(Direct, PositionLimitNoStopCanKeepStaysFlagged) {
   }
 }
 
+TEST(Direct, SlowlyOscillatingFixedPointSettles) {
+  // A 3-DoF Panda state (bench/attainment.py, seed 0, state 211) on which the plain
+  // fixed point r1 <- needed(r1) oscillates with factor -0.6 and had not settled after
+  // 30 steps (ErrorNumerical); the secant step settles it.
+  JointLimits<Dynamic> L(3);
+  L.q_min << -2.8973, -1.7628, -3.0718;
+  L.q_max << 2.8973, 1.7628, -0.0698;
+  L.dq_max.setConstant(2.175);
+  L.ddq_max << 15, 7.5, 12.5;
+  L.dddq_max << 7500, 3750, 6250;
+  L.tau_min.setConstant(-87);
+  L.tau_max.setConstant(87);
+  L.dtau_max.setConstant(1000);
+  BrakeInput<Dynamic> in(3);
+  in.q << -1.2024878130314425, 0.6417993328705688, -1.1335201757746514;
+  in.dq << -0.12730550150352873, 0.23392817613130854, -0.2470224161673654;
+  in.ddq << 1.8144059909828398, -3.334032537632085, 3.520656582062171;
+  in.n << -0.041404030204377495, -47.93980870675696, 22.31844420558084;
+  in.M << 2.7708780026705977, -0.027609453275679652, -0.0028911142899430697, -0.027609453275679652,
+      3.2071258763640773, -1.523197965811601, -0.0028911142899430697, -1.523197965811601, 0.9561124200124651;
+  in.Mdot << 0.37185718927233297, 0.014358492702598702, -0.010430550367421715, 0.014358492702598702,
+      -0.23816982344604964, 0.11908491172302489, -0.010430550367421715, 0.11908491172302489, 0.0;
+  DirectPlanner<Dynamic> planner(L);
+  DirectPlan<Dynamic> plan(3);
+  const InputError e = planner.plan(in, plan);
+  ASSERT_TRUE(e.ok()) << message(e);
+  BrakeSample<Dynamic> x(3);
+  plan.sample(plan.duration, x);
+  EXPECT_LE(x.dq.cwiseAbs().maxCoeff(), 1e-9);
+  // The first ramp is the one its plateau needs: jerk or torque rate tight on it.
+  RandomState s;
+  s.M = in.M; s.Mdot = in.Mdot; s.n = in.n; s.L = L;
+  const Ratios first = phase_ratios(s, plan, 0.0, plan.group[0].r1);
+  EXPECT_NEAR(std::max(first.dddq, first.dtau), 1.0, kTightTol);
+}
+
 TEST(Direct, BadModelInputsAreRefused) {
   std::mt19937 rng(options().seed + 9);
   const RandomState s = random_state(rng, 3);
