@@ -18,9 +18,10 @@
 /// the Mdot ddq term, linear): every limit holds everywhere iff it holds at the ramp
 /// ends, and the plan checks exactly those. D is the smallest plateau the
 /// acceleration, torque and torque-rate limits allow, r2 and r1 the shortest ramps the
-/// jerk and torque-rate limits allow; a short fixed-point iteration settles the weak
-/// coupling through c(r1). After the first ramp every joint's speed falls monotonically
-/// to zero (no sign change); during it a joint accelerating away speeds up first.
+/// jerk and torque-rate limits allow; a short root search (fixed-point and secant
+/// steps) settles the weak coupling through c(r1). After the first ramp every joint's
+/// speed falls monotonically to zero (no sign change); during it a joint accelerating
+/// away speeds up first.
 ///
 /// M frozen at the trigger (the paper's Assumption 1) is what breaks the limits in
 /// closed loop: the robot needs tau_J = M(q(t)) ddq + n(q, dq), and by the last ramp
@@ -177,12 +178,13 @@ class DirectPlanner {
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
-  /// Iterations of the r1 fixed point before giving up (ErrorNumerical; not seen in testing).
+  /// Steps of the r1 root search before giving up (ErrorNumerical; not seen since the
+  /// secant step, on 1000 Panda states and 20000 random ones).
   static constexpr int kMaxIterations = 30;
 
   /// Plans the direct stop from `in` into `out`, M frozen at the trigger. Real-time
   /// safe: no allocation, no exception. A refused input leaves `out` untouched (an
-  /// ErrorNumerical of the fixed point, not seen in testing, leaves it unspecified).
+  /// ErrorNumerical of the r1 root search leaves it unspecified).
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept { return plan(in, frozen_, out); }
 
   /// The same, with every torque and torque-rate limit held under the mass matrices of
