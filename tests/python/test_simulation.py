@@ -221,3 +221,33 @@ def test_direct_with_the_model_keeps_the_torque_rate_in_closed_loop(panda3):
         frozen = simulate(panda3, motion, lambda r, s: planner.plan(s), 0.5 * (t0 + t1))
         frozen_worst = max(frozen_worst, frozen.metrics.dtau_ratio)
     assert frozen_worst > 1.0  # what the model fixes is real
+
+
+def test_position_limit_split_stops_inside_in_closed_loop(cruise_runs, panda3):
+    """Motion 1 braked at cruise with joint 1's upper limit at 90 % of its travel in the unsplit
+    direct stop: the split stop (direct_stop.hpp) keeps it inside on the real, changing dynamics
+    within the feedback's ~1e-5 rad, and every other limit as the unsplit stop does."""
+    import dataclasses
+
+    from modalbrake.robot import PANDA_READY, example_robot_data_file
+
+    unsplit = cruise_runs["direct"]
+    q0, rest = unsplit.state.q[0], unsplit.stop.stop_positions[0]
+    assert rest > q0  # joint 1 moves up at cruise
+    limits = dataclasses.replace(panda3.limits, q_max=np.where(np.arange(3) == 0, q0 + 0.9 * (rest - q0),
+                                                                panda3.limits.q_max))
+    q_locked = np.zeros(9)
+    q_locked[:7] = PANDA_READY
+    tight = mb.Robot.from_urdf(example_robot_data_file("panda_description/urdf/panda.urdf"), limits=limits,
+                               moving_joints=[1, 2, 4], locked_configuration=q_locked, ee_frame="panda_hand_tcp")
+    motion = paper_motions(panda3)[0]
+    run = simulate(tight, motion, planner_brake("direct"), cruise_trigger(motion))
+    m = run.metrics
+    assert run.stop.core.groups == 2 and not run.stop.flags
+    assert run.stop.stop_positions[0] <= limits.q_max[0]
+    assert m.rest_reached and m.q_excess < FINAL_Q_BOUND
+    assert m.tau_ratio <= 1.0 and m.saturated_cycles == 0
+    assert m.dtau_ratio <= 1.0 + CLOSED_LOOP_SLACK, m.dtau_ratio
+    assert m.ddq_ratio <= 1.0 + CLOSED_LOOP_SLACK and m.dq_ratio <= 1.0 + 1e-6
+    print(f"split: share {run.stop.core.share:.3f}, T {run.stop.duration:.4f} s (unsplit {unsplit.stop.duration:.4f}), "
+          f"q_excess {m.q_excess:.2e} rad, dtau ratio {m.dtau_ratio:.3f}")
