@@ -25,11 +25,10 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from common import ROOT, print_header
 
 
 def reference_states(robot):
@@ -169,8 +168,7 @@ def main(argv=None) -> int:
         header = (f"{'state':<6}{'T_opt [s]':>10}{'it':>4}{'first [s]':>10}{'median':>8}{'worst':>7}"
                   f"{'status':>10} | {'T_sf [s]':>9}{'it':>5}{'build':>7}{'solve':>7}{'total':>7}{'status':>10}"
                   f" | {'sf/ours':>7}")
-        print(header)
-        print("-" * len(header))
+        print_header(header)
         for name in states:
             r, s = rows[name], straight[name]
             stop = r["stop"]
@@ -186,8 +184,7 @@ def main(argv=None) -> int:
         print("Verified on the fine grid (10 points per interval), largest ratio to the limit:")
         vh = (f"{'state':<6}{'q':>8}{'dq':>10}{'ddq':>12}{'dddq':>8}{'tau~':>8}{'dtau~':>12}{'tau_J':>8}{'dtau_J':>8}"
               f"{'|dq(T)|':>10}{'|ddq(T)|':>10}  flags")
-        print(vh)
-        print("-" * len(vh))
+        print_header(vh)
         for name in states:
             v = rows[name]["stop"].verification
             print(f"{name:<6}{v.q:8.4f}{v.dq:10.7f}{v.ddq:12.9f}{v.dddq:8.4f}{v.tau:8.4f}{v.dtau:12.9f}{v.tau_J:8.4f}"
@@ -210,8 +207,7 @@ def main(argv=None) -> int:
             print("Choices (per state: iterations / IPOPT wall time [s] / status):")
             lbfgs_solver, lbfgs = ours(robot, states, args.intervals, 0, hessian="limited-memory", max_iter=500)
             ch = f"{'state':<6}{'exact, plan warm start':>26}{'exact, cold start':>26}{'limited-memory, plan':>26}"
-            print(ch)
-            print("-" * len(ch))
+            print_header(ch)
             for name, state in states.items():
                 cold = solver.solve(state, warm_start="cold")
                 cells = [(rows[name]["stop"], rows[name]["median"]), (cold, cold.solve_time),
@@ -246,8 +242,7 @@ def tie_break_table(robot, states, intervals, solver, rows) -> None:
     default = {name: rows[name]["stop"] for name in states}
     print(f"Tie-break w (default {solver.tie_break:g}): T_opt [s] and max_j |stopping angle - default's| [rad]")
     th = f"{'w':>8}" + "".join(f"{name:>22}" for name in states)
-    print(th)
-    print("-" * len(th))
+    print_header(th)
     for w in (0.0, 1e-4, solver.tie_break, 1e-2):
         stops = default if w == solver.tie_break else {
             name: OptimalBraking(robot, intervals, tie_break=w).solve(state) for name, state in states.items()}
@@ -269,8 +264,7 @@ def along_table(robot, states, intervals, rows) -> None:
     print("torque_bounds='along' (tau_J = M ddq + n(q, dq) and d tau_J/dt bounded along the stop):")
     ah = (f"{'state':<6}{'T_along [s]':>12}{'vs trigger':>12}{'it':>4}{'solve [s]':>10}{'tau_J':>8}{'dtau_J':>12}"
           f"{'dtau~':>8}")
-    print(ah)
-    print("-" * len(ah))
+    print_header(ah)
     for name in states:
         stop, base = along[name]["stop"], rows[name]["stop"]
         v = stop.verification

@@ -112,15 +112,14 @@ class DirectPlan {
 
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectPlan(Index dofs = (N == Dynamic ? 0 : N))
-      : q0(Vector<N>::Zero(checked_dofs<N>(dofs))), dq0(Vector<N>::Zero(dofs)), ddq0(Vector<N>::Zero(dofs)),
-        q_stop(Vector<N>::Zero(dofs)), M(Matrix<N>::Identity(dofs, dofs)),
+      : q0(Vector<N>::Zero(checked_dofs<N>(dofs))), q_stop(Vector<N>::Zero(dofs)), M(Matrix<N>::Identity(dofs, dofs)),
         group{DirectRamps<N>(dofs), DirectRamps<N>(dofs)} {}
 
   double duration = 0.0;  ///< trigger to rest of the last group [s]
   unsigned flags = kPlanOk;
   int groups = 1;         ///< 1, or 2 for a position-limit split (group 1: the joints that crossed)
   double share = 1.0;     ///< group 0's share of the torque and torque-rate limits (1 - phi)
-  Vector<N> q0, dq0, ddq0;  ///< trigger state
+  Vector<N> q0;             ///< position at the trigger [rad] (each group holds its part of dq0, ddq0)
   Vector<N> q_stop;         ///< predicted rest position [rad]
   Matrix<N> M;              ///< mass matrix frozen at the trigger
   DirectRamps<N> group[kMaxGroups];
@@ -222,13 +221,7 @@ class DirectPlanner {
         return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(k), -1, lo_base_[k], 0.0);
     }
     if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
-    out.groups = 1;
-    out.share = 1.0;
-    out.q0 = in.q;
-    out.dq0 = in.dq;
-    out.ddq0 = in.ddq;
-    out.M = in.M;
-    finish(in, out);
+    finish(in, 1, 1.0, out);
     if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
     return {};
   }
@@ -320,8 +313,13 @@ class DirectPlanner {
     return {};
   }
 
-  /// Duration, rest position and flags of `out` from its groups.
-  void finish(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept {
+  /// The rest of `out` from its first `groups` groups (group 0 with `share`): the
+  /// trigger position and M, duration, rest position and flags.
+  void finish(const BrakeInput<N>& in, int groups, double share, DirectPlan<N>& out) noexcept {
+    out.groups = groups;
+    out.share = share;
+    out.q0 = in.q;
+    out.M = in.M;
     out.duration = 0.0;
     out.q_stop = out.q0;
     for (int g = 0; g < out.groups; ++g) {
@@ -369,13 +367,7 @@ class DirectPlanner {
     }
     if (!plan_group(crossing_in_, hi, crossing).ok()) return;
     if (!plan_group(others_in_, 1.0 - hi, split_.group[0]).ok()) return;
-    split_.groups = 2;
-    split_.share = 1.0 - hi;
-    split_.q0 = in.q;
-    split_.dq0 = in.dq;
-    split_.ddq0 = in.ddq;
-    split_.M = in.M;
-    finish(in, split_);
+    finish(in, 2, 1.0 - hi, split_);
     if (!split_.has(kPositionLimitCrossed) && split_within_limits(split_, in.Mdot)) out = split_;
   }
 

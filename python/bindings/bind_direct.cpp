@@ -22,11 +22,6 @@ void bind_direct(nb::module_& m) {
   auto plan = nb::class_<Plan>(m, "CoreDirectPlan",
                                "A planned direct stop: one joint-space acceleration trapezoid, or two groups of "
                                "joints when a position limit split it.")
-                  .def_ro("duration", &Plan::duration, "trigger to rest [s]")
-                  .def_ro("flags", &Plan::flags, "PlanFlag bits")
-                  .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
-                  .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
-                  .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]")
                   .def_ro("groups", &Plan::groups, "1, or 2 after a position-limit split")
                   .def_ro("share", &Plan::share, "group 0's share of the torque and torque-rate limits")
                   .def_prop_ro("r1", [](const Plan& p) { return p.group[0].r1; }, "first ramp of group 0 [s]")
@@ -46,7 +41,7 @@ void bind_direct(nb::module_& m) {
                                },
                                "plateau acceleration of every joint (each in its group) [rad/s^2]")
                   .def_prop_ro("method", [](const Plan&) { return std::string("direct"); });
-  def_sampling<Plan>(plan);
+  def_stop_protocol<Plan>(plan);
 
   nb::class_<Planner>(m, "CoreDirectPlanner", "Plans direct stops (real-time core).")
       .def(nb::init<const JointLimits<Dynamic>&>(), "limits"_a)

@@ -18,12 +18,7 @@ using Plan = BrakePlan<Dynamic>;
 
 void bind_planner(nb::module_& m) {
   auto plan = nb::class_<Plan>(m, "CoreBrakePlan", "A planned synchronised modal stop (M frozen at the trigger).")
-      .def_ro("duration", &Plan::duration, "trigger to rest [s]")
-      .def_ro("flags", &Plan::flags, "PlanFlag bits")
-      .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
-      .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
       .def_ro("Q", &Plan::Q, "modal directions at the trigger")
-      .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]")
       .def_ro("m", &Plan::m, "modal masses [kg m^2]")
       .def_ro("dq_Q0", &Plan::dq_Q0, "modal velocity at the trigger [rad/s]")
       .def_ro("ddq_Q0", &Plan::ddq_Q0, "modal acceleration at the trigger [rad/s^2]")
@@ -34,7 +29,7 @@ void bind_planner(nb::module_& m) {
             for (Index i = 0; i < p.dofs(); ++i) a[i] = p.profiles[size_t(i)].a_b;
             return a;
           }, "modal braking slope a_b per coordinate [rad/s^2]");
-  def_sampling<Plan>(plan);
+  def_stop_protocol<Plan>(plan);
 
   nb::class_<Planner>(m, "CoreBrakePlanner", "Plans synchronised modal stops (real-time core).")
       .def(

@@ -1,6 +1,6 @@
 #pragma once
 // What every plan class exposes to Python the same way: the state at the trigger as a
-// BrakeInput, and sample / sample_many.
+// BrakeInput, and the stop protocol (duration, flags, q0, q_stop, M, sample, sample_many).
 #include <tuple>
 
 #include <nanobind/eigen/dense.h>
@@ -27,10 +27,16 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
   return in;
 }
 
-/// Adds `sample(t)` and `sample_many(ts)` to the binding of a plan class.
+/// Adds the stop protocol to the binding of a plan class: its trigger-to-rest fields,
+/// `sample(t)` and `sample_many(ts)`.
 template <class Plan, class Class>
-void def_sampling(Class& cls) {
+void def_stop_protocol(Class& cls) {
   using namespace nanobind::literals;
+  cls.def_ro("duration", &Plan::duration, "trigger to rest [s]")
+      .def_ro("flags", &Plan::flags, "PlanFlag bits")
+      .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
+      .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
+      .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]");
   cls.def(
          "sample",
          [](const Plan& p, double t) {

@@ -51,19 +51,15 @@ class BrakeState:
         if self.tau is None:
             return
         from .errors import InvalidInputError
+        from .robot import _vector  # the size and finiteness checks of every state vector
         if self.n is not None:
             raise InvalidInputError("give n (= C dq + g) or tau (the joint torque), not both", code=-101, field="tau")
-        M, ddq = _matrix(self.M, "M"), _optional_vector(self.ddq)
-        tau = _optional_vector(self.tau)
-        if tau.shape != ddq.shape or M.shape != (ddq.size, ddq.size):
-            raise InvalidInputError(f"tau must have {ddq.size} entries like ddq (M {M.shape}), got {tau.size}",
-                                    code=-101, field="tau")
-        bad = np.flatnonzero(~np.isfinite(tau))
-        if bad.size:
-            j = int(bad[0])
-            raise InvalidInputError(f"tau[{j}] = {tau[j]} is not finite", code=-100, field="tau", index=j,
-                                    value=float(tau[j]))
-        object.__setattr__(self, "n", tau - M @ ddq)
+        ddq = _optional_vector(self.ddq)
+        M = _matrix(self.M, "M")
+        if M.shape != (ddq.size, ddq.size):
+            raise InvalidInputError(f"M has shape {M.shape}, expected ({ddq.size}, {ddq.size}) like ddq", code=-101,
+                                    field="M")
+        object.__setattr__(self, "n", _vector(self.tau, "tau", ddq.size) - M @ ddq)
 
 
 class Sample(NamedTuple):

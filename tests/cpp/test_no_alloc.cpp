@@ -93,6 +93,22 @@ void run_without_allocation(int dofs) {
   }
 }
 
+/// Plans `in`, samples the plan and predicts its stopping distance inside the guard:
+/// no allocation anywhere (`what` names the planner in the message).
+template <int N, class Planner, class Plan>
+InputError expect_no_allocation(Planner& planner, const BrakeInput<N>& in, Plan& plan, BrakeSample<N>& x,
+                                const char* what) {
+  InputError e;
+  NoAllocation guard;
+  e = planner.plan(in, plan);
+  for (int k = 0; k <= 10; ++k) plan.sample(0.1 * k * plan.duration, x);
+  const auto fk = [](const Vector<N>& q, Eigen::Vector3d& p) { p << q.sum(), q.squaredNorm(), 0.0; };
+  const StoppingDistance d = predict_stopping_distance(plan, fk, 50, x);
+  EXPECT_GE(d.path_length, d.displacement - 1e-12);
+  EXPECT_EQ(g_allocations.load(), 0) << "allocation in " << what << " plan(), sample() or the prediction";
+  return e;
+}
+
 template <int N>
 void plan_without_allocation(int dofs) {
   std::mt19937 rng(options().seed + 1);
@@ -104,30 +120,12 @@ void plan_without_allocation(int dofs) {
   BrakeSample<N> x(dofs);
   for (LimitsMethod method : {LimitsMethod::Conservative, LimitsMethod::Optimized, LimitsMethod::Orthant}) {
     BrakePlanner<N> planner(L, method);
-    InputError e;
-    {
-      NoAllocation guard;
-      e = planner.plan(in, plan);
-      for (int k = 0; k <= 10; ++k) plan.sample(0.1 * k * plan.duration, x);
-      const auto fk = [](const Vector<N>& q, Eigen::Vector3d& p) { p << q.sum(), q.squaredNorm(), 0.0; };
-      const StoppingDistance d = predict_stopping_distance(plan, fk, 50, x);
-      EXPECT_GE(d.path_length, d.displacement - 1e-12);
-      EXPECT_EQ(g_allocations.load(), 0) << "allocation in plan() or sample()";
-    }
+    const InputError e = expect_no_allocation(planner, in, plan, x, to_string(method));
     ASSERT_TRUE(e.ok()) << message(e);
   }
   DirectPlanner<N> direct(L);
   DirectPlan<N> stop(dofs);
-  InputError e;
-  {
-    NoAllocation guard;
-    e = direct.plan(in, stop);
-    for (int k = 0; k <= 10; ++k) stop.sample(0.1 * k * stop.duration, x);
-    const auto fk = [](const Vector<N>& q, Eigen::Vector3d& p) { p << q.sum(), q.squaredNorm(), 0.0; };
-    const StoppingDistance d = predict_stopping_distance(stop, fk, 50, x);
-    EXPECT_GE(d.path_length, d.displacement - 1e-12);
-    EXPECT_EQ(g_allocations.load(), 0) << "allocation in DirectPlanner::plan() or sample()";
-  }
+  InputError e = expect_no_allocation(direct, in, stop, x, "DirectPlanner");
   ASSERT_TRUE(e.ok()) << message(e);
   // A position limit just short of one joint's rest position: the planner splits the
   // stop (direct_stop.hpp), still without allocating. The first random state with a split.
@@ -144,12 +142,7 @@ void plan_without_allocation(int dofs) {
     const double travel = stop.q_stop[j] - r.q[j];
     (travel > 0 ? tight.q_max[j] : tight.q_min[j]) = r.q[j] + 0.9 * travel;
     DirectPlanner<N> limited(tight);
-    {
-      NoAllocation guard;
-      e = limited.plan(at, stop);
-      for (int k = 0; k <= 10; ++k) stop.sample(0.1 * k * stop.duration, x);
-      EXPECT_EQ(g_allocations.load(), 0) << "allocation in a split DirectPlanner::plan() or sample()";
-    }
+    e = expect_no_allocation(limited, at, stop, x, "a split DirectPlanner");
     ASSERT_TRUE(e.ok()) << message(e);
     if (stop.groups == 2) return;
   }
