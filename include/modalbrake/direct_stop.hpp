@@ -21,7 +21,8 @@
 /// jerk and torque-rate limits allow; a short root search (fixed-point and secant
 /// steps) settles the weak coupling through c(r1). After the first ramp every joint's
 /// speed falls monotonically to zero (no sign change); during it a joint accelerating
-/// away speeds up first.
+/// away speeds up first, and one nearly at rest may reverse. So the speed peaks and the
+/// position range of the whole stop are known in closed form, and the flags use them.
 ///
 /// M frozen at the trigger (the paper's Assumption 1) is what breaks the limits in
 /// closed loop: the robot needs tau_J = M(q(t)) ddq + n(q, dq), and by the last ramp
@@ -56,6 +57,26 @@
 
 namespace modalbrake {
 
+/// Roots of a t^2 + b t + c (a real pair, one root when a = 0, none when b^2 < 4 a c or
+/// everything is zero) into `roots`; returns how many. Without cancellation.
+inline int quadratic_roots(double a, double b, double c, double roots[2]) noexcept {
+  if (a == 0.0) {
+    if (b == 0.0) return 0;
+    roots[0] = -c / b;
+    return 1;
+  }
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return 0;
+  const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  if (q == 0.0) {  // b = c = 0: the double root 0
+    roots[0] = 0.0;
+    return 1;
+  }
+  roots[0] = q / a;
+  roots[1] = c / q;
+  return 2;
+}
+
 /// One group's acceleration trapezoid (the top of this file): the trigger state of its
 /// joints (zero for the others) and displacements from the trigger position.
 template <int N>
@@ -74,6 +95,30 @@ struct DirectRamps {
         p_stop(Vector<N>::Zero(dofs)) {}
 
   [[nodiscard]] double duration() const noexcept { return r1 + h + r2; }
+
+  /// Adds to [lo, hi] the range of this group's displacement over the whole stop, joint
+  /// by joint. Exact: after the first ramp every speed falls monotonically to zero (the
+  /// top of this file), so the position is monotone from p1 to p_stop; in the first ramp
+  /// the speed is quadratic, and its roots are the only extremes inside. Real-time safe.
+  void add_displacement_range(Vector<N>& lo, Vector<N>& hi) const noexcept {
+    for (Index j = 0; j < lo.size(); ++j) {
+      double min = std::min({0.0, p1[j], p_stop[j]}), max = std::max({0.0, p1[j], p_stop[j]});
+      if (r1 > 0.0) {
+        const double g = (ddq_p[j] - ddq0[j]) / r1;  // dq = dq0 + ddq0 t + g t^2 / 2
+        double roots[2];
+        const int count = quadratic_roots(0.5 * g, ddq0[j], dq0[j], roots);
+        for (int k = 0; k < count; ++k) {
+          const double t = roots[k];
+          if (!(t > 0.0 && t < r1)) continue;
+          const double x = dq0[j] * t + ddq0[j] * (0.5 * t * t) + g * (t * t * t / 6.0);
+          min = std::min(min, x);
+          max = std::max(max, x);
+        }
+      }
+      lo[j] += min;
+      hi[j] += max;
+    }
+  }
 
   /// Adds this group's displacement (to out.q), velocity, acceleration and jerk t after
   /// the trigger (t <= 0: the trigger state, with the first ramp's jerk). Real-time safe.
@@ -127,6 +172,15 @@ class DirectPlan {
   [[nodiscard]] Index dofs() const noexcept { return q0.size(); }
   [[nodiscard]] bool has(PlanFlag flag) const noexcept { return (flags & flag) != 0u; }
 
+  /// The lowest and highest position of every joint over the stop, exact
+  /// (DirectRamps::add_displacement_range; a joint moves in one group only, so the
+  /// groups' ranges add up exactly). `lo`, `hi` must have dofs() entries. Real-time safe.
+  void position_range(Vector<N>& lo, Vector<N>& hi) const noexcept {
+    lo = q0;
+    hi = q0;
+    for (int g = 0; g < groups; ++g) group[g].add_displacement_range(lo, hi);
+  }
+
   /// The planned state t after the trigger (t <= 0: the trigger state, with the first
   /// ramp's jerk; t >= duration: rest at q_stop). Real-time safe.
   void sample(double t, BrakeSample<N>& out) const noexcept {
@@ -170,7 +224,7 @@ class DirectPlanner {
         hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
         ddq_p_(limits.dofs()), lo_base_(limits.dofs()), hi_base_(limits.dofs()), R_base_(limits.dofs()),
-        crossing_(limits.dofs()), jerk_(limits.dofs()), rate_(limits.dofs()), crossing_in_(limits.dofs()),
+        q_lo_(limits.dofs()), q_hi_(limits.dofs()), crossing_(limits.dofs()), jerk_(limits.dofs()), rate_(limits.dofs()), crossing_in_(limits.dofs()),
         others_in_(limits.dofs()), split_(limits.dofs()), sample_(limits.dofs()) {
     for (auto& v : Mc_all_) v = Vector<N>::Zero(limits.dofs());
   }
@@ -326,7 +380,12 @@ class DirectPlanner {
       out.duration = std::max(out.duration, out.group[g].duration());
       out.q_stop += out.group[g].p_stop;
     }
-    unsigned flags = start_flags(in, limits_) | stop_flags(out, in.dq, limits_, sample_);
+    // Positions and speeds in closed form (the sampled instants of stop_flags could
+    // miss a joint that passes its limit inside the first ramp and comes back).
+    unsigned flags = start_flags(in, limits_);
+    out.position_range(q_lo_, q_hi_);
+    for (Index j = 0; j < limits_.dofs(); ++j)
+      if (!range_inside(j)) flags |= kPositionLimitCrossed;
     for (int g = 0; g < out.groups; ++g)
       if (first_ramp_speeds_up(out.group[g], in.dq)) flags |= kVelocityLimitExceeded;
     out.flags = flags;
@@ -336,13 +395,9 @@ class DirectPlanner {
   /// keeps every joint inside its position limits, where one is found.
   void split_at_position_limits(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept {
     const Index n = limits_.dofs();
-    // The crossing joints: beyond a limit at rest or at one of the instants stop_flags checks.
-    crossing_.setZero();
-    for (int k = 1; k <= kPlanChecks; ++k) {
-      out.sample(out.duration * double(k) / double(kPlanChecks), sample_);
-      for (Index j = 0; j < n; ++j)
-        if (sample_.q[j] < limits_.q_min[j] || sample_.q[j] > limits_.q_max[j]) crossing_[j] = 1.0;
-    }
+    // The crossing joints: beyond a limit anywhere along the stop (exact range).
+    out.position_range(q_lo_, q_hi_);
+    for (Index j = 0; j < n; ++j) crossing_[j] = range_inside(j) ? 0.0 : 1.0;
     bool others_move = false;
     for (Index j = 0; j < n; ++j) others_move |= crossing_[j] == 0.0 && (in.dq[j] != 0.0 || in.ddq[j] != 0.0);
     if (!others_move) return;  // nothing to take the limits from
@@ -408,19 +463,20 @@ class DirectPlanner {
     return true;
   }
 
-  /// Whether the joints of `group` stay inside their position limits from q0, at rest
-  /// and at the instants stop_flags checks (over the group's own duration).
+  /// Whether the joints of `group` stay inside their position limits from q0 all along
+  /// the group's stop (exact range).
   [[nodiscard]] bool group_inside(const DirectRamps<N>& group, const Vector<N>& q0) noexcept {
-    const double T = group.duration();
-    for (int k = 1; k <= kPlanChecks; ++k) {
-      sample_.q = q0;
-      sample_.dq.setZero();
-      sample_.ddq.setZero();
-      sample_.dddq.setZero();
-      group.add_to(T * double(k) / double(kPlanChecks), sample_);
-      if (!within_position_limits(sample_.q, limits_)) return false;
-    }
+    q_lo_ = q0;
+    q_hi_ = q0;
+    group.add_displacement_range(q_lo_, q_hi_);
+    for (Index j = 0; j < limits_.dofs(); ++j)
+      if (!range_inside(j)) return false;
     return true;
+  }
+
+  /// Whether joint j's range [q_lo_, q_hi_] lies within its position limits.
+  [[nodiscard]] bool range_inside(Index j) const noexcept {
+    return q_lo_[j] >= limits_.q_min[j] && q_hi_[j] <= limits_.q_max[j];
   }
 
   /// Size, finiteness, symmetry and positive definiteness (Cholesky; on failure the
@@ -567,6 +623,7 @@ class DirectPlanner {
   Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
   Vector<N> lo_base_, hi_base_, R_base_;  // compensated torque bounds and torque rate, whole share
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
+  Vector<N> q_lo_, q_hi_;                // a plan's or a group's position range
   Vector<N> crossing_;                   // split: 1 for a joint that crossed a position limit, else 0
   Vector<N> jerk_, rate_;                // split: a segment's jerk, Mdot ddq
   BrakeInput<N> crossing_in_, others_in_;  // split: the trigger state of each group

@@ -10,8 +10,8 @@
 namespace modalbrake {
 
 /// Instants (evenly spaced over the stop, besides rest) at which `stop_flags` looks at
-/// positions and speeds. A plan whose speed can peak between them checks that peak
-/// itself (DirectPlan does, in closed form).
+/// positions and speeds. A plan that can do better checks itself (DirectPlanner finds
+/// every joint's position range and speed peak in closed form).
 constexpr int kPlanChecks = 16;
 
 /// Relative slack before a speed counts as above its limit (rounding of the profiles).

@@ -312,6 +312,53 @@ TEST(Direct, PositionLimitSplitKeepsEveryJointInside) {
   EXPECT_GT(split, tried / 2) << "the least critical joint can nearly always stop sooner on its own";
 }
 
+TEST(Direct, PositionFlagIsExactAlongTheStop) {
+  // A joint nearly at rest and accelerating the other way reverses inside the first
+  // ramp: its position peaks there and comes back. With the limit just below that peak
+  // the plan must be flagged (or split so that the joint stays inside); just above it,
+  // not flagged. The 16 instants the modal plans are checked at miss most such peaks.
+  std::mt19937 rng(options().seed + 12);
+  int tried = 0;
+  for (int k = 0; k < std::max(100, options().count / 10); ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    RandomState s = random_state(rng, dofs);
+    s.L.q_min.setConstant(-1e3);
+    s.L.q_max.setConstant(1e3);
+    s.q.setZero();
+    const Index j = k % dofs;
+    s.dq[j] = 1e-3 * s.L.dq_max[j];
+    s.ddq[j] = -0.05 * s.L.ddq_max[j];
+    const DirectPlan<Dynamic> unsplit = plan_ok(s);
+    // The peak of joint j on a fine grid of the first ramp (the position is monotone after it).
+    const double r1 = unsplit.group[0].r1, dt = r1 / 4000.0;
+    BrakeSample<Dynamic> y(dofs);
+    double peak = 0.0;
+    for (int i = 0; i <= 4000; ++i) {
+      unsplit.sample(i * dt, y);
+      peak = std::max(peak, y.q[j]);
+    }
+    if (peak <= std::max(0.0, unsplit.q_stop[j]) + 1e-12) continue;  // no reversal inside the ramp
+    ++tried;
+    const double grid_error = s.L.ddq_max[j] * dt * dt / 8.0 + 1e-15;  // the true peak is at most this higher
+    s.L.q_max[j] = peak + grid_error;
+    const DirectPlan<Dynamic> clear = plan_ok(s);
+    EXPECT_FALSE(clear.has(kPositionLimitCrossed)) << "state " << k;
+    EXPECT_EQ(clear.groups, 1) << "state " << k;
+    s.L.q_max[j] = peak * (1.0 - 1e-6);
+    const DirectPlan<Dynamic> below = plan_ok(s);
+    if (!below.has(kPositionLimitCrossed)) {  // then a split keeps it inside
+      EXPECT_EQ(below.groups, 2) << "state " << k;
+      double excursion = 0.0;
+      for (int i = 0; i <= 4000; ++i) {
+        below.sample(below.duration * i / 4000.0, y);
+        excursion = std::max(excursion, y.q[j] - s.L.q_max[j]);
+      }
+      EXPECT_LE(excursion, 1e-12) << "state " << k;
+    }
+  }
+  EXPECT_GT(tried, 30);
+}
+
 TEST(Direct, PositionLimitNoStopCanKeepStaysFlagged) {
   // A limit closer than dq^2 / (2 ddq_max), where no stop of that joint can end: the plan
   // stays the (fastest) direct stop, flagged.
