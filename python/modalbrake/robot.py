@@ -272,7 +272,7 @@ class Robot:
         if planner.method != "direct" or plan.duration == 0:
             return plan
         core = plan.core
-        points = plan.sample_many([core.r1, core.r1 + core.h, plan.duration]).q
+        points = plan.sample_many(_model_instants(core, plan.duration)).q
         # The rate of n is largest while the robot is fast: at the trigger, with ddq moving
         # from ddq0 to the plateau (n's rate is linear in ddq).
         reserve = np.maximum(np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq)),
@@ -288,6 +288,16 @@ class Robot:
     def __repr__(self) -> str:
         payload = "" if self.payload is None else f", payload={self.payload.mass:g} kg"
         return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)}{payload})"
+
+
+def _model_instants(core, duration: float) -> list:
+    """Where robot.plan evaluates M along a direct stop (at most the core's 4 M_path
+    slots): the end of the first ramp, the start of the last and rest; for a position-limit
+    split, the later first-ramp end and the start of each group's last ramp."""
+    if core.groups == 1:
+        return [core.r1, core.r1 + core.h, duration]
+    r1, h, _ = core.split_ramps
+    return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
 
 
 def _vector(value, name: str, size: int) -> np.ndarray:

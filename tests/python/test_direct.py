@@ -130,6 +130,16 @@ def test_position_limit_splits_the_stop_and_keeps_every_joint_inside(panda3):
     assert plan.stop_positions[j] <= q_max[j]
     r = ratios(panda3, state, plan)
     assert max(r.values()) <= 1 + LIMIT_TOL, r
+    # Planned through the model, the split holds the torque rate under M(q(t)) along the stop
+    # too (M_path at both groups' ramps); frozen at the trigger it does not.
+    def rate_under_moving_M(p):
+        s = p.sample_many(np.linspace(0.0, p.duration, 400))
+        return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq) / L.dtau_max) for q, dddq in zip(s.q, s.dddq))
+
+    assert rate_under_moving_M(plan) > 1.05
+    modelled = panda3.plan(mb.BrakePlanner(tight, "direct"), state)
+    assert modelled.core.groups == 2 and not modelled.flags
+    assert rate_under_moving_M(modelled) <= 1.0
     # A limit closer than dq^2 / (2 ddq_max) no stop can keep: the plan is the direct stop, flagged.
     q_max = L.q_max.copy()
     q_max[1] = state.q[1] + 0.5 * state.dq[1] ** 2 / (2 * L.ddq_max[1])
