@@ -33,9 +33,10 @@ def _integrators(K: int, h: float, n: int):
     return A_ddq.tocsr(), A_dq.tocsr()
 
 
-def stop_is_feasible(T: float, K: int, state, limits) -> bool:
-    """Whether a piecewise-constant jerk on K intervals of T / K brings ``state`` to rest
-    at T within every limit (M, Mdot and n frozen at the trigger)."""
+def lp_rows(T: float, K: int, state, limits) -> dict:
+    """The LP of a stop at rest at T (M, Mdot and n frozen at the trigger), in the jerks u
+    (K n, interval-major): two-sided rows ``lo <= G u <= hi``, equalities ``A_eq u = b_eq``
+    (rest at T) and the jerk bound ``|u| <= u_max``. Sparse G and A_eq."""
     n = state.dq.size
     h = T / K
     M, Mdot = np.asarray(state.M), np.asarray(state.Mdot)
@@ -47,11 +48,12 @@ def stop_is_feasible(T: float, K: int, state, limits) -> bool:
     MdotK = sparse.kron(sparse.eye(K), sparse.csr_matrix(Mdot)).tocsr()
     tau_lo, tau_hi = np.tile(limits.tau_min - state.n, K), np.tile(limits.tau_max - state.n, K)
     speed = np.tile(np.maximum(limits.dq_max, np.abs(state.dq)), K)
-    rows, bounds = [], []
+    rows, lower, upper = [], [], []
 
     def box(A, offset, lo, hi):  # lo <= A u + offset <= hi
-        rows.extend([A, -A])
-        bounds.extend([hi - offset, offset - lo])
+        rows.append(A)
+        lower.append(lo - offset)
+        upper.append(hi - offset)
 
     acc = np.tile(limits.ddq_max, K)
     box(A_ddq[inner], ddq_0[inner], -acc[inner], acc[inner])
@@ -63,27 +65,36 @@ def stop_is_feasible(T: float, K: int, state, limits) -> bool:
     start_offset = MdotK @ np.tile(state.ddq, K)
     box(MK + MdotK @ shift, start_offset, -rate, rate)
     box(MK + MdotK @ A_ddq, MdotK @ ddq_0, -rate, rate)
-    A_eq = sparse.vstack([A_ddq[-n:], A_dq[-n:]])
-    b_eq = -np.concatenate([ddq_0[-n:], dq_0[-n:]])
-    jerk = np.tile(limits.dddq_max, K)
-    result = linprog(np.zeros(K * n), A_ub=sparse.vstack(rows).tocsr(), b_ub=np.concatenate(bounds),
-                     A_eq=A_eq.tocsr(), b_eq=b_eq, bounds=np.column_stack([-jerk, jerk]), method="highs")
+    return dict(G=sparse.vstack(rows).tocsr(), lo=np.concatenate(lower), hi=np.concatenate(upper),
+                A_eq=sparse.vstack([A_ddq[-n:], A_dq[-n:]]).tocsr(),
+                b_eq=-np.concatenate([ddq_0[-n:], dq_0[-n:]]), u_max=np.tile(limits.dddq_max, K))
+
+
+def stop_is_feasible(T: float, K: int, state, limits) -> bool:
+    """Whether a piecewise-constant jerk on K intervals of T / K brings ``state`` to rest
+    at T within every limit (M, Mdot and n frozen at the trigger), by SciPy's HiGHS."""
+    lp = lp_rows(T, K, state, limits)
+    G = lp["G"]
+    result = linprog(np.zeros(G.shape[1]), A_ub=sparse.vstack([G, -G]).tocsr(),
+                     b_ub=np.concatenate([lp["hi"], -lp["lo"]]), A_eq=lp["A_eq"], b_eq=lp["b_eq"],
+                     bounds=np.column_stack([-lp["u_max"], lp["u_max"]]), method="highs")
     return result.status == 0
 
 
-def min_stop_time(state, limits, K: int = 40, upper: float = None, rel_tol: float = 1e-3) -> float:
-    """Shortest T (to ``rel_tol``) with :func:`stop_is_feasible`, by bisection between the
-    kinematic bound max_j |dq_j| / ddq_max_j and ``upper`` (default: doubled until feasible).
-    NaN if even 10 s is infeasible."""
+def min_stop_time(state, limits, K: int = 40, upper: float = None, rel_tol: float = 1e-3,
+                  feasible=stop_is_feasible) -> float:
+    """Shortest T (to ``rel_tol``) with ``feasible(T, K, state, limits)`` (default
+    :func:`stop_is_feasible`), by bisection between the kinematic bound max_j |dq_j| / ddq_max_j
+    and ``upper`` (default: doubled until feasible). NaN if even 10 s is infeasible."""
     lower = float(np.max(np.abs(state.dq) / limits.ddq_max))
     upper = upper if upper is not None else max(2.0 * lower, 1e-3)
-    while not stop_is_feasible(upper, K, state, limits):
+    while not feasible(upper, K, state, limits):
         lower, upper = upper, 2.0 * upper
         if upper > 10.0:
             return float("nan")
     while upper - lower > rel_tol * upper:
         middle = 0.5 * (lower + upper)
-        if stop_is_feasible(middle, K, state, limits):
+        if feasible(middle, K, state, limits):
             upper = middle
         else:
             lower = middle
