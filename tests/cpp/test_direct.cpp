@@ -261,6 +261,16 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
   }
 }
 
+/// A random state at q = 0 with its position limits out of reach (1e3 rad), for the
+/// tests that then place one limit themselves.
+RandomState unbounded_state(std::mt19937& rng, int dofs) {
+  RandomState s = random_state(rng, dofs);
+  s.L.q_min.setConstant(-1e3);
+  s.L.q_max.setConstant(1e3);
+  s.q.setZero();
+  return s;
+}
+
 TEST(Direct, PositionLimitSplitKeepsEveryJointInside) {
   // Move the position limit of the least critical moving joint (the one with the most
   // time to spare) to 90 % of its travel in the unsplit stop: the split must stop it
@@ -269,10 +279,7 @@ TEST(Direct, PositionLimitSplitKeepsEveryJointInside) {
   int split = 0, tried = 0;
   for (int k = 0; k < std::max(100, options().count / 10); ++k) {
     const int dofs = k % 2 ? 7 : 3;
-    RandomState s = random_state(rng, dofs);
-    s.L.q_min.setConstant(-1e3);
-    s.L.q_max.setConstant(1e3);
-    s.q.setZero();
+    RandomState s = unbounded_state(rng, dofs);
     const DirectPlan<Dynamic> unsplit = plan_ok(s);
     Index j = 0;
     for (Index i = 1; i < dofs; ++i)
@@ -321,10 +328,7 @@ TEST(Direct, PositionFlagIsExactAlongTheStop) {
   int tried = 0;
   for (int k = 0; k < std::max(100, options().count / 10); ++k) {
     const int dofs = k % 2 ? 7 : 3;
-    RandomState s = random_state(rng, dofs);
-    s.L.q_min.setConstant(-1e3);
-    s.L.q_max.setConstant(1e3);
-    s.q.setZero();
+    RandomState s = unbounded_state(rng, dofs);
     const Index j = k % dofs;
     s.dq[j] = 1e-3 * s.L.dq_max[j];
     s.ddq[j] = -0.05 * s.L.ddq_max[j];
@@ -364,10 +368,7 @@ TEST(Direct, PositionLimitNoStopCanKeepStaysFlagged) {
   // stays the (fastest) direct stop, flagged.
   std::mt19937 rng(options().seed + 11);
   for (int k = 0; k < 50; ++k) {
-    RandomState s = random_state(rng, k % 2 ? 7 : 3);
-    s.L.q_min.setConstant(-1e3);
-    s.L.q_max.setConstant(1e3);
-    s.q.setZero();
+    RandomState s = unbounded_state(rng, k % 2 ? 7 : 3);
     const DirectPlan<Dynamic> unsplit = plan_ok(s);
     const Index j = k % s.q.size();
     if (s.dq[j] == 0.0) continue;
