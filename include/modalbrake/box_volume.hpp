@@ -74,6 +74,7 @@ class MaxVolumeBox {
   /// entry of A, a non-positive c, a variable no row bounds) or so badly scaled that the
   /// box is not representable (then `b` is unspecified). Real-time safe.
   int solve(Index rows, VectorN& b) noexcept {
+    converged_ = false;
     const Index n = u_.size();
     auto A = A_.topRows(rows);
     auto c = c_.head(rows);
@@ -107,7 +108,10 @@ class MaxVolumeBox {
       // worth evaluating once that is below the tolerance.
       if (mu * double(rows) < settings_.gap_tolerance) {
         rhs_.noalias() = A.transpose() * lambda;  // A^T lambda
-        if (duality_gap(rhs_, mu * double(rows)) < settings_.gap_tolerance) break;
+        if (duality_gap(rhs_, mu * double(rows)) < settings_.gap_tolerance) {
+          converged_ = true;
+          break;
+        }
       }
 
       // Newton step on  -1/u + A^T lambda = 0,  lambda s = sigma mu,  s = 1 - A u:
@@ -153,6 +157,12 @@ class MaxVolumeBox {
     return it;
   }
 
+  /// Whether the last `solve` ended on its certified gap (the log-volume within
+  /// gap_tolerance of the optimum). False after max_iterations or a numerical stall
+  /// (a failed Cholesky, a step that cannot stay inside): the box is then feasible but
+  /// maybe smaller than the optimum.
+  [[nodiscard]] bool converged() const noexcept { return converged_; }
+
  private:
   /// Certified gap f(u) - g(lambda) >= f(u) - f* of the scaled problem, with the dual
   /// function g(lambda) = sum log(A^T lambda) + n - sum lambda. With r = u (A^T lambda) - 1
@@ -178,6 +188,7 @@ class MaxVolumeBox {
   }
 
   MaxVolumeSettings settings_;
+  bool converged_ = false;
   MatrixRN A_, WA_;  // rows of the problem; the same rows weighted by lambda / s
   VectorR c_, s_, lambda_, ds_, dlambda_, w_;
   VectorN d_, u_, du_, trial_, rhs_;

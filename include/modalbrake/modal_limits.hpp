@@ -63,6 +63,9 @@ struct ModalLimits {
   VectorN tau_min;   ///< lower modal torque bound m_i ddq_min_i [Nm]
   VectorN tau_max;   ///< upper modal torque bound m_i ddq_max_i [Nm]
   int iterations = 0;  ///< interior-point iterations used (0 for Conservative)
+  /// Every interior-point solve ended on its certified gap (MaxVolumeBox::converged);
+  /// false: a box is feasible but may be smaller than the optimum. True for Conservative.
+  bool converged = true;
 
   explicit ModalLimits(Index dofs = (N == Dynamic ? 0 : N))
       : dq_max(dofs), ddq_min(dofs), ddq_max(dofs), dddq_max(dofs), tau_min(dofs), tau_max(dofs) {}
@@ -119,12 +122,13 @@ class ModalLimitsCalculator {
     const auto& m = modal.m();
     absQ_ = Q.cwiseAbs();
     out.iterations = 0;
+    out.converged = true;
 
     // Velocity: |Q| b <= dq_max.
     box_.A().topRows(n) = absQ_;
     box_.c().head(n) = limits.dq_max;
     const LimitsMethod velocity_method = optimize_velocity ? method : LimitsMethod::Conservative;
-    if (auto e = choose_box(velocity_method, n, limits.dq_max, Field::dq_max, out.dq_max, out.iterations); !e)
+    if (auto e = choose_box(velocity_method, n, limits.dq_max, Field::dq_max, out.dq_max, out); !e)
       return e;
 
     // Acceleration (and torque).
@@ -135,7 +139,7 @@ class ModalLimitsCalculator {
       box_.c().head(n) = hi_.cwiseMin(-lo_);
       box_.A().middleRows(n, n) = absQ_;
       box_.c().segment(n, n) = limits.ddq_max;
-      if (auto e = choose_box(method, 2 * n, limits.ddq_max, Field::ddq_max, out.ddq_max, out.iterations); !e)
+      if (auto e = choose_box(method, 2 * n, limits.ddq_max, Field::ddq_max, out.ddq_max, out); !e)
         return e;
       out.ddq_min = -out.ddq_max;
     }
@@ -152,7 +156,7 @@ class ModalLimitsCalculator {
     box_.c().head(n) = limits.dtau_max - mdot_ddq_;
     box_.A().middleRows(n, n) = absQ_;
     box_.c().segment(n, n) = limits.dddq_max;
-    if (auto e = choose_box(method, 2 * n, limits.dddq_max, Field::dddq_max, out.dddq_max, out.iterations); !e)
+    if (auto e = choose_box(method, 2 * n, limits.dddq_max, Field::dddq_max, out.dddq_max, out); !e)
       return e;
 
     out.tau_min = m.cwiseProduct(out.ddq_min);
@@ -165,13 +169,14 @@ class ModalLimitsCalculator {
   /// volume-maximal.
   /// `field` names the limit the box is for, in the report if no usable box exists.
   InputError choose_box(LimitsMethod method, Index rows, const VectorN& L, Field field, VectorN& b,
-                        int& iterations) noexcept {
+                        ModalLimits<N>& out) noexcept {
     if (method == LimitsMethod::Conservative) {
       scale_box(box_.A().topRows(rows), box_.c().head(rows), L, b);
     } else {
       const int it = box_.solve(rows, b);
       if (it < 0) return make_error(Result::ErrorNumerical, field, -1, -1, 0.0, 0.0);
-      iterations += it;
+      out.iterations += it;
+      out.converged = out.converged && box_.converged();
     }
     return usable(b, field);
   }
@@ -234,6 +239,7 @@ class ModalLimitsCalculator {
     if (it < 0) return make_error(Result::ErrorNumerical, Field::ddq_max, -1, -1, 0.0, 0.0);
     if (auto e = usable(b_, Field::ddq_max); !e) return e;
     out.iterations += it;
+    out.converged = out.converged && box_.converged();
     for (Index i = 0; i < n; ++i) {
       const bool positive = sigma_[i] > 0.0;
       out.ddq_max[i] = positive ? b_[i] : keep_[i];

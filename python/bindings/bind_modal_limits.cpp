@@ -75,7 +75,9 @@ void bind_modal_limits(nb::module_& m) {
       .def_ro("dddq_max", &ModalLimits<Dynamic>::dddq_max, "modal jerk half-width [rad/s^3]")
       .def_ro("tau_min", &ModalLimits<Dynamic>::tau_min, "lower modal torque bound [Nm]")
       .def_ro("tau_max", &ModalLimits<Dynamic>::tau_max, "upper modal torque bound [Nm]")
-      .def_ro("iterations", &ModalLimits<Dynamic>::iterations, "interior-point iterations (0: closed form)");
+      .def_ro("iterations", &ModalLimits<Dynamic>::iterations, "interior-point iterations (0: closed form)")
+      .def_ro("converged", &ModalLimits<Dynamic>::converged,
+              "every interior-point solve ended on its certified gap (else a box may be below the optimum)");
 
   m.def(
       "modal_limits",

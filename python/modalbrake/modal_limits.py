@@ -43,6 +43,9 @@ class ModalLimits:
     tau_min: np.ndarray
     tau_max: np.ndarray
     iterations: int
+    #: Every interior-point solve ended on its certified gap (log-volume within 1e-12 of the
+    #: optimum); False: every box is still feasible but may be smaller than the optimum.
+    converged: bool = True
 
     @property
     def log_volume(self) -> float:
@@ -67,7 +70,7 @@ def modal_limits(M, limits: Limits, method: str = "conservative", Mdot=None, dq=
                                    _optional_vector(dq), _optional_vector(ddq), _optional_vector(n))
     return ModalLimits(method=method, Q=Q, m=m, dq_max=out.dq_max, ddq_min=out.ddq_min, ddq_max=out.ddq_max,
                        dddq_max=out.dddq_max, tau_min=out.tau_min, tau_max=out.tau_max,
-                       iterations=out.iterations)
+                       iterations=out.iterations, converged=out.converged)
 
 
 def _matrix(A, name: str) -> np.ndarray:

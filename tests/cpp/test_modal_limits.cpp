@@ -31,7 +31,7 @@ struct Computed {
   InputError error;
 };
 
-Computed compute(const Case& c, LimitsMethod method) {
+Computed compute(const Case& c, LimitsMethod method, MaxVolumeSettings settings = {}) {
   const Index n = c.M.rows();
   Computed r{ModalDecomposition<Dynamic>(n), ModalLimits<Dynamic>(n), {}};
   EXPECT_TRUE(r.modal.compute(c.M).ok());
@@ -40,7 +40,7 @@ Computed compute(const Case& c, LimitsMethod method) {
   state.dq = c.dq;
   state.ddq = c.ddq;
   state.n = c.n;
-  ModalLimitsCalculator<Dynamic> calc(n);
+  ModalLimitsCalculator<Dynamic> calc(n, settings);
   r.error = calc.compute(r.modal, c.L, method, state, r.limits);
   return r;
 }
@@ -140,6 +140,29 @@ TEST(ModalLimits, OptimizedAndOrthantAreAtLeastConservative) {
     EXPECT_GE(half_orth, opt.limits.ddq_max.array().log().sum() - 1e-9);
     EXPECT_GT(opt.limits.iterations, 0);
     EXPECT_LE(opt.limits.iterations, 3 * MaxVolumeSettings{}.max_iterations);
+    EXPECT_TRUE(cons.limits.converged && opt.limits.converged && orth.limits.converged) << "trial " << trial;
+  }
+}
+
+TEST(ModalLimits, CutShortSolvesReportNotConvergedAndStayFeasible) {
+  // Two interior-point iterations cannot certify the gap: the limits say so, and every
+  // box is still inside the joint limits (each iterate is strictly feasible).
+  std::mt19937 rng(options().seed + 9);
+  MaxVolumeSettings cut;
+  cut.max_iterations = 2;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Case c = random_case(rng, 2 + trial % 8);
+    for (LimitsMethod method : {LimitsMethod::Optimized, LimitsMethod::Orthant}) {
+      const Computed full = compute(c, method);
+      const Computed r = compute(c, method, cut);
+      ASSERT_TRUE(r.error.ok()) << message(r.error);
+      EXPECT_FALSE(r.limits.converged) << "trial " << trial;
+      EXPECT_TRUE(full.limits.converged) << "trial " << trial;
+      expect_feasible(c, r, method);
+      if (method == LimitsMethod::Optimized)  // (the orthant's objective is its braking half only)
+        EXPECT_LE(log_volume(r.limits.ddq_min, r.limits.ddq_max),
+                  log_volume(full.limits.ddq_min, full.limits.ddq_max) + 1e-9);
+    }
   }
 }
 

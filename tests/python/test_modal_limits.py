@@ -167,6 +167,7 @@ def test_every_box_is_feasible(draw, count, method):
         ml = compute(case, method)
         assert_feasible(ml, case)
         assert (ml.iterations == 0) == (method == "conservative")
+        assert ml.converged  # every interior-point solve ended on its certified gap
 
 
 @pytest.mark.parametrize("box", ["dq_max", "ddq_max", "dddq_max"])
