@@ -25,7 +25,8 @@ enum PlanFlag : unsigned {
   kStartAboveAccelerationLimit = 1u << 1,  ///< some |ddq0_j| > ddq_max_j
   kModalBoxExceeded = 1u << 2,             ///< the stop leaves a modal acceleration box (ddq0 beyond it, or a
                                            ///< reversal beyond the along-motion bound): joint limits may be exceeded
-  kPositionLimitCrossed = 1u << 3,         ///< a joint beyond [q_min, q_max] at rest, or at one of 16 instants of the stop
+  kPositionLimitCrossed = 1u << 3,         ///< a joint beyond [q_min, q_max]: at rest or at one of 16 instants
+                                           ///< of a modal stop, anywhere along a direct stop (exact range)
   kOrthantFallback = 1u << 4,              ///< orthant box infeasible here; optimized used instead
   kVelocityLimitExceeded = 1u << 5,        ///< a joint's speed along the stop rises above max(dq_max_j, |dq0_j|)
 };
