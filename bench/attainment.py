@@ -1,7 +1,7 @@
 """Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
 
     PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
-                                                 [--frozen-lp 40]
+                                                 [--frozen-lp 40] [--critical-first]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
 every planner method of mb.METHODS (through robot.plan, so "direct" holds its limits under
@@ -14,6 +14,10 @@ States (3-DoF paper robot, joints 1, 2, 4): q uniform in the middle half of the 
 range, dq uniform within dq_max, and ddq: "along" (default) a uniform fraction in [-0.5, 0.5]
 of ddq_max_j / |dq|_inf along dq (the robot tracking a straight joint-space motion, as in
 the study), "free" uniform within 0.3 ddq_max in any direction, or "zero".
+
+--frozen-lp and --critical-first add frozen-M rows (M, Mdot, n at the trigger, as the
+planner without the model): the LP bound (frozen_lp.py) and the critical-joint-first
+prototype (critical_first.py; the shorter of it and direct, as a planner would choose).
 """
 
 from __future__ import annotations
@@ -66,6 +70,8 @@ def main() -> int:
     p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
     p.add_argument("--frozen-lp", type=int, default=0, metavar="K",
                    help="also the frozen-M LP bound with K jerk intervals (0: off)")
+    p.add_argument("--critical-first", action="store_true",
+                   help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
     args = p.parse_args()
 
     import modalbrake as mb
@@ -94,6 +100,15 @@ def main() -> int:
         T_lp = np.array(map_jobs(min_stop_time_job, jobs, workers=args.workers,
                                  description=f"frozen-M LP (K={args.frozen_lp})"))
         rows.append((f"frozen LP {args.frozen_lp}", T_opt / T_lp, None))
+    if args.critical_first:
+        from critical_first import stop_time_job
+        from modalbrake.sweep import map_jobs
+        T_cf = np.array(map_jobs(stop_time_job, [(states[i], robot.limits) for i in solved], workers=args.workers,
+                                 description="critical-first prototype"))
+        T_direct = np.array([mb.BrakePlanner(robot.limits, "direct").plan(states[i]).duration for i in solved])
+        print(f"critical-first prototype: a stop found for {np.mean(np.isfinite(T_cf)):.1%} of the states; "
+              f"shorter than direct (frozen M) on {np.mean(T_cf < T_direct):.1%}")
+        rows.append(("crit.-first", T_opt / np.fmin(T_cf, T_direct), None))
     ruck = [ruckig_stop(robot, states[i]) for i in solved]
     rows.append(("Ruckig", T_opt / np.array([d for d, _ in ruck]), np.array([u for _, u in ruck])))
 
