@@ -123,12 +123,7 @@ def _entry(f: _Frozen, lengthen: float):
             return _closest(A, b, jerk_bounds, rows, (f.target - f.s.ddq)[f.others], pin, [dA / t])
         return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, [dA / t])
 
-    t = _shortest(lambda t: jerk(t, False) is not None)
-    if t is None:
-        return None
-    t *= lengthen
-    j = jerk(t, True)
-    return None if j is None else (t, j)
+    return _ramp(jerk, lengthen)
 
 
 def _exit(f: _Frozen, lengthen: float):
@@ -141,12 +136,18 @@ def _exit(f: _Frozen, lengthen: float):
             return _closest(A, b, bounds, np.eye(f.n)[f.others], f.target[f.others])
         return _lp(np.zeros(f.n), A, b, bounds)
 
-    t = _shortest(lambda t: a_pre(t, False) is not None)
+    return _ramp(a_pre, lengthen)
+
+
+def _ramp(solve, lengthen: float):
+    """(t, x) of a ramp: ``lengthen`` times the shortest t with ``solve(t, False)``, and the
+    point ``solve(t, True)`` closest to the plateau there; None if there is none."""
+    t = _shortest(lambda t: solve(t, False) is not None)
     if t is None:
         return None
     t *= lengthen
-    a = a_pre(t, True)
-    return None if a is None else (t, a)
+    x = solve(t, True)
+    return None if x is None else (t, x)
 
 
 def _middle(f: _Frozen, t_in, a_in, t_out, a_pre, length):
