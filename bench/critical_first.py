@@ -19,8 +19,8 @@ Mdot and n frozen at the trigger, in three phases of piecewise-linear accelerati
 3. middle: joint c holds its limit, so its area fixes T in closed form:
    T = t_in + t_out + (-dq_c - (ddq0_c + a_c) t_in / 2 - a_c t_out / 2) / a_c. The others
    go from the entry's end to a_pre with the area each still needs (rest at T), as a
-   piecewise-constant jerk on a few equal intervals with zero jerk for c: one feasibility
-   LP (10 intervals: 10 n variables) over acceleration, torque, jerk and torque rate.
+   piecewise-constant jerk on equal intervals with zero jerk for c: one feasibility LP
+   (10 intervals: 10 n variables) over acceleration, torque, jerk and torque rate.
 
 If a phase finds nothing, the entry and exit are lengthened (factors 1.2 to 3) to leave the
 others more room, then joint c is held below its limit (0.97 to 0.7 of it); if still
@@ -31,7 +31,11 @@ stop's are). The LPs are SciPy's HiGHS: this measures the structure, not a real-
 implementation (about 0.4 s per state on average in Python, most of it HiGHS set-up for
 the ~80 small LPs of the bisections).
 
-Used by ``attainment.py --critical-first`` beside the planner's methods and the NLP.
+The middle can also be built without an LP (``middle="constructive"``: one plateau per
+joint between two shared ramps, a fixed point like the direct stop's), which is what a
+real-time version would try first. ``python bench/critical_first.py`` compares both
+against the frozen-M LP; ``attainment.py --critical-first`` adds the LP middle beside the
+planner's methods and the NLP.
 """
 
 from __future__ import annotations
@@ -174,20 +178,52 @@ def _middle(f: _Frozen, t_in, a_in, t_out, a_pre, length):
             [(-x, x) for x in np.tile(L.dddq_max, K)], A_eq, b_eq)
     if u is None:
         return None
-    return a_in + np.vstack([np.zeros(n), np.cumsum(u.reshape(K, n) * h, axis=0)])
+    knots = t_in + np.linspace(0.0, length, K + 1)
+    return knots, a_in + np.vstack([np.zeros(n), np.cumsum(u.reshape(K, n) * h, axis=0)])
 
 
-def plan(state, limits):
-    """(T, knots, accelerations at the knots) of the critical-joint-first stop, or None."""
+def _middle_constructive(f: _Frozen, t_in, a_in, t_out, a_pre, length):
+    """The middle without an LP: every other joint ramps from a_in to one plateau b and on
+    to a_pre, all in the same two windows u1, u2, each as short as the jerk and the torque
+    rate (with Mdot at both ends) of all of them together allow; b keeps each joint's area.
+    u1, u2 and b depend on each other weakly: a fixed-point iteration settles them (as the
+    direct stop's r1). Knots and accelerations, or None; within_limits checks the rest."""
+    L, M, Md = f.L, f.M, f.Md
+    area = -f.s.dq - (f.s.ddq + a_in) * t_in / 2 - a_pre * t_out / 2
+
+    def shortest(change, ends):
+        rate_room = [np.maximum(L.dtau_max - np.abs(Md @ e), 1e-12) for e in ends]
+        return max(np.max(np.abs(change) / L.dddq_max), *(np.max(np.abs(M @ change) / r) for r in rate_room))
+
+    u1 = u2 = 0.05 * length
+    for _ in range(60):
+        b = (area - a_in * u1 / 2 - a_pre * u2 / 2) / (length - u1 / 2 - u2 / 2)
+        b[f.c] = f.a_c
+        n1, n2 = shortest(b - a_in, (a_in, b)), shortest(a_pre - b, (b, a_pre))
+        if n1 + n2 > length:
+            return None
+        if abs(n1 - u1) + abs(n2 - u2) < 1e-12 * length:
+            break
+        u1, u2 = max(n1, 1e-12), max(n2, 1e-12)
+    knots = np.array([t_in, t_in + u1, t_in + length - u2, t_in + length])
+    return knots, np.array([a_in, b, b, a_pre])
+
+
+MIDDLES = {"lp": _middle, "constructive": _middle_constructive}
+
+
+def plan(state, limits, middle: str = "lp"):
+    """(T, knots, accelerations at the knots) of the critical-joint-first stop, or None.
+    ``middle``: "lp" (the feasibility LP) or "constructive" (_middle_constructive)."""
     for level in LEVELS:
-        found = _plan_at(_Frozen(state, limits, level))
+        found = _plan_at(_Frozen(state, limits, level), MIDDLES[middle])
         if found is not None:
             return found
     return None
 
 
-def _plan_at(f: _Frozen):
-    """plan() with joint c held at f.a_c."""
+def _plan_at(f: _Frozen, middle_of):
+    """plan() with joint c held at f.a_c and the middle from ``middle_of``."""
     state, limits = f.s, f.L
     if state.dq[f.c] == 0.0:
         return None
@@ -200,12 +236,12 @@ def _plan_at(f: _Frozen):
         length = (-state.dq[f.c] - (state.ddq[f.c] + f.a_c) * t_in / 2 - f.a_c * t_out / 2) / f.a_c
         if length <= 0.0:
             continue
-        middle = _middle(f, t_in, a_in, t_out, a_pre, length)
+        middle = middle_of(f, t_in, a_in, t_out, a_pre, length)
         if middle is None:
             continue
         T = t_in + length + t_out
-        knots = np.concatenate([[0.0], t_in + np.linspace(0.0, length, MIDDLE_INTERVALS + 1), [T]])
-        accs = np.vstack([state.ddq, middle, np.zeros(f.n)])
+        knots = np.concatenate([[0.0], middle[0], [T]])
+        accs = np.vstack([state.ddq, middle[1], np.zeros(f.n)])
         if within_limits(state, limits, knots, accs):
             return T, knots, accs
     return None
@@ -228,12 +264,53 @@ def within_limits(state, limits, knots, accs, tol: float = 1e-9) -> bool:
     return worst <= 1 + tol and np.max(np.abs(speed)) <= 1e-9 * (1 + np.max(np.abs(state.dq)))
 
 
-def stop_time(state, limits) -> float:
+def stop_time(state, limits, middle: str = "lp") -> float:
     """T of the critical-joint-first stop, NaN where none was found."""
-    p = plan(state, limits)
+    p = plan(state, limits, middle)
     return float("nan") if p is None else p[0]
 
 
 def stop_time_job(job) -> float:
     """``stop_time(*job)`` for ``modalbrake.sweep.map_jobs`` (module level: picklable)."""
     return stop_time(*job)
+
+
+def main() -> int:
+    """Both middles against the frozen-M LP bound (K = 40) on seeded 3-DoF states."""
+    import argparse
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import modalbrake as mb
+    from attainment import draw_states
+    from frozen_lp import min_stop_time_job
+    from modalbrake.sweep import map_jobs
+
+    p = argparse.ArgumentParser(description=main.__doc__)
+    p.add_argument("--states", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None)
+    args = p.parse_args()
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4])
+    L = robot.limits
+    states = draw_states(robot, args.states, args.seed, "along")
+    T_40 = np.array(map_jobs(min_stop_time_job, [(s, L, 40, None) for s in states], workers=args.workers,
+                             description="frozen-M LP (K=40)"))
+    T_direct = np.array([mb.BrakePlanner(L, "direct").plan(s).duration for s in states])
+    print(f"\n{args.states} seeded states (seed {args.seed}); attainment T_40 / T against the frozen-M LP")
+    print(f"{'method':<36} {'median':>7} {'p5':>7} {'>= 97 %':>8} {'found':>7}")
+    a = T_40 / T_direct
+    print(f"{'direct':<36} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.mean(a >= 0.97):8.1%}")
+    for middle in MIDDLES:
+        T = np.array(map_jobs(stop_time_job, [(s, L, middle) for s in states], workers=args.workers,
+                              description=f"critical first, {middle} middle"))
+        a = T_40 / np.fmin(T, T_direct)
+        print(f"{'critical first, ' + middle + ' middle':<36} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} "
+              f"{np.mean(a >= 0.97):8.1%} {np.mean(np.isfinite(T)):7.1%}")
+    print("(critical first: the shorter of it and direct per state, as a planner would pick)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
