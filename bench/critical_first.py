@@ -101,7 +101,8 @@ class _Frozen:
         return A, b
 
     def exit_rows(self, t):
-        """(A_ub, b_ub, bounds) in a_pre for an exit of duration t (jerk -a_pre / t)."""
+        """(A_ub, b_ub, bounds, reachable) in a_pre for an exit of duration t (jerk
+        -a_pre / t); reachable: whether joint c's jerk limit allows the exit at all."""
         M, Md, L = self.M, self.Md, self.L
         start_rate = Md - M / t
         A = np.vstack([M / t, -M / t, start_rate, -start_rate, M, -M])
@@ -155,7 +156,8 @@ def _ramp(solve, lengthen: float):
 
 
 def _middle(f: _Frozen, t_in, a_in, t_out, a_pre, length):
-    """Accelerations at the middle's MIDDLE_INTERVALS + 1 knots, or None (a feasibility LP)."""
+    """Knots and accelerations of the middle (MIDDLE_INTERVALS equal intervals), or None
+    (a feasibility LP)."""
     n, K, h, L, M, Md = f.n, MIDDLE_INTERVALS, length / MIDDLE_INTERVALS, f.L, f.M, f.Md
     I = np.eye(n)
     area = -f.s.dq - (f.s.ddq + a_in) * t_in / 2 - a_pre * t_out / 2  # what the middle must cover
