@@ -22,6 +22,11 @@ Mdot and n frozen at the trigger, in three phases of piecewise-linear accelerati
    piecewise-constant jerk on equal intervals with zero jerk for c: one feasibility LP
    (10 intervals: 10 n variables) over acceleration, torque, jerk and torque rate.
 
+With MARGIN < 1, every joint whose |dq_j| / ddq_max_j is within that factor of c's is
+pinned too: it reaches its own plateau in the entry and leaves it in the exit (plateaus
+from their areas, a short fixed point). On the 7-DoF Panda two joints are often nearly
+critical; one pinned joint then leaves the other no room.
+
 If a phase finds nothing, the entry and exit are lengthened (factors 1.2 to 3) to leave the
 others more room, then joint c is held below its limit (0.97 to 0.7 of it); if still
 nothing is found the state counts as not planned (a planner would keep direct). Every
@@ -47,6 +52,8 @@ MIDDLE_INTERVALS = 10
 LENGTHENING = (1.0, 1.2, 1.5, 2.0, 3.0)  # entry and exit factors tried in turn
 LEVELS = (1.0, 0.97, 0.93, 0.85, 0.7)     # fractions of ddq_max_c held in the middle, tried in turn
 BISECTIONS = 40
+MARGIN = 1.0  # joints with |dq_j| / ddq_max_j >= MARGIN times c's are pinned with c (1: c alone)
+LEVEL_ITERATIONS = 4  # fixed-point steps for the plateaus of the pinned joints besides c
 
 
 def _lp(cost, A_ub, b_ub, bounds, A_eq=None, b_eq=None):
@@ -78,7 +85,7 @@ def _shortest(feasible, upper: float = 1.0):
 class _Frozen:
     """The trigger state, the limits and the rows every phase shares."""
 
-    def __init__(self, state, limits, level: float = 1.0):
+    def __init__(self, state, limits, level: float = 1.0, margin: float = MARGIN):
         self.s, self.L = state, limits
         self.n = state.dq.size
         self.M, self.Md = np.asarray(state.M), np.asarray(state.Mdot)
@@ -87,7 +94,10 @@ class _Frozen:
         self.a_c = -np.sign(state.dq[self.c]) * level * limits.ddq_max[self.c]
         # The straight-line plateau with joint c at a_c: what the others aim at.
         self.target = state.dq * (self.a_c / state.dq[self.c])
-        self.others = np.array([j for j in range(self.n) if j != self.c])
+        ratio = np.abs(state.dq) / limits.ddq_max
+        self.C = [self.c] + [k for k in np.argsort(-ratio) if k != self.c and ratio[k] >= margin * ratio[self.c]]
+        self.level = self.target.copy()  # the plateau of each joint of C (c: a_c)
+        self.free = np.array([j for j in range(self.n) if j not in self.C])  # the others
 
     def entry_rows(self, t):
         """(A_ub, b_ub) in the entry jerk j for an entry of duration t."""
@@ -109,24 +119,27 @@ class _Frozen:
         b = np.concatenate([L.dtau_max] * 4 + [self.hi, -self.lo])
         reach = np.minimum(L.ddq_max, L.dddq_max * t)
         bounds = [(-x, x) for x in reach]
-        bounds[self.c] = (self.a_c, self.a_c)
-        return A, b, bounds, abs(self.a_c) <= reach[self.c] * (1 + 1e-12)
+        for k in self.C:
+            bounds[k] = (self.level[k], self.level[k])
+        return A, b, bounds, all(abs(self.level[k]) <= reach[k] * (1 + 1e-12) for k in self.C)
 
 
 def _entry(f: _Frozen, lengthen: float):
     """(t_in, jerk) of the entry, or None."""
-    dA = f.a_c - f.s.ddq[f.c]
-    if dA == 0.0:
+    dA = f.level[f.C] - f.s.ddq[f.C]
+    if np.all(dA == 0.0):
         return 0.0, np.zeros(f.n)
     jerk_bounds = [(-x, x) for x in f.L.dddq_max]
-    pin = np.eye(f.n)[f.c][None]  # j_c = dA / t: joint c reaches its limit at t
+    pin = np.eye(f.n)[f.C]
 
     def jerk(t, closest):
         A, b = f.entry_rows(t)
         if closest:
-            rows = np.eye(f.n)[f.others] * t  # the others' acceleration change over the entry
-            return _closest(A, b, jerk_bounds, rows, (f.target - f.s.ddq)[f.others], pin, [dA / t])
-        return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, [dA / t])
+            if f.free.size == 0:
+                return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, dA / t)
+            rows = np.eye(f.n)[f.free] * t
+            return _closest(A, b, jerk_bounds, rows, (f.target - f.s.ddq)[f.free], pin, dA / t)
+        return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, dA / t)
 
     return _ramp(jerk, lengthen)
 
@@ -137,8 +150,8 @@ def _exit(f: _Frozen, lengthen: float):
         A, b, bounds, reachable = f.exit_rows(t)
         if not reachable:
             return None
-        if closest:
-            return _closest(A, b, bounds, np.eye(f.n)[f.others], f.target[f.others])
+        if closest and f.free.size:
+            return _closest(A, b, bounds, np.eye(f.n)[f.free], f.target[f.free])
         return _lp(np.zeros(f.n), A, b, bounds)
 
     return _ramp(a_pre, lengthen)
@@ -214,11 +227,12 @@ def _middle_constructive(f: _Frozen, t_in, a_in, t_out, a_pre, length):
 MIDDLES = {"lp": _middle, "constructive": _middle_constructive}
 
 
-def plan(state, limits, middle: str = "lp"):
+def plan(state, limits, middle: str = "lp", margin: float = MARGIN):
     """(T, knots, accelerations at the knots) of the critical-joint-first stop, or None.
-    ``middle``: "lp" (the feasibility LP) or "constructive" (_middle_constructive)."""
+    ``middle``: "lp" (the feasibility LP) or "constructive" (_middle_constructive);
+    ``margin``: MARGIN."""
     for level in LEVELS:
-        found = _plan_at(_Frozen(state, limits, level), MIDDLES[middle])
+        found = _plan_at(_Frozen(state, limits, level, margin), MIDDLES[middle])
         if found is not None:
             return found
     return None
@@ -230,7 +244,17 @@ def _plan_at(f: _Frozen, middle_of):
     if state.dq[f.c] == 0.0:
         return None
     for lengthen in LENGTHENING:
-        entry, exit_ = _entry(f, lengthen), _exit(f, lengthen)
+        f.level = f.target.copy()
+        for _ in range(LEVEL_ITERATIONS if len(f.C) > 1 else 1):
+            entry, exit_ = _entry(f, lengthen), _exit(f, lengthen)
+            if entry is None or exit_ is None:
+                break
+            (t_in, j_in), (t_out, a_pre) = entry, exit_
+            length = (-state.dq[f.c] - (state.ddq[f.c] + f.a_c) * t_in / 2 - f.a_c * t_out / 2) / f.a_c
+            # Each joint of C holds the plateau its own area needs with these ramps.
+            new = (-state.dq - state.ddq * t_in / 2) / (t_in / 2 + length + t_out / 2)
+            new[f.c] = f.a_c
+            f.level[f.C] = np.clip(new[f.C], -limits.ddq_max[f.C], limits.ddq_max[f.C])
         if entry is None or exit_ is None:
             continue
         (t_in, j_in), (t_out, a_pre) = entry, exit_
@@ -266,9 +290,9 @@ def within_limits(state, limits, knots, accs, tol: float = 1e-9) -> bool:
     return worst <= 1 + tol and np.max(np.abs(speed)) <= 1e-9 * (1 + np.max(np.abs(state.dq)))
 
 
-def stop_time(state, limits, middle: str = "lp") -> float:
+def stop_time(state, limits, middle: str = "lp", margin: float = MARGIN) -> float:
     """T of the critical-joint-first stop, NaN where none was found."""
-    p = plan(state, limits, middle)
+    p = plan(state, limits, middle, margin)
     return float("nan") if p is None else p[0]
 
 
@@ -293,19 +317,22 @@ def main() -> int:
     p.add_argument("--states", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--dofs", type=int, choices=(3, 7), default=3, help="the paper's 3-DoF robot or the 7-DoF arm")
+    p.add_argument("--margin", type=float, default=MARGIN, help="MARGIN (1: the critical joint alone)")
     args = p.parse_args()
-    robot = mb.Robot.panda(moving_joints=[1, 2, 4])
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4]) if args.dofs == 3 else mb.Robot.panda()
     L = robot.limits
     states = draw_states(robot, args.states, args.seed, "along")
     T_40 = np.array(map_jobs(min_stop_time_job, [(s, L, 40, None) for s in states], workers=args.workers,
                              description="frozen-M LP (K=40)"))
     T_direct = np.array([mb.BrakePlanner(L, "direct").plan(s).duration for s in states])
-    print(f"\n{args.states} seeded states (seed {args.seed}); attainment T_40 / T against the frozen-M LP")
+    print(f"\n{args.states} seeded {args.dofs}-DoF states (seed {args.seed}), margin {args.margin:g}; "
+          "attainment T_40 / T against the frozen-M LP")
     print(f"{'method':<36} {'median':>7} {'p5':>7} {'>= 97 %':>8} {'found':>7}")
     a = T_40 / T_direct
     print(f"{'direct':<36} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.mean(a >= 0.97):8.1%}")
     for middle in MIDDLES:
-        T = np.array(map_jobs(stop_time_job, [(s, L, middle) for s in states], workers=args.workers,
+        T = np.array(map_jobs(stop_time_job, [(s, L, middle, args.margin) for s in states], workers=args.workers,
                               description=f"critical first, {middle} middle"))
         a = T_40 / np.fmin(T, T_direct)
         print(f"{'critical first, ' + middle + ' middle':<36} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} "
