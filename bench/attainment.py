@@ -105,7 +105,8 @@ def main() -> int:
         from modalbrake.sweep import map_jobs
         T_cf = np.array(map_jobs(stop_time_job, [(states[i], robot.limits) for i in solved], workers=args.workers,
                                  description="critical-first prototype"))
-        T_direct = np.array([mb.BrakePlanner(robot.limits, "direct").plan(states[i]).duration for i in solved])
+        direct = mb.BrakePlanner(robot.limits, "direct")
+        T_direct = np.array([direct.plan(states[i]).duration for i in solved])
         print(f"critical-first prototype: a stop found for {np.mean(np.isfinite(T_cf)):.1%} of the states; "
               f"shorter than direct (frozen M) on {np.mean(T_cf < T_direct):.1%}")
         rows.append(("crit.-first", T_opt / np.fmin(T_cf, T_direct), None))

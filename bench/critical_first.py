@@ -112,7 +112,7 @@ class _Frozen:
 
     def exit_rows(self, t):
         """(A_ub, b_ub, bounds, reachable) in a_pre for an exit of duration t (jerk
-        -a_pre / t); reachable: whether joint c's jerk limit allows the exit at all."""
+        -a_pre / t); reachable: whether the jerk limits of C allow the exit at all."""
         M, Md, L = self.M, self.Md, self.L
         start_rate = Md - M / t
         A = np.vstack([M / t, -M / t, start_rate, -start_rate, M, -M])
@@ -134,10 +134,8 @@ def _entry(f: _Frozen, lengthen: float):
 
     def jerk(t, closest):
         A, b = f.entry_rows(t)
-        if closest:
-            if f.free.size == 0:
-                return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, dA / t)
-            rows = np.eye(f.n)[f.free] * t
+        if closest and f.free.size:
+            rows = np.eye(f.n)[f.free] * t  # the others' acceleration change over the entry
             return _closest(A, b, jerk_bounds, rows, (f.target - f.s.ddq)[f.free], pin, dA / t)
         return _lp(np.zeros(f.n), A, b, jerk_bounds, pin, dA / t)
 
@@ -244,22 +242,11 @@ def _plan_at(f: _Frozen, middle_of):
     if state.dq[f.c] == 0.0:
         return None
     for lengthen in LENGTHENING:
-        f.level = f.target.copy()
-        for _ in range(LEVEL_ITERATIONS if len(f.C) > 1 else 1):
-            entry, exit_ = _entry(f, lengthen), _exit(f, lengthen)
-            if entry is None or exit_ is None:
-                break
-            (t_in, j_in), (t_out, a_pre) = entry, exit_
-            length = (-state.dq[f.c] - (state.ddq[f.c] + f.a_c) * t_in / 2 - f.a_c * t_out / 2) / f.a_c
-            # Each joint of C holds the plateau its own area needs with these ramps.
-            new = (-state.dq - state.ddq * t_in / 2) / (t_in / 2 + length + t_out / 2)
-            new[f.c] = f.a_c
-            f.level[f.C] = np.clip(new[f.C], -limits.ddq_max[f.C], limits.ddq_max[f.C])
-        if entry is None or exit_ is None:
+        ramps = _ramps(f, lengthen)
+        if ramps is None:
             continue
-        (t_in, j_in), (t_out, a_pre) = entry, exit_
+        t_in, j_in, t_out, a_pre, length = ramps
         a_in = state.ddq + j_in * t_in
-        length = (-state.dq[f.c] - (state.ddq[f.c] + f.a_c) * t_in / 2 - f.a_c * t_out / 2) / f.a_c
         if length <= 0.0:
             continue
         middle = middle_of(f, t_in, a_in, t_out, a_pre, length)
@@ -271,6 +258,24 @@ def _plan_at(f: _Frozen, middle_of):
         if within_limits(state, limits, knots, accs):
             return T, knots, accs
     return None
+
+
+def _ramps(f: _Frozen, lengthen: float):
+    """(t_in, entry jerk, t_out, a_pre, middle length) with the plateaus of C settled, or
+    None. The middle's length is what joint c's area leaves at a_c; each other joint of C
+    then holds the plateau its own area needs with those ramps (a short fixed point)."""
+    state, L = f.s, f.L
+    f.level = f.target.copy()
+    for _ in range(LEVEL_ITERATIONS if len(f.C) > 1 else 1):
+        entry, exit_ = _entry(f, lengthen), _exit(f, lengthen)
+        if entry is None or exit_ is None:
+            return None
+        (t_in, j_in), (t_out, a_pre) = entry, exit_
+        length = (-state.dq[f.c] - (state.ddq[f.c] + f.a_c) * t_in / 2 - f.a_c * t_out / 2) / f.a_c
+        level = (-state.dq - state.ddq * t_in / 2) / (t_in / 2 + length + t_out / 2)
+        level[f.c] = f.a_c
+        f.level[f.C] = np.clip(level[f.C], -L.ddq_max[f.C], L.ddq_max[f.C])
+    return t_in, j_in, t_out, a_pre, length
 
 
 def within_limits(state, limits, knots, accs, tol: float = 1e-9) -> bool:
@@ -325,7 +330,8 @@ def main() -> int:
     states = draw_states(robot, args.states, args.seed, "along")
     T_40 = np.array(map_jobs(min_stop_time_job, [(s, L, 40, None) for s in states], workers=args.workers,
                              description="frozen-M LP (K=40)"))
-    T_direct = np.array([mb.BrakePlanner(L, "direct").plan(s).duration for s in states])
+    direct = mb.BrakePlanner(L, "direct")
+    T_direct = np.array([direct.plan(s).duration for s in states])
     print(f"\n{args.states} seeded {args.dofs}-DoF states (seed {args.seed}), margin {args.margin:g}; "
           "attainment T_40 / T against the frozen-M LP")
     print(f"{'method':<36} {'median':>7} {'p5':>7} {'>= 97 %':>8} {'found':>7}")

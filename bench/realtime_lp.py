@@ -90,7 +90,7 @@ def main() -> int:
     print(f"\n{'':9} {'T_40 / T (3 DoF)':^22}  {'DAQP per stop [us], 3 DoF':^25}  {'7 DoF':^15}  {'per LP, 7 DoF':>13}")
     print(f"{'':9} {'median':>7} {'p5':>6} {'>=97%':>7}  {'median':>12} {'worst':>12}  {'median':>7} {'worst':>7}  {'median':>13}")
     print(f"{'direct':<9} {np.median(a_direct):7.3f} {np.percentile(a_direct, 5):6.3f} {np.mean(a_direct >= 0.97):7.1%}"
-          f"  {'(C++ plan: bench/planner.py, about 1 us for 7 DoF)':>44}")
+          f"  {'(C++ plan: bench/planner.py, under 1 us for 7 DoF)':>44}")
     for K in args.intervals:
         T3, stop3, _ = stop_costs(states[3], L3, K)
         _, stop7, lp7 = stop_costs(states[7], robots[7].limits, K)

@@ -548,10 +548,9 @@ class DirectPlanner {
     const JointLimits<N>& L = limits_;
     double D = 0.5 * r1;
     auto bound = [&](double alpha, double beta) {  // larger root of 2a D^2 + (2b - a r1) D - (b r1 + 1)
-      const double b = 2.0 * beta - alpha * r1, c = -(beta * r1 + 1.0);
-      const double root = std::sqrt(b * b - 8.0 * alpha * c);
-      // The larger root, without cancellation: (-b + root) / (4 alpha) = 2 c / (-b - root).
-      D = std::max(D, b <= 0.0 ? (root - b) / (4.0 * alpha) : 2.0 * c / (-b - root));
+      double roots[2];
+      const int count = quadratic_roots(2.0 * alpha, 2.0 * beta - alpha * r1, -(beta * r1 + 1.0), roots);
+      for (int k = 0; k < count; ++k) D = std::max(D, roots[k]);
     };
     for (Index j = 0; j < L.dofs(); ++j)
       if (c_[j] != 0.0) bound(L.dddq_max[j] / std::abs(c_[j]), 0.0);
