@@ -4,8 +4,8 @@
                                                  [--frozen-lp 40] [--critical-first]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
-every planner method of mb.METHODS (through robot.plan, so "direct" holds its limits under
-the model's M along the stop), and Ruckig's velocity-interface stop on the same state, whose
+every planner method of mb.METHODS (through robot.plan, so "direct" and "critical" hold their
+limits under the model's M along the stop), and Ruckig's velocity-interface stop on the same state, whose
 torque-rate use max |M(q0) dddq| / dtau_max is checked as in bench/planner.py. Prints per
 method the median, the 5th percentile and the minimum attainment, and the share of states at
 or above 97 %. A state whose NLP fails is counted and left out (never replaced by a guess).
@@ -120,7 +120,7 @@ def main() -> int:
               f"{np.mean(a >= TARGET):8.1%}  {extra}")
     print("attainment = T_optimal / T_method over the solved states; above 1 means shorter than the optimum "
           "(possible only by breaking a limit the NLP keeps).")
-    print(f"Target (issue 6): direct >= {TARGET:.0%} on >= 95 % of the states.")
+    print(f"Target (issue 6): >= {TARGET:.0%} on >= 95 % of the states (the 5th percentile >= {TARGET:.2f}).")
     return 0
 
 

@@ -10,6 +10,8 @@
 //   plan/<method>   BrakePlanner<N>::plan: validation, decomposition, modal limits,
 //                   the per-coordinate profiles and their synchronisation (the whole plan)
 //   plan/direct     DirectPlanner<N>::plan: validation, Cholesky check of M, the trapezoid
+//   plan/critical   CriticalPlanner<N>::plan: the direct stop, then the critical-joint stop
+//                   (its LPs and retries) and the choice between the two
 //   sample          BrakePlan<N>::sample(t) of the conservative plan of the state, t spread
 //                   over [0, duration] (golden-ratio sequence, a different t every call)
 //
@@ -46,9 +48,10 @@ using bench::State;
 
 constexpr mb::LimitsMethod kMethods[] = {mb::LimitsMethod::Conservative, mb::LimitsMethod::Optimized,
                                          mb::LimitsMethod::Orthant};
-constexpr int kModal = 3;  // the modal methods above, then "direct"
-constexpr const char* kMethodNames[] = {"conservative", "optimized", "orthant", "direct"};
-constexpr int kDirectUsed = 100;  // PerMethod::used of a direct plan
+constexpr int kModal = 3;  // the modal methods above, then "direct" and "critical"
+constexpr int kDirect = kModal, kCritical = kModal + 1, kMethodCount = kModal + 2;
+constexpr const char* kMethodNames[] = {"conservative", "optimized", "orthant", "direct", "critical"};
+constexpr int kDirectUsed = 100, kCriticalUsed = 101;  // PerMethod::used of a joint-space plan (critical: the structure was used)
 constexpr double kCheckStep = 1e-3;  // [s] sampling of the torque-rate check
 
 // ---------------------------------------------------------------------------------------
@@ -64,7 +67,7 @@ struct PerMethod {
   std::vector<int> code;  // Result code of plan()
 };
 struct Results {
-  PerMethod method[kModal + 1];
+  PerMethod method[kMethodCount];
 };
 
 /// max_t max_j |(M dddq(t))_j| / dtau_max_j, sampled every kCheckStep.
@@ -118,9 +121,11 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
   mb::BrakeSample<N> out(n);
   mb::DirectPlanner<N> direct(limits);
   mb::DirectPlan<N> direct_plan(n);
+  mb::CriticalPlanner<N> critical(limits);
+  mb::KnotPlan<N> knot_plan(n);
 
   // Per-state results (untimed): durations, flags, and the torque-rate check.
-  for (int k = 0; k <= kModal; ++k) {
+  for (int k = 0; k < kMethodCount; ++k) {
     PerMethod& pm = results.method[k];
     pm.duration.assign(count, NAN);
     pm.dtau_ratio.assign(count, NAN);
@@ -128,7 +133,17 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
     pm.used.assign(count, -1);
     pm.code.assign(count, 0);
     for (std::size_t s = 0; s < count; ++s) {
-      if (k == kModal) {
+      if (k == kCritical) {
+        const mb::InputError e = critical.plan(input[s], knot_plan);
+        pm.code[s] = int(e.code);
+        if (!e) continue;
+        pm.duration[s] = knot_plan.duration;
+        pm.flags[s] = knot_plan.flags;
+        pm.used[s] = knot_plan.critical ? kCriticalUsed : kDirectUsed;
+        pm.dtau_ratio[s] = torque_rate_use(knot_plan, limits, out);
+        continue;
+      }
+      if (k == kDirect) {
         const mb::InputError e = direct.plan(input[s], direct_plan);
         pm.code[s] = int(e.code);
         if (!e) continue;
@@ -162,6 +177,11 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
     escape(&direct_plan);
     return ok;
   };
+  const auto critical_op = [&](std::size_t s, int) {
+    const bool ok = critical.plan(input[s], knot_plan).ok();
+    escape(&knot_plan);
+    return ok;
+  };
   const auto sample_op = [&](std::size_t s, int r) {
     sampled[s].sample(sample_time(sampled[s].duration, s, r, count), out);
     escape(&out);
@@ -176,6 +196,7 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
       {"plan/optimized", plan_op(1)},
       {"plan/orthant", plan_op(2)},
       {"plan/direct", direct_op},
+      {"plan/critical", critical_op},
       {"sample", sample_op},
   };
 
@@ -234,12 +255,13 @@ int main(int argc, char** argv) {
                   max_relative_difference(fixed.method[1].duration, dynamic.method[1].duration),
                   max_relative_difference(fixed.method[2].duration, dynamic.method[2].duration));
     if (per_state)
-      for (int k = 0; k <= kModal; ++k)
+      for (int k = 0; k < kMethodCount; ++k)
         for (std::size_t s = 0; s < block.states.size(); ++s) {
           const PerMethod& pm = ref.method[k];
           const char* used = pm.used[s] < 0 ? "-"
-                             : pm.used[s] == kDirectUsed ? "direct"
-                                                         : mb::to_string(mb::LimitsMethod(pm.used[s]));
+                             : pm.used[s] == kDirectUsed   ? "direct"
+                             : pm.used[s] == kCriticalUsed ? "critical"
+                                                           : mb::to_string(mb::LimitsMethod(pm.used[s]));
           std::fprintf(per_state, "%d,%zu,%s,%d,%.17g,%u,%s,%.17g\n", block.dofs, s, kMethodNames[k], pm.code[s],
                        pm.duration[s], pm.flags[s], used, pm.dtau_ratio[s]);
         }

@@ -22,7 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("conservative", "optimized", "orthant")  # modal limits
-PLAN_METHODS = METHODS + ("direct",)  # planner methods
+PLAN_METHODS = METHODS + ("direct", "critical")  # planner methods (bench_planner.cpp times each)
 ROBOTS = ((7, None), (3, [1, 2, 4]))  # (dofs, moving joints of the Panda)
 
 

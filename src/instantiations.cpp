@@ -6,7 +6,8 @@ namespace modalbrake {
   template class ModalDecomposition<N>;      \
   template class ModalLimitsCalculator<N>; \
   template class BrakePlanner<N>;          \
-  template class DirectPlanner<N>;
+  template class DirectPlanner<N>;          \
+  template class CriticalPlanner<N>;
 MODALBRAKE_FOR_EACH_DOF(MODALBRAKE_INSTANTIATE)
 #undef MODALBRAKE_INSTANTIATE
 }  // namespace modalbrake

@@ -3,6 +3,7 @@
 /// counts still work from the headers. 3: the paper's study, 6: UR, 7: Panda, iiwa.
 #include "modalbrake/modal.hpp"
 #include "modalbrake/modal_limits.hpp"
+#include "modalbrake/critical_stop.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/planner.hpp"
 
@@ -14,7 +15,8 @@ namespace modalbrake {
   extern template class ModalDecomposition<N>;      \
   extern template class ModalLimitsCalculator<N>; \
   extern template class BrakePlanner<N>;       \
-  extern template class DirectPlanner<N>;
+  extern template class DirectPlanner<N>;    \
+  extern template class CriticalPlanner<N>;
 MODALBRAKE_FOR_EACH_DOF(MODALBRAKE_EXTERN)
 #undef MODALBRAKE_EXTERN
 }  // namespace modalbrake

@@ -9,7 +9,8 @@ nanobind_add_module(_core NB_STATIC
   bind_result.cpp
   bind_modal_limits.cpp
   bind_planner.cpp
-  bind_direct.cpp)
+  bind_direct.cpp
+  bind_critical.cpp)
 target_link_libraries(_core PRIVATE modalbrake)
 target_compile_definitions(_core PRIVATE MODALBRAKE_VERSION_INFO="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION modalbrake)

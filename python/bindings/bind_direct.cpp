@@ -53,12 +53,7 @@ void bind_direct(nb::module_& m) {
              const std::vector<Eigen::MatrixXd>& M_path, const std::optional<Eigen::VectorXd>& dtau_reserve) {
             const Index dofs = planner.limits().dofs();
             const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
-            DirectModel<Dynamic> model(dofs);
-            if (M_path.size() > size_t(DirectModel<Dynamic>::kMaxMassMatrices))
-              raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
-                                        DirectModel<Dynamic>::kMaxMassMatrices));
-            for (const auto& Mk : M_path) model.M[model.mass_matrices++] = to_core(Mk, dofs, Field::M_path);
-            if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
+            const DirectModel<Dynamic> model = make_model(dofs, M_path, dtau_reserve);
             Plan plan(dofs);
             raise_if_error(planner.plan(in, model, plan));
             return plan;

@@ -1,13 +1,16 @@
 #pragma once
 // What every plan class exposes to Python the same way: the state at the trigger as a
-// BrakeInput, and the stop protocol (duration, flags, q0, q_stop, M, sample, sample_many).
+// BrakeInput, a robot model's DirectModel, and the stop protocol (duration, flags, q0, q_stop, M, sample, sample_many).
+#include <optional>
 #include <tuple>
+#include <vector>
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/stl/tuple.h>
 
 #include "bindings.hpp"
 #include "modalbrake/brake_io.hpp"
+#include "modalbrake/direct_stop.hpp"
 
 namespace modalbrake::python {
 
@@ -25,6 +28,18 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
   in.Mdot = to_core(Mdot, dofs, Field::Mdot);
   in.n = to_core(n, dofs, Field::n);
   return in;
+}
+
+/// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices).
+inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eigen::MatrixXd>& M_path,
+                                const std::optional<Eigen::VectorXd>& dtau_reserve) {
+  DirectModel<Eigen::Dynamic> model(dofs);
+  if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
+    raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
+                              DirectModel<Eigen::Dynamic>::kMaxMassMatrices));
+  for (const auto& Mk : M_path) model.M[model.mass_matrices++] = to_core(Mk, dofs, Field::M_path);
+  if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
+  return model;
 }
 
 /// Adds the stop protocol to the binding of a plan class: its trigger-to-rest fields,

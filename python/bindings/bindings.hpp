@@ -40,5 +40,6 @@ void bind_result(nanobind::module_& m);
 void bind_modal_limits(nanobind::module_& m);
 void bind_planner(nanobind::module_& m);
 void bind_direct(nanobind::module_& m);
+void bind_critical(nanobind::module_& m);
 
 }  // namespace modalbrake::python

@@ -10,4 +10,5 @@ NB_MODULE(_core, m) {
   modalbrake::python::bind_modal_limits(m);
   modalbrake::python::bind_planner(m);
   modalbrake::python::bind_direct(m);
+  modalbrake::python::bind_critical(m);
 }

@@ -14,9 +14,12 @@ from . import _core
 from .limits import Limits
 from .modal_limits import LIMITS_METHODS, _matrix, _optional_vector
 
-#: Every planner method: the modal stops (one per way of choosing modal limits) and the
-#: direct joint-space stop (near time-optimal, issue 6).
-METHODS = LIMITS_METHODS + ("direct",)
+#: Every planner method: the modal stops (one per way of choosing modal limits), the
+#: direct joint-space stop and the critical-joint stop (near time-optimal, issue 6).
+METHODS = LIMITS_METHODS + ("direct", "critical")
+
+#: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).
+JOINT_SPACE_METHODS = ("direct", "critical")
 
 #: PlanFlag bits of the core, by name.
 FLAGS = {
@@ -75,7 +78,7 @@ class Sample(NamedTuple):
 class BrakePlan:
     """A planned stop: every joint at rest after ``duration``, predicted before braking."""
 
-    def __init__(self, core):  # _core.CoreBrakePlan or _core.CoreDirectPlan
+    def __init__(self, core):  # _core.CoreBrakePlan, CoreDirectPlan or CoreKnotPlan
         self._core = core
 
     @property
@@ -109,8 +112,9 @@ class BrakePlan:
 
     @property
     def core(self):
-        """The C++ plan: a CoreBrakePlan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes)
-        or, for "direct", a CoreDirectPlan (r1, h, r2, ddq_p)."""
+        """The C++ plan: a CoreBrakePlan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes);
+        for "direct", a CoreDirectPlan (r1, h, r2, ddq_p); for "critical", a CoreKnotPlan
+        (critical, critical_joint, knot_times, knot_accelerations)."""
         return self._core
 
     def sample(self, t: float) -> Sample:
@@ -131,8 +135,11 @@ class BrakePlanner:
 
     ``method``: the modal stops of the paper, ``"conservative"`` (paper Alg. 1),
     ``"optimized"`` (volume-maximal modal boxes) or ``"orthant"`` (volume-maximal box
-    of the braking orthant); or ``"direct"``, one joint-space acceleration trapezoid
-    against the motion, within 1-3 % of the time-optimal stop (include/modalbrake/direct_stop.hpp).
+    of the braking orthant); ``"direct"``, one joint-space acceleration trapezoid
+    against the motion, within 1-3 % of the time-optimal stop (include/modalbrake/direct_stop.hpp);
+    or ``"critical"``, the critical joint held at its acceleration limit while the others
+    shorten its ramps, closer still, with the direct stop as its fallback
+    (include/modalbrake/critical_stop.hpp).
     """
 
     def __init__(self, limits: Limits, method: str = "conservative"):
@@ -140,27 +147,32 @@ class BrakePlanner:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
         self.limits = limits
         self.method = method
-        self._core = (_core.CoreDirectPlanner(limits.core) if method == "direct"
-                      else _core.CoreBrakePlanner(limits.core, method))
+        if method == "direct":
+            self._core = _core.CoreDirectPlanner(limits.core)
+        elif method == "critical":
+            self._core = _core.CoreCriticalPlanner(limits.core)
+        else:
+            self._core = _core.CoreBrakePlanner(limits.core, method)
 
     def plan(self, state: BrakeState, M_path=None, dtau_reserve=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
-        Method ``"direct"`` only, what a robot model adds to M frozen at the trigger:
+        Methods ``"direct"`` and ``"critical"`` only, what a robot model adds to M frozen at the trigger:
         ``M_path``, up to four mass matrices at points of the stop (e.g. of a first plan),
         under every one of which the torque and torque-rate limits are held too; and
         ``dtau_reserve`` [Nm/s] per joint, torque rate kept free for the rate of
         n = C dq + g. ``robot.plan(planner, state)`` computes both from the model."""
-        if (M_path is not None or dtau_reserve is not None) and self.method != "direct":
-            raise ValueError(f"M_path and dtau_reserve are used by method 'direct' only, not {self.method!r}")
+        if (M_path is not None or dtau_reserve is not None) and self.method not in JOINT_SPACE_METHODS:
+            raise ValueError(f"M_path and dtau_reserve are used by methods {JOINT_SPACE_METHODS} only, "
+                             f"not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
         n = zeros if state.n is None else _optional_vector(state.n)
         args = (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq), M, Mdot, n)
-        if self.method != "direct":
+        if self.method not in JOINT_SPACE_METHODS:
             return BrakePlan(self._core.plan(*args))
         M_path = [] if M_path is None else [_matrix(Mk, "M_path") for Mk in M_path]
         reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)

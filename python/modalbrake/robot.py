@@ -262,21 +262,26 @@ class Robot:
                           n=self.nonlinear_effects(q, dq))
 
     def plan(self, planner, state):
-        """``planner.plan(state)`` with what only the model knows. For method ``"direct"``
-        a second pass holds the torque and torque-rate limits under the mass matrices at
-        the first plan's ramp ends and rest position as well, and keeps the rate of n
-        free (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`), so the real
-        robot, whose M changes along the stop, keeps them too. The modal methods keep
-        the paper's frozen M."""
+        """``planner.plan(state)`` with what only the model knows. For the joint-space
+        methods (``"direct"``, ``"critical"``) a second pass holds the torque and
+        torque-rate limits under the mass matrices at points of the first plan (its ramp
+        ends or knots, and its rest position) as well, and keeps the rate of n free
+        (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`), so the real robot,
+        whose M changes along the stop, keeps them too. The modal methods keep the
+        paper's frozen M."""
+        from .planner import JOINT_SPACE_METHODS
+
         plan = planner.plan(state)
-        if planner.method != "direct" or plan.duration == 0:
+        if planner.method not in JOINT_SPACE_METHODS or plan.duration == 0:
             return plan
         core = plan.core
         points = plan.sample_many(_model_instants(core, plan.duration)).q
-        # The rate of n is largest while the robot is fast: at the trigger, with ddq moving
-        # from ddq0 to the plateau (n's rate is linear in ddq).
-        reserve = np.maximum(np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq)),
-                             np.abs(self.nonlinear_effects_rate(state.q, state.dq, core.ddq_p)))
+        # The rate of n is largest while the robot is fast: near the trigger, with ddq
+        # moving from ddq0 to the first plateau (n's rate is linear in ddq).
+        reserve = np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq))
+        for ddq in _early_accelerations(core):
+            reserve = np.maximum(reserve, np.abs(self.nonlinear_effects_rate(state.q, state.dq, ddq)))
+        reserve += RATE_MARGIN * planner.limits.dtau_max
         return planner.plan(state, M_path=[self.mass_matrix(q) for q in points], dtau_reserve=reserve)
 
     def predict(self, plan, dt: float = 1e-3):
@@ -290,14 +295,36 @@ class Robot:
         return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)}{payload})"
 
 
+#: Share of dtau_max that robot.plan keeps free besides the rate of n, for what the plan
+#: does not model: Mdot(q(t), dq(t)) along the stop (the plan holds Mdot at the trigger)
+#: and the feedback's correction of tracking errors. A critical stop rides the torque-rate
+#: limit for most of its ramps; without it the study's closed loop reached 1.000002 of it.
+RATE_MARGIN = 1e-3
+
+
 def _model_instants(core, duration: float) -> list:
-    """Where robot.plan evaluates M along a direct stop (at most the core's 4 M_path
-    slots): the end of the first ramp, the start of the last and rest; for a position-limit
-    split, the later first-ramp end and the start of each group's last ramp."""
+    """Where robot.plan evaluates M along a joint-space stop (at most the core's 4 M_path
+    slots): for a direct stop the end of the first ramp, the start of the last and rest
+    (for a position-limit split, the later first-ramp end and the start of each group's
+    last ramp); for a knot plan its inner knots, the middle two merged into their midpoint
+    when there are more than three, and rest."""
+    if hasattr(core, "knot_times"):
+        inner = list(core.knot_times[1:-1])
+        if len(inner) > 3:
+            inner = [inner[0], 0.5 * (inner[1] + inner[-2]), inner[-1]]
+        return inner + [duration]
     if core.groups == 1:
         return [core.r1, core.r1 + core.h, duration]
     r1, h, _ = core.split_ramps
     return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
+
+
+def _early_accelerations(core) -> list:
+    """The accelerations a joint-space stop reaches first after the trigger (the plateau
+    of a direct stop, the entry's end and the middle's plateau of a knot plan)."""
+    if hasattr(core, "knot_accelerations"):
+        return list(core.knot_accelerations[1:3])
+    return [core.ddq_p]
 
 
 def _vector(value, name: str, size: int) -> np.ndarray:

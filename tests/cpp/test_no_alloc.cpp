@@ -127,6 +127,10 @@ void plan_without_allocation(int dofs) {
   DirectPlan<N> stop(dofs);
   InputError e = expect_no_allocation(direct, in, stop, x, "DirectPlanner");
   ASSERT_TRUE(e.ok()) << message(e);
+  CriticalPlanner<N> critical(L);  // its LPs, the middle's fixed point and the direct fallback
+  KnotPlan<N> knots(dofs);
+  e = expect_no_allocation(critical, in, knots, x, "CriticalPlanner");
+  ASSERT_TRUE(e.ok()) << message(e);
   // A position limit just short of one joint's rest position: the planner splits the
   // stop (direct_stop.hpp), still without allocating. The first random state with a split.
   for (int attempt = 0; attempt < 50; ++attempt) {

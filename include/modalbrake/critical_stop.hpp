@@ -1,0 +1,464 @@
+#pragma once
+/// The critical-joint stop: the structure of the frozen-M time-optimal stop, planned in
+/// real time (issue 6; bench/critical_first.py is its prototype).
+///
+/// With M frozen at the trigger, the time-optimal stop holds one joint at its
+/// acceleration limit from a few ms after the trigger to a few ms before rest: the
+/// critical joint c = argmax |dq0_j| / ddq_max_j, whose own limit sets the shortest
+/// stop (NOTES.md §3). The other joints spend their slack on making the two ramps of c
+/// short. The critical-joint stop builds exactly that, as a piecewise-linear
+/// acceleration with knots
+///
+///   0 -> t_in:             entry, constant jerk; ddq_c goes from ddq0_c to a_c = -sign(dq0_c) ddq_max_c
+///   t_in -> T - t_out:     middle; c holds a_c, every other joint ramps to one plateau b_j and on
+///   T - t_out -> T:        exit, constant jerk from a_pre (a_pre_c = a_c) to rest
+///
+/// Entry: t_in is the shortest entry for which some jerk of the others keeps the torque
+/// rate M dddq + Mdot ddq (at both ends), the jerk, and the acceleration and torque at
+/// its end within the limits: one linear program in the others' end acceleration and
+/// t_in (the end's Mdot ddq term, bilinear, taken at the straight-line plateau). A
+/// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
+/// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
+/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (n
+/// columns, about 7 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
+/// T in closed form, and each other joint's area its plateau b_j: the middle's two
+/// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
+/// fixed point, like the direct stop's r1).
+///
+/// Every candidate is checked at its knots, where the piecewise-linear acceleration,
+/// torque and torque rate peak, under every mass matrix of the model (DirectModel), and
+/// for rest at T. If none is found, the ramps are lengthened (kLengthening), then c is
+/// held below its limit (kLevels). A joint that the entry speeds up past its velocity
+/// limit (accelerating along its motion, to help c's ramp) is held back in a second
+/// search: its entry may not end accelerating along its motion. Speeds and positions
+/// are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
+/// it is shorter, where the critical-joint stop crosses a position or speed limit that
+/// the direct stop does not, or where no critical-joint stop was found (so position
+/// limits get the direct stop's split). Every plan is a KnotPlan.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "modalbrake/direct_stop.hpp"
+#include "modalbrake/knot_plan.hpp"
+#include "modalbrake/small_lp.hpp"
+
+namespace modalbrake {
+
+template <int N>
+class CriticalPlanner {
+ public:
+  /// Fractions of ddq_max_c that c holds, tried in turn.
+  static constexpr double kLevels[] = {1.0, 0.97, 0.93, 0.85, 0.7};
+  /// Factors on the shortest entry and exit, tried in turn: longer ramps leave the
+  /// others room for the middle.
+  static constexpr double kLengthening[] = {1.0, 1.05, 1.2, 1.5, 2.0, 3.0};
+  /// Fixed-point steps of the middle's ramps.
+  static constexpr int kMiddleIterations = 60;
+
+  /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
+  explicit CriticalPlanner(const JointLimits<N>& limits)
+      : limits_(limits), direct_(limits), frozen_(limits.dofs()), direct_plan_(limits.dofs()),
+        candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), 2 * limits.dofs() + 1),
+        lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), target_(limits.dofs()), a_est_(limits.dofs()),
+        lower_(limits.dofs()), upper_(limits.dofs()),
+        g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), b_(limits.dofs()),
+        area_(limits.dofs()), change_(limits.dofs()), row_(limits.dofs()), q_lo_(limits.dofs()), q_hi_(limits.dofs()),
+        sample_(limits.dofs()) {}
+
+  [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
+
+  /// Plans the stop from `in` into `out`, M frozen at the trigger. Real-time safe: no
+  /// allocation, no exception. A refused input leaves `out` untouched.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& in, KnotPlan<N>& out) noexcept { return plan(in, frozen_, out); }
+
+  /// The same, every torque and torque-rate limit held under the mass matrices of
+  /// `model` as well, and `model.dtau_reserve` kept free of the torque rate.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
+    // The direct planner checks the input, and its plan is the fallback.
+    if (auto e = direct_.plan(in, model, direct_plan_); !e) return e;
+    if (out.dofs() != limits_.dofs())
+      return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
+    out.assign(direct_plan_, in.dq, sample_);
+    if (plan_critical(in, model) && better(candidate_, out)) out = candidate_;
+    return {};
+  }
+
+ private:
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+
+  /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
+  /// each), plus jerk (2 n), acceleration (n), held-back joints (n) and closeness (2 n).
+  static Index max_lp_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 6 * n; }
+
+  /// Whether plan `a` should replace `b`: fewer position and speed flags, then shorter.
+  static bool better(const KnotPlan<N>& a, const KnotPlan<N>& b) noexcept {
+    auto count = [](unsigned f) { return int((f & kPositionLimitCrossed) != 0u) + int((f & kVelocityLimitExceeded) != 0u); };
+    const int fa = count(a.flags), fb = count(b.flags);
+    return fa != fb ? fa < fb : a.duration < b.duration;
+  }
+
+  /// The critical-joint stop into candidate_, if one is found.
+  bool plan_critical(const BrakeInput<N>& in, const DirectModel<N>& model) noexcept {
+    const JointLimits<N>& L = limits_;
+    const Index n = L.dofs();
+    in_ = &in;
+    model_ = &model;
+    lo_ = L.tau_min - in.n;
+    hi_ = L.tau_max - in.n;
+    R_ = L.dtau_max - model.dtau_reserve;
+    t_ref_ = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
+    for (Index j = 0; j < n; ++j) t_ref_ = std::max(t_ref_, L.ddq_max[j] / L.dddq_max[j]);
+    Index c = 0;
+    for (Index j = 1; j < n; ++j)
+      if (std::abs(in.dq[j]) / L.ddq_max[j] > std::abs(in.dq[c]) / L.ddq_max[c]) c = j;
+    return in.dq[c] != 0.0 && plan_with_critical(c);
+  }
+
+  /// The stop with joint c critical into candidate_, if one is found. A joint that the
+  /// entry speeds up past its velocity limit (it helps c's ramp by accelerating along its
+  /// motion) is held back in a second search: its acceleration at the entry's end may
+  /// not point along its motion.
+  bool plan_with_critical(Index c) noexcept {
+    c_ = c;
+    held_back_ = 0u;
+    if (!search()) return false;
+    if (speeding_ == 0u) return true;
+    held_back_ = speeding_;
+    return search();
+  }
+
+  /// The first candidate of the levels and lengthenings (top of this file) that keeps
+  /// every limit, into candidate_.
+  bool search() noexcept {
+    const JointLimits<N>& L = limits_;
+    const BrakeInput<N>& in = *in_;
+    const Index c = c_;
+    for (double level : kLevels) {
+      a_c_ = (in.dq[c] > 0.0 ? -1.0 : 1.0) * level * L.ddq_max[c];
+      target_ = in.dq * (a_c_ / in.dq[c]);
+      bool entry_found = false, exit_found = false;
+      const double entry = shortest(Phase::Entry, a_in_, entry_found);
+      const double exit = shortest(Phase::Exit, a_pre_, exit_found);
+      if (!(entry < kInf && exit < kInf)) continue;
+      for (double lengthen : kLengthening) {
+        const double t_in = entry * lengthen, t_out = exit * lengthen;
+        if (lengthen != 1.0 || !entry_found || !exit_found) {
+          if (!closest(Phase::Entry, t_in, a_in_) || !closest(Phase::Exit, t_out, a_pre_)) continue;
+        }
+        const double length = (-in.dq[c] - (in.ddq[c] + a_c_) * (0.5 * t_in) - a_c_ * (0.5 * t_out)) / a_c_;
+        if (!(length > 0.0)) continue;
+        double u1 = 0.0, u2 = 0.0;
+        if (middle(t_in, t_out, length, u1, u2) && assemble(t_in, t_out, length, u1, u2)) return true;
+      }
+    }
+    return false;
+  }
+
+  /// candidate_ from the phases; false if it breaks a limit.
+  bool assemble(double t_in, double t_out, double length, double u1, double u2) noexcept {
+    const JointLimits<N>& L = limits_;
+    const BrakeInput<N>& in = *in_;
+    KnotPlan<N>& p = candidate_;
+    const double knots[] = {0.0, t_in, t_in + u1, t_in + length - u2, t_in + length, t_in + length + t_out};
+    const Vector<N>* accelerations[] = {&in.ddq, &a_in_, &b_, &b_, &a_pre_, nullptr};
+    p.knots = 6;
+    for (int k = 0; k < 6; ++k) {
+      p.t[k] = knots[k];
+      if (accelerations[k]) p.ddq[k] = *accelerations[k]; else p.ddq[k].setZero();
+    }
+    p.dq[0] = in.dq;
+    p.q0 = in.q;
+    p.M = in.M;
+    p.integrate();
+    if (!within_limits(p)) return false;
+    p.critical = true;
+    p.critical_joint = c_;
+    p.flags = start_flags(in, L);
+    p.position_range(q_lo_, q_hi_);
+    for (Index j = 0; j < L.dofs(); ++j)
+      if (q_lo_[j] < L.q_min[j] || q_hi_[j] > L.q_max[j]) p.flags |= kPositionLimitCrossed;
+    speeding_ = p.speeding(in.dq, L);
+    if (speeding_ != 0u) p.flags |= kVelocityLimitExceeded;
+    return true;
+  }
+
+  enum class Phase { Entry, Exit };
+
+  /// The mass matrices every limit is held under: M at the trigger, then the model's.
+  [[nodiscard]] int mass_count() const noexcept { return 1 + model_->mass_matrices; }
+  [[nodiscard]] const Matrix<N>& mass(int k) const noexcept { return k == 0 ? in_->M : model_->M[k - 1]; }
+
+  /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
+  /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
+  /// acceleration at its start (ramp from a to rest); a_c = a_c_ is fixed. With
+  /// t_known > 0 the rows are exact at that t; otherwise the Mdot a term of the
+  /// torque rate is taken at a_est_ (it is bilinear in a and t).
+  template <class Row>
+  void ramp_rows(Phase phase, double t_known, Row&& row) noexcept {
+    const JointLimits<N>& L = limits_;
+    const BrakeInput<N>& in = *in_;
+    const Index n = L.dofs();
+    const bool exact = t_known > 0.0;
+    md_.noalias() = in.Mdot * in.ddq;  // Mdot ddq0
+    for (int k = 0; k < mass_count(); ++k) {
+      const Matrix<N>& M = mass(k);
+      for (Index i = 0; i < n; ++i) {
+        for (double s : {1.0, -1.0}) {
+          if (phase == Phase::Entry) {
+            // Trigger end (M at the trigger only): s [M_i (a - ddq0) + (Mdot ddq0)_i t] <= R_i t.
+            if (k == 0) {
+              g_ = s * M.row(i).transpose();
+              row(g_, s * md_[i] - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+            }
+            // Entry's end: s [M_i (a - ddq0) + t (Mdot a)_i] <= R_i t.
+            g_ = s * M.row(i).transpose();
+            if (exact) {
+              g_ += (s * t_known) * in.Mdot.row(i).transpose();
+              row(g_, -R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+            } else {
+              row(g_, s * in.Mdot.row(i).dot(a_est_) - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+            }
+          } else {
+            // Exit's start: s [-M_i a + t (Mdot a)_i] <= R_i t; at rest: s [-M_i a] <= R_i t.
+            g_ = -s * M.row(i).transpose();
+            row(g_, -R_[i], 0.0, R_[i]);
+            if (exact) {
+              g_ += (s * t_known) * in.Mdot.row(i).transpose();
+              row(g_, -R_[i], 0.0, R_[i]);
+            } else {
+              row(g_, s * in.Mdot.row(i).dot(a_est_) - R_[i], 0.0, R_[i]);
+            }
+          }
+        }
+        // Torque at the ramp's far end from rest: lo <= M_i a <= hi.
+        g_ = M.row(i).transpose();
+        row(g_, 0.0, hi_[i], hi_[i]);
+        g_ = -g_;
+        row(g_, 0.0, -lo_[i], -lo_[i]);
+      }
+    }
+    if (exact) return;  // the jerk is then a bound on each a_j (set_box)
+    for (Index j = 0; j < n; ++j) {
+      // Jerk: |a_j - start_j| <= J_j t (start: ddq0 for the entry, rest for the exit).
+      const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
+      g_.setZero();
+      if (j == c_) {
+        row(g_, -L.dddq_max[j], -std::abs(a_c_ - start), L.dddq_max[j]);
+        continue;
+      }
+      for (double s : {1.0, -1.0}) {
+        g_[j] = s;
+        row(g_, -L.dddq_max[j], s * start, L.dddq_max[j]);
+      }
+    }
+  }
+
+  /// The box [lower_, upper_] of the others' a in the LPs of `phase`: the acceleration
+  /// limits, and a held-back joint's sign. With t > 0 also the jerk over a ramp of t
+  /// (and c's own, which no a can change), and, from the side of `a` (the last
+  /// solution), target_ (see closest()). False if it is empty.
+  bool set_box(Phase phase, double t, const Vector<N>& a) noexcept {
+    const JointLimits<N>& L = limits_;
+    const BrakeInput<N>& in = *in_;
+    for (Index j = 0; j < L.dofs(); ++j) {
+      const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
+      if (t > 0.0 && j == c_ && std::abs(a_c_ - start) > L.dddq_max[j] * t * (1.0 + 1e-12)) return false;
+      double lo = -L.ddq_max[j], hi = L.ddq_max[j];
+      // A held-back joint's entry ends not accelerating along its motion.
+      if (phase == Phase::Entry && (held_back_ & (1u << j)) && in.dq[j] != 0.0) (in.dq[j] > 0.0 ? hi : lo) = 0.0;
+      if (t > 0.0) {
+        lo = std::max(lo, start - L.dddq_max[j] * t);
+        hi = std::min(hi, start + L.dddq_max[j] * t);
+        if (a[j] < target_[j]) {
+          hi = std::min(hi, target_[j]);
+        } else {
+          lo = std::max(lo, target_[j]);
+        }
+      }
+      if (j != c_ && !(lo <= hi)) return false;
+      lower_[j] = lo;
+      upper_[j] = hi;
+    }
+    return true;
+  }
+
+  /// Column of a_j in the LPs (-1 for c, whose a is fixed): the others in order.
+  [[nodiscard]] Index column(Index j) const noexcept { return j == c_ ? -1 : (j < c_ ? j : j - 1); }
+
+  /// Adds row g'a + h t <= d to lp_ in the shifted variables y_j = a_j - lower_j >= 0
+  /// and, if t_column >= 0, t = t_ref_ * x[t_column] (else t = t_known).
+  void add_row(Index r, const Vector<N>& g, double h, double d, double scale, Index t_column, double t_known) noexcept {
+    const Index n = limits_.dofs();
+    double rhs = d;
+    for (Index j = 0; j < n; ++j) {
+      if (g[j] == 0.0) continue;
+      if (j == c_) {
+        rhs -= g[j] * a_c_;
+      } else {
+        lp_.a(r, column(j)) = g[j] / scale;
+        rhs -= g[j] * lower_[j];
+      }
+    }
+    if (t_column >= 0) {
+      lp_.a(r, t_column) = h * t_ref_ / scale;
+    } else {
+      rhs -= h * t_known;
+    }
+    lp_.b(r) = rhs / scale;
+  }
+
+  /// Number of rows of ramp_rows (counted by emitting them).
+  Index count_rows(Phase phase, double t_known) noexcept {
+    Index rows = 0;
+    ramp_rows(phase, t_known, [&](const Vector<N>&, double, double, double) { ++rows; });
+    return rows;
+  }
+
+  /// The shortest ramp of `phase` (an LP in the others' a and t), or infinity; `found`:
+  /// whether closest() found the a there, into `a`.
+  double shortest(Phase phase, Vector<N>& a, bool& found) noexcept {
+    const Index free = limits_.dofs() - 1;
+    found = false;
+    a_est_ = target_;
+    if (!set_box(phase, 0.0, a)) return kInf;
+    if (!lp_.reset(count_rows(phase, -1.0) + free, free + 1)) return kInf;
+    Index r = 0;
+    ramp_rows(phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
+      add_row(r++, g, h, d, scale, free, 0.0);
+    });
+    add_upper_rows(r);
+    lp_.c(free) = -1.0;  // maximise -t
+    if (lp_.solve() != LpStatus::Optimal) return kInf;
+    const double t = lp_.x()[free] * t_ref_;
+    read_solution(a);
+    found = closest(phase, t, a);
+    return t;
+  }
+
+  /// The a of `phase` with duration t closest (L1, scaled by ddq_max) to the straight-line
+  /// plateau target_ (an exact LP), into `a`; false if there is none. From the side of
+  /// `a` (the last solution), |a_j - target_j| = s_j (target_j - a_j) until a_j reaches
+  /// target_j: kept from crossing it (set_box), the L1 distance is linear.
+  bool closest(Phase phase, double t, Vector<N>& a) noexcept {
+    const JointLimits<N>& L = limits_;
+    const Index free = L.dofs() - 1;
+    if (!(t > 0.0) || !set_box(phase, t, a)) return false;
+    if (!lp_.reset(count_rows(phase, t) + free, free)) return false;
+    Index r = 0;
+    ramp_rows(phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
+      add_row(r++, g, h, d, scale, -1, t);
+    });
+    add_upper_rows(r);
+    for (Index j = 0; j < L.dofs(); ++j)
+      if (j != c_) lp_.c(column(j)) = (a[j] < target_[j] ? 1.0 : -1.0) / L.ddq_max[j];
+    if (lp_.solve() != LpStatus::Optimal) return false;
+    read_solution(a);
+    return true;
+  }
+
+  /// y_j <= upper_j - lower_j for the others (y_j >= 0 is a_j >= lower_j), from row r on.
+  void add_upper_rows(Index& r) noexcept {
+    for (Index j = 0; j < limits_.dofs(); ++j) {
+      if (j == c_) continue;
+      row_.setZero();
+      row_[j] = 1.0;
+      add_row(r++, row_, 0.0, upper_[j], limits_.ddq_max[j], -1, 0.0);
+    }
+  }
+
+  /// a from the LP's solution (a_c = a_c_).
+  void read_solution(Vector<N>& a) const noexcept {
+    for (Index j = 0; j < limits_.dofs(); ++j) a[j] = j == c_ ? a_c_ : lp_.x()[column(j)] + lower_[j];
+  }
+
+  /// The middle between the entry (ends at a_in_ after t_in) and the exit (starts at
+  /// a_pre_, lasts t_out) of `length`: every joint ramps from a_in_ to its plateau b_
+  /// in u1 and on to a_pre_ in u2, both ramps shared by all joints and as short as the
+  /// jerk and the torque rate (Mdot at both ends, every mass matrix) allow; b_ keeps
+  /// each joint's area (b_c = a_c). u1, u2 and b_ depend on each other weakly: a fixed
+  /// point settles them. False if the ramps do not fit.
+  bool middle(double t_in, double t_out, double length, double& u1, double& u2) noexcept {
+    const BrakeInput<N>& in = *in_;
+    area_ = -in.dq - (in.ddq + a_in_) * (0.5 * t_in) - a_pre_ * (0.5 * t_out);
+    u1 = u2 = 0.05 * length;
+    for (int it = 0; it < kMiddleIterations; ++it) {
+      b_ = (area_ - a_in_ * (0.5 * u1) - a_pre_ * (0.5 * u2)) / (length - 0.5 * u1 - 0.5 * u2);
+      b_[c_] = a_c_;
+      change_ = b_ - a_in_;
+      const double n1 = shortest_ramp(change_, a_in_, b_);
+      change_ = a_pre_ - b_;
+      const double n2 = shortest_ramp(change_, b_, a_pre_);
+      if (n1 + n2 > length) return false;
+      const bool settled = std::abs(n1 - u1) + std::abs(n2 - u2) < 1e-12 * length;
+      u1 = std::max(n1, 1e-12);
+      u2 = std::max(n2, 1e-12);
+      if (settled) break;
+    }
+    return true;
+  }
+
+  /// Shortest constant-jerk ramp by `change` between accelerations e0 and e1.
+  double shortest_ramp(const Vector<N>& change, const Vector<N>& e0, const Vector<N>& e1) noexcept {
+    const JointLimits<N>& L = limits_;
+    double r = 0.0;
+    for (Index j = 0; j < L.dofs(); ++j) r = std::max(r, std::abs(change[j]) / L.dddq_max[j]);
+    for (const Vector<N>* e : {&e0, &e1}) {
+      md_.noalias() = in_->Mdot * *e;
+      for (int k = 0; k < mass_count(); ++k) {
+        row_.noalias() = mass(k) * change;
+        for (Index i = 0; i < L.dofs(); ++i)
+          r = std::max(r, std::abs(row_[i]) / std::max(R_[i] - std::abs(md_[i]), 1e-12 * R_[i]));
+      }
+    }
+    return r;
+  }
+
+  /// Acceleration, torque, jerk and torque rate (M dddq + Mdot ddq) at the knots of `p`
+  /// under every mass matrix, and rest at the last knot (the acceleration and torque
+  /// at the trigger are the caller's).
+  [[nodiscard]] bool within_limits(const KnotPlan<N>& p) noexcept {
+    constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly
+    const JointLimits<N>& L = limits_;
+    const BrakeInput<N>& in = *in_;
+    for (int k = 0; k < p.knots; ++k) {
+      const Vector<N>& a = p.ddq[k];
+      if (k > 0) {
+        if ((a.cwiseAbs().array() > kSlack * L.ddq_max.array()).any()) return false;
+        for (int m = 0; m < mass_count(); ++m) {
+          row_.noalias() = mass(m) * a;
+          if ((row_.array() > kSlack * hi_.array()).any() || (row_.array() < kSlack * lo_.array()).any()) return false;
+        }
+      }
+      if (k + 1 == p.knots || !(p.t[k + 1] > p.t[k])) continue;
+      change_ = (p.ddq[k + 1] - a) / (p.t[k + 1] - p.t[k]);  // the segment's jerk
+      if ((change_.cwiseAbs().array() > kSlack * L.dddq_max.array()).any()) return false;
+      for (const Vector<N>* e : {&a, &p.ddq[k + 1]}) {
+        md_.noalias() = in.Mdot * *e;
+        for (int m = 0; m < mass_count(); ++m) {
+          row_.noalias() = mass(m) * change_;
+          row_ += md_;
+          if ((row_.cwiseAbs().array() > kSlack * R_.array()).any()) return false;
+        }
+      }
+    }
+    const double scale = 1.0 + in.dq.cwiseAbs().maxCoeff();
+    return p.dq[p.knots - 1].cwiseAbs().maxCoeff() <= 1e-9 * scale;
+  }
+
+  JointLimits<N> limits_;
+  DirectPlanner<N> direct_;
+  DirectModel<N> frozen_;
+  DirectPlan<N> direct_plan_;
+  KnotPlan<N> candidate_;
+  SmallLp lp_;
+  const BrakeInput<N>* in_ = nullptr;
+  const DirectModel<N>* model_ = nullptr;
+  Index c_ = 0;
+  unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
+  double a_c_ = 0.0, t_ref_ = 1.0;
+  Vector<N> lo_, hi_, R_, target_, a_est_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  BrakeSample<N> sample_;
+};
+
+}  // namespace modalbrake

@@ -1,0 +1,146 @@
+#pragma once
+/// A dense simplex for the small linear programs of the critical-joint stop
+/// (critical_stop.hpp): maximise c'x subject to A x <= b and x >= 0, with a few tens of
+/// rows and at most a few tens of columns.
+///
+/// Two-phase tableau simplex with one auxiliary variable for phase 1 (the textbook
+/// "initialise by the most violated row" start) and Bland-style tie-breaking by variable
+/// index. The tableau is allocated once, for the largest problem, so solving allocates
+/// nothing; the pivot count is capped so that a solve has a bounded worst case.
+/// Rows should be scaled to comparable magnitudes (the tolerance is absolute).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Core>
+
+namespace modalbrake {
+
+enum class LpStatus { Optimal, Infeasible, Unbounded, IterationLimit };
+
+class SmallLp {
+ public:
+  /// Tolerance on reduced costs, pivots and feasibility (rows scaled to about 1).
+  static constexpr double kEpsilon = 1e-11;
+
+  /// Allocates for up to `max_rows` rows and `max_cols` columns. Not real-time safe.
+  SmallLp(Eigen::Index max_rows, Eigen::Index max_cols, int max_pivots = 400)
+      : D_(max_rows + 2, max_cols + 2), basis_(max_rows), nonbasis_(max_cols + 1), x_(max_cols),
+        max_rows_(max_rows), max_cols_(max_cols), max_pivots_(max_pivots) {}
+
+  /// Starts a problem of `rows` x `cols` (all coefficients, bounds and costs zero).
+  /// Returns false if it does not fit. Real-time safe.
+  bool reset(Eigen::Index rows, Eigen::Index cols) noexcept {
+    if (rows > max_rows_ || cols > max_cols_ || rows < 0 || cols < 0) return false;
+    m_ = rows;
+    n_ = cols;
+    D_.topLeftCorner(m_ + 2, n_ + 2).setZero();
+    return true;
+  }
+
+  /// Coefficient A(i, j), bound b(i) and cost c(j) of the current problem.
+  double& a(Eigen::Index i, Eigen::Index j) noexcept { return D_(i, j); }
+  double& b(Eigen::Index i) noexcept { return D_(i, n_ + 1); }
+  double& c(Eigen::Index j) noexcept { return cost_(j); }
+
+  /// Solves max c'x, A x <= b, x >= 0. Real-time safe. The solution is x() (valid
+  /// only for Optimal), the objective objective().
+  LpStatus solve() noexcept {
+    const Eigen::Index m = m_, n = n_;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      basis_[i] = int(n + i);
+      D_(i, n) = -1.0;  // the auxiliary variable of phase 1
+    }
+    for (Eigen::Index j = 0; j < n; ++j) {
+      nonbasis_[j] = int(j);
+      D_(m, j) = -D_(m, j);  // c was stored in row m by c()
+    }
+    nonbasis_[n] = -1;
+    D_(m + 1, n) = 1.0;
+    pivots_ = 0;
+    Eigen::Index r = 0;
+    for (Eigen::Index i = 1; i < m; ++i)
+      if (D_(i, n + 1) < D_(r, n + 1)) r = i;
+    if (m > 0 && D_(r, n + 1) < -kEpsilon) {
+      pivot(r, n);
+      const LpStatus phase1 = simplex(2);
+      if (phase1 == LpStatus::IterationLimit) return phase1;
+      if (phase1 != LpStatus::Optimal || D_(m + 1, n + 1) < -kEpsilon) return LpStatus::Infeasible;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        if (basis_[i] != -1) continue;  // drive the auxiliary variable out of the basis
+        Eigen::Index s = 0;
+        for (Eigen::Index j = 1; j <= n; ++j)
+          if (less(D_(i, j), nonbasis_[j], D_(i, s), nonbasis_[s])) s = j;
+        pivot(i, s);
+      }
+    }
+    const LpStatus phase2 = simplex(1);
+    x_.head(n).setZero();
+    for (Eigen::Index i = 0; i < m; ++i)
+      if (basis_[i] >= 0 && basis_[i] < n) x_[basis_[i]] = D_(i, n + 1);
+    return phase2;
+  }
+
+  [[nodiscard]] const Eigen::VectorXd& x() const noexcept { return x_; }
+  [[nodiscard]] double objective() const noexcept { return D_(m_, n_ + 1); }
+  [[nodiscard]] int pivots() const noexcept { return pivots_; }
+
+ private:
+  /// The cost row lives in D_(m, :) while the problem is set up.
+  double& cost_(Eigen::Index j) noexcept { return D_(m_, j); }
+
+  static bool less(double v, int i, double w, int k) noexcept { return v < w || (v == w && i < k); }
+
+  void pivot(Eigen::Index r, Eigen::Index s) noexcept {
+    const Eigen::Index rows = m_ + 2, cols = n_ + 2;
+    const double inv = 1.0 / D_(r, s);
+    double* pivot_row = &D_(r, 0);  // row-major: rows are contiguous
+    for (Eigen::Index i = 0; i < rows; ++i) {
+      double* row = &D_(i, 0);
+      if (i == r || std::abs(row[s]) <= kEpsilon) continue;
+      const double f = row[s] * inv;
+      for (Eigen::Index j = 0; j < cols; ++j) row[j] -= f * pivot_row[j];
+      row[s] = pivot_row[s] * f;
+    }
+    for (Eigen::Index j = 0; j < cols; ++j) pivot_row[j] *= inv;
+    for (Eigen::Index i = 0; i < rows; ++i) D_(i, s) *= -inv;
+    D_(r, s) = inv;
+    std::swap(basis_[r], nonbasis_[s]);
+    ++pivots_;
+  }
+
+  LpStatus simplex(int phase) noexcept {
+    const Eigen::Index m = m_, n = n_, x = m + phase - 1;
+    for (;;) {
+      Eigen::Index s = -1;
+      for (Eigen::Index j = 0; j <= n; ++j) {
+        if (nonbasis_[j] == -phase) continue;  // phase 2 never brings the auxiliary back
+        if (s == -1 || less(D_(x, j), nonbasis_[j], D_(x, s), nonbasis_[s])) s = j;
+      }
+      if (s == -1 || D_(x, s) >= -kEpsilon) return LpStatus::Optimal;
+      Eigen::Index r = -1;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        if (D_(i, s) <= kEpsilon) continue;
+        if (r == -1) {
+          r = i;
+          continue;
+        }
+        // D(i, n+1) / D(i, s) against D(r, n+1) / D(r, s), both pivots positive.
+        const double ratio = D_(i, n + 1) * D_(r, s), best = D_(r, n + 1) * D_(i, s);
+        if (ratio < best || (ratio == best && basis_[i] < basis_[r])) r = i;
+      }
+      if (r == -1) return LpStatus::Unbounded;
+      if (pivots_ >= max_pivots_) return LpStatus::IterationLimit;
+      pivot(r, s);
+    }
+  }
+
+  // Row-major: a pivot updates whole rows.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> D_;  // tableau: rows 0..m-1 constraints, m cost, m+1 phase-1 cost
+  Eigen::VectorXi basis_, nonbasis_;
+  Eigen::VectorXd x_;
+  Eigen::Index max_rows_, max_cols_, m_ = 0, n_ = 0;
+  int max_pivots_, pivots_ = 0;
+};
+
+}  // namespace modalbrake

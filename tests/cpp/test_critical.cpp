@@ -1,0 +1,183 @@
+// Random-invariant tests of the critical-joint stop (critical_stop.hpp, knot_plan.hpp):
+// exact start and rest, every limit held (torque rate including Mdot ddq, under every
+// mass matrix of the model), never longer than the direct stop and never more flagged,
+// the critical joint held near its limit, exact position ranges, refused inputs.
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include "modalbrake/instantiations.hpp"
+#include "test_support.hpp"
+
+namespace modalbrake::test {
+namespace {
+
+using VectorX = Eigen::VectorXd;
+constexpr double kLimitTol = 1e-9;  // relative
+
+BrakeInput<Dynamic> to_input(const RandomState& s) {
+  BrakeInput<Dynamic> in(s.M.rows());
+  in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+  return in;
+}
+
+/// Largest ratio to its limit of acceleration, torque (under M), jerk and torque rate
+/// (M dddq + Mdot ddq), sampled just inside both ends of every segment (each is linear
+/// or constant there, so the ends bound it) and on a grid of 200 instants.
+double worst_ratio(const RandomState& s, const KnotPlan<Dynamic>& plan, const Eigen::MatrixXd& M) {
+  const VectorX hi = s.L.tau_max - s.n, lo = s.L.tau_min - s.n;
+  BrakeSample<Dynamic> x(plan.dofs());
+  double worst = 0.0;
+  auto look = [&](double t) {
+    plan.sample(t, x);
+    const VectorX tau = M * x.ddq, dtau = M * x.dddq + s.Mdot * x.ddq;
+    for (Index j = 0; j < plan.dofs(); ++j) {
+      if (t > 0.0) {  // the trigger's acceleration and torque are the caller's
+        worst = std::max(worst, std::abs(x.ddq[j]) / s.L.ddq_max[j]);
+        worst = std::max(worst, tau[j] > 0 ? tau[j] / hi[j] : tau[j] / lo[j]);
+      }
+      worst = std::max(worst, std::abs(x.dddq[j]) / s.L.dddq_max[j]);
+      worst = std::max(worst, std::abs(dtau[j]) / s.L.dtau_max[j]);
+    }
+  };
+  const double eps = 1e-12 * (1.0 + plan.duration);
+  for (int k = 0; k + 1 < plan.knots; ++k) {
+    if (!(plan.t[k + 1] > plan.t[k] + 2 * eps)) continue;
+    look(plan.t[k] + eps);
+    look(plan.t[k + 1] - eps);
+  }
+  for (int i = 0; i < 200; ++i) look(plan.duration * i / 200.0);
+  return worst;
+}
+
+int stop_flag_count(unsigned flags) {
+  return int((flags & kPositionLimitCrossed) != 0u) + int((flags & kVelocityLimitExceeded) != 0u);
+}
+
+TEST(Critical, RandomStatesStopWithinLimitsAndNoLaterThanDirect) {
+  std::mt19937 rng(options().seed);
+  int critical = 0, shorter = 0;
+  const int count = std::max(200, options().count / 4);
+  for (int k = 0; k < count; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    const BrakeInput<Dynamic> in = to_input(s);
+    CriticalPlanner<Dynamic> planner(s.L);
+    DirectPlanner<Dynamic> direct_planner(s.L);
+    KnotPlan<Dynamic> plan(dofs);
+    DirectPlan<Dynamic> direct(dofs);
+    ASSERT_TRUE(planner.plan(in, plan).ok());
+    ASSERT_TRUE(direct_planner.plan(in, direct).ok());
+    ASSERT_TRUE(std::isfinite(plan.duration) && plan.duration > 0.0);
+    const int more_flags = stop_flag_count(plan.flags) - stop_flag_count(direct.flags);
+    EXPECT_LE(more_flags, 0) << "state " << k;
+    if (more_flags == 0) EXPECT_LE(plan.duration, direct.duration * (1.0 + 1e-12)) << "state " << k;
+    EXPECT_GE(plan.duration, (s.dq.cwiseAbs().cwiseQuotient(s.L.ddq_max)).maxCoeff()) << "kinematic bound";
+    BrakeSample<Dynamic> y(dofs);
+    plan.sample(0.0, y);
+    EXPECT_LT((y.q - s.q).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((y.dq - s.dq).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((y.ddq - s.ddq).cwiseAbs().maxCoeff(), 1e-12);
+    plan.sample(plan.duration * (1 - 1e-12), y);
+    EXPECT_LE(y.dq.cwiseAbs().maxCoeff(), 1e-8);
+    EXPECT_LT((y.q - plan.q_stop).cwiseAbs().maxCoeff(), 1e-9);
+    if (!plan.critical) continue;
+    ++critical;
+    shorter += plan.duration < direct.duration;
+    EXPECT_LE(worst_ratio(s, plan, s.M), 1.0 + kLimitTol) << "state " << k;
+    // The critical joint holds at least the lowest level through the middle.
+    const Index c = plan.critical_joint;
+    EXPECT_GE(std::abs(plan.ddq[2][c]), CriticalPlanner<Dynamic>::kLevels[4] * s.L.ddq_max[c] * (1 - 1e-12));
+    EXPECT_LT(plan.ddq[2][c] * s.dq[c], 0.0) << "c decelerates";
+  }
+  // Many of these synthetic states get the structure (43 % with the default seed; on the
+  // Panda most do), and it beats the direct stop there: a planner that always fell back
+  // would pass the checks above.
+  EXPECT_GT(critical, count / 3);
+  EXPECT_GT(shorter, critical * 9 / 10);
+}
+
+TEST(Critical, ModelMassMatricesAreHeldToo) {
+  std::mt19937 rng(options().seed + 1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int critical = 0;
+  for (int k = 0; k < 100; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    // M along the stop: S M S' with S within 10 % of the identity (positive definite).
+    DirectModel<Dynamic> model(dofs);
+    model.mass_matrices = 2;
+    for (int m = 0; m < 2; ++m) {
+      Eigen::MatrixXd E(dofs, dofs);
+      for (int i = 0; i < E.size(); ++i) E(i) = u(rng);
+      const Eigen::MatrixXd S = Eigen::MatrixXd::Identity(dofs, dofs) + 0.1 * E / E.norm();
+      const Eigen::MatrixXd Mk = S * s.M * S.transpose();
+      model.M[m] = 0.5 * (Mk + Mk.transpose());
+    }
+    model.dtau_reserve = 0.05 * s.L.dtau_max;
+    CriticalPlanner<Dynamic> planner(s.L);
+    KnotPlan<Dynamic> plan(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
+    if (!plan.critical) continue;
+    ++critical;
+    RandomState reserved = s;
+    reserved.L.dtau_max -= model.dtau_reserve;
+    for (const Eigen::MatrixXd& M : {Eigen::MatrixXd(s.M), Eigen::MatrixXd(model.M[0]), Eigen::MatrixXd(model.M[1])})
+      EXPECT_LE(worst_ratio(reserved, plan, M), 1.0 + kLimitTol) << "state " << k;
+  }
+  EXPECT_GT(critical, 15);  // 23 with the default seed
+}
+
+TEST(Critical, PositionRangeIsExact) {
+  // The exact range contains every sampled position and is reached by one of them
+  // (to the sampling's resolution).
+  std::mt19937 rng(options().seed + 2);
+  for (int k = 0; k < 100; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    CriticalPlanner<Dynamic> planner(s.L);
+    KnotPlan<Dynamic> plan(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), plan).ok());
+    VectorX lo(dofs), hi(dofs), seen_lo = s.q, seen_hi = s.q;
+    Vector<Dynamic> range_lo(dofs), range_hi(dofs);
+    plan.position_range(range_lo, range_hi);
+    BrakeSample<Dynamic> y(dofs);
+    for (int i = 0; i <= 4000; ++i) {
+      plan.sample(plan.duration * i / 4000.0, y);
+      seen_lo = seen_lo.cwiseMin(VectorX(y.q));
+      seen_hi = seen_hi.cwiseMax(VectorX(y.q));
+    }
+    const double step = s.dq.cwiseAbs().maxCoeff() * plan.duration / 4000.0;
+    for (Index j = 0; j < dofs; ++j) {
+      EXPECT_LE(range_lo[j], seen_lo[j] + 1e-12);
+      EXPECT_GE(range_hi[j], seen_hi[j] - 1e-12);
+      EXPECT_NEAR(range_lo[j], seen_lo[j], step);
+      EXPECT_NEAR(range_hi[j], seen_hi[j], step);
+    }
+  }
+}
+
+TEST(Critical, RefusedInputLeavesThePlanUntouched) {
+  std::mt19937 rng(options().seed + 3);
+  const RandomState s = random_state(rng, 7);
+  CriticalPlanner<Dynamic> planner(s.L);
+  KnotPlan<Dynamic> plan(7);
+  ASSERT_TRUE(planner.plan(to_input(s), plan).ok());
+  const double duration = plan.duration;
+  BrakeInput<Dynamic> bad = to_input(s);
+  bad.dq[3] = std::numeric_limits<double>::quiet_NaN();
+  InputError e = planner.plan(bad, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dq);
+  EXPECT_EQ(e.index, 3);
+  bad = to_input(s);
+  bad.M(0, 1) += 1.0;  // not symmetric
+  EXPECT_EQ(planner.plan(bad, plan).code, Result::ErrorNotSymmetric);
+  KnotPlan<Dynamic> wrong(3);
+  EXPECT_EQ(planner.plan(to_input(s), wrong).code, Result::ErrorWrongSize);
+  EXPECT_EQ(plan.duration, duration);
+  EXPECT_TRUE(std::isfinite(plan.duration));
+}
+
+}  // namespace
+}  // namespace modalbrake::test

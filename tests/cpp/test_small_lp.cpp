@@ -1,0 +1,64 @@
+// The small dense simplex (small_lp.hpp): optimal solutions are feasible and match the
+// optimum of the dual LP (strong duality), infeasible and unbounded problems are told
+// apart, and a problem larger than the workspace is refused.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "modalbrake/small_lp.hpp"
+#include "test_support.hpp"
+
+namespace modalbrake::test {
+namespace {
+
+/// max c'x, A x <= b, x >= 0 into `lp`.
+LpStatus solve(SmallLp& lp, const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& c) {
+  EXPECT_TRUE(lp.reset(A.rows(), A.cols()));
+  for (Index i = 0; i < A.rows(); ++i) {
+    for (Index j = 0; j < A.cols(); ++j) lp.a(i, j) = A(i, j);
+    lp.b(i) = b[i];
+  }
+  for (Index j = 0; j < A.cols(); ++j) lp.c(j) = c[j];
+  return lp.solve();
+}
+
+TEST(SmallLp, RandomLpsMeetTheirDualsOptimum) {
+  std::mt19937 rng(options().seed);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  SmallLp primal(40, 12), dual(12, 40);
+  for (int k = 0; k < std::max(200, options().count / 10); ++k) {
+    const int n = 1 + k % 12, m = n + int(u(rng) * 28);
+    // Feasible (b = A x0 + slack, x0 >= 0) and bounded (the last n rows: x <= 1 + u).
+    Eigen::MatrixXd A(m, n);
+    for (int i = 0; i < A.size(); ++i) A(i) = normal(rng);
+    A.bottomRows(n).setIdentity();
+    Eigen::VectorXd x0(n), c(n), b(m);
+    for (int j = 0; j < n; ++j) x0[j] = u(rng), c[j] = normal(rng);
+    for (int i = 0; i < m; ++i) b[i] = A.row(i).dot(x0) + u(rng);
+    ASSERT_EQ(solve(primal, A, b, c), LpStatus::Optimal) << "LP " << k;
+    const Eigen::VectorXd x = primal.x().head(n);
+    EXPECT_GE(x.minCoeff(), -1e-9);
+    EXPECT_LE((A * x - b).maxCoeff(), 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
+    EXPECT_NEAR(c.dot(x), primal.objective(), 1e-9 * (1.0 + std::abs(primal.objective())));
+    // The dual: min b'y, A'y >= c, y >= 0, i.e. max -b'y, -A'y <= -c.
+    ASSERT_EQ(solve(dual, -A.transpose(), -c, -b), LpStatus::Optimal) << "dual of LP " << k;
+    EXPECT_NEAR(primal.objective(), -dual.objective(), 1e-8 * (1.0 + std::abs(primal.objective()))) << "LP " << k;
+  }
+}
+
+TEST(SmallLp, InfeasibleAndUnboundedAreToldApart) {
+  SmallLp lp(4, 4);
+  Eigen::MatrixXd A(2, 2);
+  A << 1, 1, -1, -1;  // x1 + x2 <= 1 and x1 + x2 >= 2
+  EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -2), Eigen::Vector2d(1, 0)), LpStatus::Infeasible);
+  A << 1, -1, 0, -1;  // x1 - x2 <= 1, x2 >= 0.5: x1 grows with x2
+  EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -0.5), Eigen::Vector2d(1, 0)), LpStatus::Unbounded);
+  EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -0.5), Eigen::Vector2d(-1, -1)), LpStatus::Optimal);
+  EXPECT_NEAR(lp.objective(), -0.5, 1e-12);  // x = (0, 0.5)
+  EXPECT_FALSE(lp.reset(5, 2));
+  EXPECT_FALSE(lp.reset(2, 5));
+}
+
+}  // namespace
+}  // namespace modalbrake::test

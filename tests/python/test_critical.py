@@ -1,0 +1,115 @@
+"""The critical-joint stop (method "critical", include/modalbrake/critical_stop.hpp) on the Panda.
+
+What it adds to the direct stop: the critical joint c = argmax |dq_j| / ddq_max_j held at
+its acceleration limit from a few ms after the trigger, the others spending their slack
+on short ramps of c; never longer than the direct stop, which it falls back to. The
+generic invariants (exact start, rest, prediction, refused inputs) run for every method
+in test_planner.py.
+
+Tolerances: limits 1e-9 relative on a dense grid (M and Mdot frozen at the trigger, or
+M(q(t)) through robot.plan); the reference states S1-S4 (NOTES.md §7): at least 98 % of
+the NLP optimum (measured 98.4-99.9 %, printed), against 96.5 % for direct.
+"""
+
+import numpy as np
+import pytest
+
+import modalbrake as mb
+from modalbrake.robot import PANDA_READY
+from test_direct import GRID, LIMIT_TOL, REFERENCE, ratios
+
+ATTAINMENT = 0.98
+
+
+def test_reference_states_are_nearer_optimal_than_direct(panda3):
+    L = panda3.limits
+    q0 = PANDA_READY[[0, 1, 3]]
+    critical, direct = mb.BrakePlanner(L, "critical"), mb.BrakePlanner(L, "direct")
+    lines = ["", "state  T_critical [s]  T_direct [s]  T_opt [s]  attainment"]
+    for key, (speed, signs, accel, T_opt) in REFERENCE.items():
+        signs = np.array(signs, dtype=float)
+        state = panda3.state(q0, speed * L.dq_max * signs, accel * L.ddq_max * signs)
+        plan, fallback = critical.plan(state), direct.plan(state)
+        lines.append(f"{key:5s}  {plan.duration:14.4f}  {fallback.duration:12.4f}  {T_opt:9.4f}  "
+                     f"{T_opt / plan.duration:10.4f}")
+        assert plan.method == "critical" and plan.core.critical, key
+        assert plan.duration < fallback.duration, key
+        assert T_opt / plan.duration >= ATTAINMENT, f"{key}: attainment {T_opt / plan.duration:.4f}"
+        assert plan.flags == frozenset(), f"{key}: {plan.flags}"
+        r = ratios(panda3, state, plan)
+        assert max(r.values()) <= 1 + LIMIT_TOL, f"{key}: {r}"
+        # c holds its acceleration limit through the middle (knots 2 and 3: the plateau).
+        c = plan.core.critical_joint
+        assert np.all(np.abs(plan.core.knot_accelerations[2:4, c]) == pytest.approx(L.ddq_max[c], rel=1e-12))
+    print("\n".join(lines))
+
+
+def test_random_states_keep_every_limit_and_never_lose_to_direct(panda7, panda3, rng, count):
+    found = 0
+    for robot in (panda7, panda3):
+        L = robot.limits
+        critical, direct = mb.BrakePlanner(L, "critical"), mb.BrakePlanner(L, "direct")
+        centre, half = 0.5 * (L.q_max + L.q_min), 0.45 * (L.q_max - L.q_min)
+        for _ in range(max(20, count // 3)):
+            q = rng.uniform(centre - half, centre + half)
+            state = robot.state(q, rng.uniform(-L.dq_max, L.dq_max), rng.uniform(-0.3, 0.3, robot.dofs) * L.ddq_max)
+            if np.any(np.abs(state.M @ state.ddq) > 0.5 * np.minimum(L.tau_max - state.n, state.n - L.tau_min)):
+                continue  # a start beyond the torque limits is a different test
+            plan, fallback = critical.plan(state), direct.plan(state)
+            r = ratios(robot, state, plan)
+            assert max(r.values()) <= 1 + LIMIT_TOL, f"q={q.tolist()}: {r}"
+            if len(plan.flags) == len(fallback.flags):
+                assert plan.duration <= fallback.duration * (1 + 1e-12)
+            found += plan.core.critical
+            end = plan.sample(plan.duration)
+            assert np.max(np.abs(end.dq)) <= 1e-9 and np.max(np.abs(end.ddq)) <= 1e-9
+    assert found > 0, "the critical structure was never used"
+
+
+def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
+    """Frozen at the trigger, the critical stop's torque rate under M(q(t)) breaks the
+    limit (it rides the limits closer than direct); through robot.plan it holds."""
+    L = panda3.limits
+    q0 = PANDA_READY[[0, 1, 3]]
+    state = panda3.state(q0, L.dq_max * np.array([1.0, 1.0, 1.0]))
+    planner = mb.BrakePlanner(L, "critical")
+
+    def rate_under_moving_M(p):
+        s = p.sample_many(np.linspace(0.0, p.duration, GRID))
+        return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq) / L.dtau_max)
+                   for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq))
+
+    frozen, modelled = planner.plan(state), panda3.plan(planner, state)
+    print(f"\ntorque rate under M(q(t)) / dtau_max: frozen {rate_under_moving_M(frozen):.4f}, "
+          f"robot.plan {rate_under_moving_M(modelled):.4f}")
+    assert rate_under_moving_M(frozen) > 1.0
+    assert rate_under_moving_M(modelled) <= 1.0 + 1e-3  # Mdot(q(t), dq(t)) is evaluated, not planned
+    assert modelled.core.critical
+
+
+def test_a_position_limit_the_critical_stop_would_cross_gets_the_direct_split(panda3):
+    import dataclasses
+
+    L = panda3.limits
+    state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
+    free = mb.BrakePlanner(L, "critical").plan(state)
+    j = int(np.argmin(np.abs(state.dq) / L.ddq_max))  # the joint with the most time to spare
+    q_max = L.q_max.copy()
+    q_max[j] = state.q[j] + 0.9 * (free.stop_positions[j] - state.q[j])
+    tight = dataclasses.replace(L, q_max=q_max)
+    plan = mb.BrakePlanner(tight, "critical").plan(state)
+    assert not plan.core.critical and "position_limit_crossed" not in plan.flags
+    s = plan.sample_many(np.linspace(0.0, plan.duration, GRID))
+    assert np.all(s.q[:, j] <= q_max[j] + 1e-12)
+
+
+def test_critical_plan_exposes_its_knots(panda3):
+    L = panda3.limits
+    state = panda3.state(panda3.neutral(), 0.5 * L.dq_max)
+    plan = mb.BrakePlanner(L, "critical").plan(state)
+    core = plan.core
+    t, a = core.knot_times, core.knot_accelerations
+    assert t[0] == 0.0 and t[-1] == pytest.approx(plan.duration, rel=1e-15) and np.all(np.diff(t) >= 0)
+    assert a.shape == (t.size, 3)
+    np.testing.assert_allclose(plan.sample_many(t[:-1]).ddq, a[:-1], atol=1e-12)
+    np.testing.assert_allclose(a[-1], 0.0, atol=0)
