@@ -26,7 +26,8 @@
 /// fixed point, like the direct stop's r1).
 ///
 /// Every candidate is checked at its knots, where the piecewise-linear acceleration,
-/// torque and torque rate peak, under every mass matrix of the model (DirectModel), and
+/// torque and torque rate peak, under M at the trigger and the mass matrices of the
+/// model (DirectModel: all of them, or with their times those around each phase), and
 /// for rest at T. If none is found, the ramps are lengthened (kLengthening), then c is
 /// held below its limit (kLevels). A joint that the entry speeds up past its velocity
 /// limit (accelerating along its motion, to help c's ramp) is held back in a second
@@ -183,11 +184,32 @@ class CriticalPlanner {
     return true;
   }
 
-  enum class Phase { Entry, Exit };
+  enum class Phase { Entry, Middle, Exit };
 
-  /// The mass matrices every limit is held under: M at the trigger, then the model's.
+  /// The mass matrices the limits are held under: M at the trigger (at t = 0), then the
+  /// model's (at model.t).
   [[nodiscard]] int mass_count() const noexcept { return 1 + model_->mass_matrices; }
   [[nodiscard]] const Matrix<N>& mass(int k) const noexcept { return k == 0 ? in_->M : model_->M[k - 1]; }
+  [[nodiscard]] double mass_time(int k) const noexcept { return k == 0 ? 0.0 : model_->t[k - 1]; }
+
+  /// Marks in used_ the matrices the limits of `phase` are held under: M at the trigger
+  /// always (the plan keeps its frozen-M promise), and, with every model time given (the
+  /// first plan's instants: entry's end, middle, exit's start, rest), those of the
+  /// instants around the phase: the first for the entry, the last two for the exit, all
+  /// for the middle (between two points of the stop M moves from one to the other, and
+  /// every limit is linear in M); without times, all of them.
+  void use_masses(Phase phase) noexcept {
+    bool timed = true;
+    for (int k = 1; k < mass_count(); ++k) timed &= std::isfinite(mass_time(k));
+    // Rank of each matrix by time (0: the trigger).
+    for (int k = 0; k < mass_count(); ++k) {
+      int rank = 0;
+      for (int m = 0; m < mass_count(); ++m)
+        rank += mass_time(m) < mass_time(k) || (mass_time(m) == mass_time(k) && m < k);
+      const bool near = phase == Phase::Middle || (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
+      used_[k] = !timed || near || k == 0;
+    }
+  }
 
   /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
   /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
@@ -201,7 +223,9 @@ class CriticalPlanner {
     const Index n = L.dofs();
     const bool exact = t_known > 0.0;
     md_.noalias() = in.Mdot * in.ddq;  // Mdot ddq0
+    use_masses(phase);
     for (int k = 0; k < mass_count(); ++k) {
+      if (!used_[k]) continue;
       const Matrix<N>& M = mass(k);
       for (Index i = 0; i < n; ++i) {
         for (double s : {1.0, -1.0}) {
@@ -403,9 +427,11 @@ class CriticalPlanner {
     const JointLimits<N>& L = limits_;
     double r = 0.0;
     for (Index j = 0; j < L.dofs(); ++j) r = std::max(r, std::abs(change[j]) / L.dddq_max[j]);
+    use_masses(Phase::Middle);
     for (const Vector<N>* e : {&e0, &e1}) {
       md_.noalias() = in_->Mdot * *e;
       for (int k = 0; k < mass_count(); ++k) {
+        if (!used_[k]) continue;
         row_.noalias() = mass(k) * change;
         for (Index i = 0; i < L.dofs(); ++i)
           r = std::max(r, std::abs(row_[i]) / std::max(R_[i] - std::abs(md_[i]), 1e-12 * R_[i]));
@@ -414,8 +440,14 @@ class CriticalPlanner {
     return r;
   }
 
+  /// The phase whose mass matrices hold the torque at knot k of `p`: the entry's end,
+  /// the exit's start, or the middle.
+  static Phase phase_of_knot(const KnotPlan<N>& p, int k) noexcept {
+    return k == 1 ? Phase::Entry : k + 2 == p.knots ? Phase::Exit : Phase::Middle;
+  }
+
   /// Acceleration, torque, jerk and torque rate (M dddq + Mdot ddq) at the knots of `p`
-  /// under every mass matrix, and rest at the last knot (the acceleration and torque
+  /// under the mass matrices of each phase (use_masses), and rest at the last knot (the acceleration and torque
   /// at the trigger are the caller's).
   [[nodiscard]] bool within_limits(const KnotPlan<N>& p) noexcept {
     constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly
@@ -425,7 +457,9 @@ class CriticalPlanner {
       const Vector<N>& a = p.ddq[k];
       if (k > 0) {
         if ((a.cwiseAbs().array() > kSlack * L.ddq_max.array()).any()) return false;
+        use_masses(phase_of_knot(p, k));
         for (int m = 0; m < mass_count(); ++m) {
+          if (!used_[m]) continue;
           row_.noalias() = mass(m) * a;
           if ((row_.array() > kSlack * hi_.array()).any() || (row_.array() < kSlack * lo_.array()).any()) return false;
         }
@@ -433,9 +467,11 @@ class CriticalPlanner {
       if (k + 1 == p.knots || !(p.t[k + 1] > p.t[k])) continue;
       change_ = (p.ddq[k + 1] - a) / (p.t[k + 1] - p.t[k]);  // the segment's jerk
       if ((change_.cwiseAbs().array() > kSlack * L.dddq_max.array()).any()) return false;
-      for (const Vector<N>* e : {&a, &p.ddq[k + 1]}) {
-        md_.noalias() = in.Mdot * *e;
+      use_masses(k == 0 ? Phase::Entry : k + 2 == p.knots ? Phase::Exit : Phase::Middle);  // segment k
+      for (int end = k; end <= k + 1; ++end) {
+        md_.noalias() = in.Mdot * p.ddq[end];
         for (int m = 0; m < mass_count(); ++m) {
+          if (!used_[m]) continue;
           row_.noalias() = mass(m) * change_;
           row_ += md_;
           if ((row_.cwiseAbs().array() > kSlack * R_.array()).any()) return false;
@@ -456,6 +492,7 @@ class CriticalPlanner {
   const DirectModel<N>* model_ = nullptr;
   Index c_ = 0;
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
+  bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
   Vector<N> lo_, hi_, R_, target_, a_est_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
   BrakeSample<N> sample_;

@@ -205,12 +205,17 @@ struct DirectModel {
   /// ramp, the start of the last, the rest position of a first plan) [kg m^2].
   Matrix<N> M[kMaxMassMatrices];
   int mass_matrices = 0;  ///< how many of M are used
+  /// When along the stop each M holds [s] (from the first plan), or NaN: anywhere. The
+  /// direct stop holds every M everywhere; the critical-joint stop, when every time is
+  /// given, holds each limit under the matrices of the nearest instants around it.
+  double t[kMaxMassMatrices];
   /// Torque rate kept free for the rate of n = C dq + g along the stop [Nm/s], >= 0.
   Vector<N> dtau_reserve;
 
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N)) : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))) {
     for (auto& m : M) m = Matrix<N>::Identity(dofs, dofs);
+    for (double& x : t) x = std::numeric_limits<double>::quiet_NaN();
   }
 };
 

@@ -30,14 +30,22 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
   return in;
 }
 
-/// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices).
+/// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices, and
+/// optionally the time of each along the stop).
 inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eigen::MatrixXd>& M_path,
-                                const std::optional<Eigen::VectorXd>& dtau_reserve) {
+                                              const std::optional<Eigen::VectorXd>& dtau_reserve,
+                                              const std::optional<Eigen::VectorXd>& M_path_times = std::nullopt) {
   DirectModel<Eigen::Dynamic> model(dofs);
   if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
     raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
                               DirectModel<Eigen::Dynamic>::kMaxMassMatrices));
   for (const auto& Mk : M_path) model.M[model.mass_matrices++] = to_core(Mk, dofs, Field::M_path);
+  if (M_path_times) {
+    if (size_t(M_path_times->size()) != M_path.size())
+      raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path_times->size()),
+                                double(M_path.size())));
+    for (Index k = 0; k < M_path_times->size(); ++k) model.t[k] = (*M_path_times)[k];
+  }
   if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
   return model;
 }

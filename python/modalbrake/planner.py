@@ -154,7 +154,7 @@ class BrakePlanner:
         else:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
-    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None) -> BrakePlan:
+    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
@@ -162,10 +162,14 @@ class BrakePlanner:
         ``M_path``, up to four mass matrices at points of the stop (e.g. of a first plan),
         under every one of which the torque and torque-rate limits are held too; and
         ``dtau_reserve`` [Nm/s] per joint, torque rate kept free for the rate of
-        n = C dq + g. ``robot.plan(planner, state)`` computes both from the model."""
-        if (M_path is not None or dtau_reserve is not None) and self.method not in JOINT_SPACE_METHODS:
-            raise ValueError(f"M_path and dtau_reserve are used by methods {JOINT_SPACE_METHODS} only, "
-                             f"not {self.method!r}")
+        n = C dq + g. ``M_path_times`` [s], when along the stop each matrix holds: the
+        critical stop then holds each limit under the matrices of the instants around it
+        (the direct stop holds them all everywhere). ``robot.plan(planner, state)``
+        computes all three from the model."""
+        if ((M_path is not None or dtau_reserve is not None or M_path_times is not None)
+                and self.method not in JOINT_SPACE_METHODS):
+            raise ValueError(f"M_path, dtau_reserve and M_path_times are used by methods {JOINT_SPACE_METHODS} "
+                             f"only, not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
@@ -176,4 +180,7 @@ class BrakePlanner:
             return BrakePlan(self._core.plan(*args))
         M_path = [] if M_path is None else [_matrix(Mk, "M_path") for Mk in M_path]
         reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)
-        return BrakePlan(self._core.plan(*args, M_path, reserve))
+        if self.method == "direct":
+            return BrakePlan(self._core.plan(*args, M_path, reserve))
+        times = None if M_path_times is None else _optional_vector(M_path_times)
+        return BrakePlan(self._core.plan(*args, M_path, reserve, times))

@@ -266,23 +266,27 @@ class Robot:
         methods (``"direct"``, ``"critical"``) a second pass holds the torque and
         torque-rate limits under the mass matrices at points of the first plan (its ramp
         ends or knots, and its rest position) as well, and keeps the rate of n free
-        (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`), so the real robot,
-        whose M changes along the stop, keeps them too. The modal methods keep the
-        paper's frozen M."""
+        (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
+        the instants, ``M_path_times``), so the real robot, whose M changes along the
+        stop, keeps them too. The modal methods keep the paper's frozen M."""
         from .planner import JOINT_SPACE_METHODS
 
         plan = planner.plan(state)
         if planner.method not in JOINT_SPACE_METHODS or plan.duration == 0:
             return plan
         core = plan.core
-        points = plan.sample_many(_model_instants(core, plan.duration)).q
+        instants = _model_instants(core, plan.duration)
+        points = plan.sample_many(instants).q
         # The rate of n is largest while the robot is fast: near the trigger, with ddq
         # moving from ddq0 to the first plateau (n's rate is linear in ddq).
         reserve = np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq))
         for ddq in _early_accelerations(core):
             reserve = np.maximum(reserve, np.abs(self.nonlinear_effects_rate(state.q, state.dq, ddq)))
         reserve += RATE_MARGIN * planner.limits.dtau_max
-        return planner.plan(state, M_path=[self.mass_matrix(q) for q in points], dtau_reserve=reserve)
+        M_path = [self.mass_matrix(q) for q in points]
+        if planner.method == "direct":
+            return planner.plan(state, M_path=M_path, dtau_reserve=reserve)
+        return planner.plan(state, M_path=M_path, dtau_reserve=reserve, M_path_times=instants)
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
