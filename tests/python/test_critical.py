@@ -113,3 +113,30 @@ def test_critical_plan_exposes_its_knots(panda3):
     assert a.shape == (t.size, 3)
     np.testing.assert_allclose(plan.sample_many(t[:-1]).ddq, a[:-1], atol=1e-12)
     np.testing.assert_allclose(a[-1], 0.0, atol=0)
+
+
+def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
+    """With M_path_times the limits of each phase are held under M at the trigger and the
+    matrices of the instants around it, not under all of them: never a longer stop on the
+    reference states, and the times must match M_path."""
+    L = panda3.limits
+    planner = mb.BrakePlanner(L, "critical")
+    q0 = PANDA_READY[[0, 1, 3]]
+    for key, (speed, signs, accel, _) in REFERENCE.items():
+        signs = np.array(signs, dtype=float)
+        state = panda3.state(q0, speed * L.dq_max * signs, accel * L.ddq_max * signs)
+        timed = panda3.plan(planner, state)
+        first = planner.plan(state)
+        instants = [float(t) for t in first.core.knot_times[1:-1]]
+        instants = [instants[0], 0.5 * (instants[1] + instants[-2]), instants[-1], first.duration]
+        M_path = [panda3.mass_matrix(q) for q in first.sample_many(instants).q]
+        everywhere = planner.plan(state, M_path=M_path, dtau_reserve=np.zeros(3) + 1e-3 * L.dtau_max)
+        around = planner.plan(state, M_path=M_path, dtau_reserve=np.zeros(3) + 1e-3 * L.dtau_max,
+                              M_path_times=instants)
+        assert around.duration <= everywhere.duration * (1 + 1e-9), key
+        assert timed.core.critical, key
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, M_path=M_path, M_path_times=instants[:2])
+    assert error.value.field == "M_path"
+    with pytest.raises(ValueError, match="M_path_times"):
+        mb.BrakePlanner(L, "optimized").plan(state, M_path_times=instants)
