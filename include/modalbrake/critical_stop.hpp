@@ -59,9 +59,11 @@ class CriticalPlanner {
 
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit CriticalPlanner(const JointLimits<N>& limits)
-      : limits_(limits), direct_(limits), frozen_(limits.dofs()), direct_plan_(limits.dofs()),
+      : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
+        direct_plan_(limits.dofs()),
         candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), 2 * limits.dofs() + 1),
-        lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), target_(limits.dofs()), a_est_(limits.dofs()),
+        lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), reserve_(limits.dofs()), target_(limits.dofs()),
+        a_est_(limits.dofs()),
         lower_(limits.dofs()), upper_(limits.dofs()),
         g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), b_(limits.dofs()),
         area_(limits.dofs()), change_(limits.dofs()), row_(limits.dofs()), q_lo_(limits.dofs()), q_hi_(limits.dofs()),
@@ -76,8 +78,34 @@ class CriticalPlanner {
   /// The same, every torque and torque-rate limit held under the mass matrices of
   /// `model` as well, and `model.dtau_reserve` kept free of the torque rate.
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
+    // The reserves along the stop (only this planner reads them): NaN, or in [0, dtau_max).
+    // The direct fallback keeps the largest of them and dtau_reserve everywhere.
+    bool larger = false;
+    for (int k = 0; k < std::clamp(model.mass_matrices, 0, DirectModel<N>::kMaxMassMatrices); ++k) {
+      if (model.dtau_reserve_path[k].size() != limits_.dofs())
+        return make_error(Result::ErrorWrongSize, Field::dtau_reserve, -1, k, double(model.dtau_reserve_path[k].size()),
+                          double(limits_.dofs()));
+      for (Index j = 0; j < limits_.dofs() && j < model.dtau_reserve.size(); ++j) {
+        const double r = model.dtau_reserve_path[k][j];
+        if (std::isnan(r)) continue;
+        if (!(r >= 0.0 && std::isfinite(r)))
+          return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
+        if (!(r < limits_.dtau_max[j]))
+          return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), k, limits_.dtau_max[j] - r, 0.0);
+        larger |= r > model.dtau_reserve[j];
+      }
+    }
+    const DirectModel<N>* fallback = &model;
+    if (larger) {
+      fallback_model_ = model;
+      for (int k = 0; k < model.mass_matrices; ++k)
+        for (Index j = 0; j < limits_.dofs(); ++j)
+          if (model.dtau_reserve_path[k][j] > fallback_model_.dtau_reserve[j])
+            fallback_model_.dtau_reserve[j] = model.dtau_reserve_path[k][j];
+      fallback = &fallback_model_;
+    }
     // The direct planner checks the input, and its plan is the fallback.
-    if (auto e = direct_.plan(in, model, direct_plan_); !e) return e;
+    if (auto e = direct_.plan(in, *fallback, direct_plan_); !e) return e;
     if (out.dofs() != limits_.dofs())
       return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
     out.assign(direct_plan_, in.dq, sample_);
@@ -197,7 +225,8 @@ class CriticalPlanner {
   /// first plan's instants: entry's end, middle, exit's start, rest), those of the
   /// instants around the phase: the first for the entry, the last two for the exit, all
   /// for the middle (between two points of the stop M moves from one to the other, and
-  /// every limit is linear in M); without times, all of them.
+  /// every limit is linear in M); without times, all of them. Sets R_, the phase's
+  /// torque-rate limit less its reserve.
   void use_masses(Phase phase) noexcept {
     bool timed = true;
     for (int k = 1; k < mass_count(); ++k) timed &= std::isfinite(mass_time(k));
@@ -209,6 +238,21 @@ class CriticalPlanner {
       const bool near = phase == Phase::Middle || (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
       used_[k] = !timed || near || k == 0;
     }
+    // The torque rate kept free: the trigger's reserve in the entry (and without times
+    // everywhere), else the largest of the phase's instants'.
+    const DirectModel<N>& model = *model_;
+    if (!timed || phase == Phase::Entry) {
+      reserve_ = model.dtau_reserve;
+    } else {
+      reserve_.setZero();
+    }
+    for (int k = 1; timed && k < mass_count(); ++k) {
+      if (!used_[k]) continue;
+      const Vector<N>& r = model.dtau_reserve_path[k - 1];
+      for (Index j = 0; j < reserve_.size(); ++j)
+        reserve_[j] = std::max(reserve_[j], std::isnan(r[j]) ? model.dtau_reserve[j] : r[j]);
+    }
+    R_ = limits_.dtau_max - reserve_;
   }
 
   /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
@@ -485,6 +529,7 @@ class CriticalPlanner {
   JointLimits<N> limits_;
   DirectPlanner<N> direct_;
   DirectModel<N> frozen_;
+  DirectModel<N> fallback_model_;  // the model with every reserve along the stop, for the direct stop
   DirectPlan<N> direct_plan_;
   KnotPlan<N> candidate_;
   SmallLp lp_;
@@ -494,7 +539,7 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_, target_, a_est_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  Vector<N> lo_, hi_, R_, reserve_, target_, a_est_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
   BrakeSample<N> sample_;
 };
 

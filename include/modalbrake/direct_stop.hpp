@@ -211,11 +211,17 @@ struct DirectModel {
   double t[kMaxMassMatrices];
   /// Torque rate kept free for the rate of n = C dq + g along the stop [Nm/s], >= 0.
   Vector<N> dtau_reserve;
+  /// With the times: the torque rate kept free at each instant [Nm/s] (the rate of n
+  /// there, small near rest), or NaN: dtau_reserve. The critical-joint stop keeps free in
+  /// each phase the largest of its instants' (and dtau_reserve in the entry); the direct
+  /// stop keeps dtau_reserve everywhere.
+  Vector<N> dtau_reserve_path[kMaxMassMatrices];
 
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N)) : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))) {
     for (auto& m : M) m = Matrix<N>::Identity(dofs, dofs);
     for (double& x : t) x = std::numeric_limits<double>::quiet_NaN();
+    for (auto& r : dtau_reserve_path) r = Vector<N>::Constant(dofs, std::numeric_limits<double>::quiet_NaN());
   }
 };
 

@@ -31,10 +31,11 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
 }
 
 /// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices, and
-/// optionally the time of each along the stop).
+/// optionally the time of each along the stop and the torque rate to keep free there).
 inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eigen::MatrixXd>& M_path,
                                               const std::optional<Eigen::VectorXd>& dtau_reserve,
-                                              const std::optional<Eigen::VectorXd>& M_path_times = std::nullopt) {
+                                              const std::optional<Eigen::VectorXd>& M_path_times = std::nullopt,
+                                              const std::vector<Eigen::VectorXd>& dtau_reserve_path = {}) {
   DirectModel<Eigen::Dynamic> model(dofs);
   if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
     raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
@@ -46,6 +47,11 @@ inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eige
                                 double(M_path.size())));
     for (Index k = 0; k < M_path_times->size(); ++k) model.t[k] = (*M_path_times)[k];
   }
+  if (!dtau_reserve_path.empty() && dtau_reserve_path.size() != M_path.size())
+    raise_if_error(make_error(Result::ErrorWrongSize, Field::dtau_reserve, -1, -1, double(dtau_reserve_path.size()),
+                              double(M_path.size())));
+  for (size_t k = 0; k < dtau_reserve_path.size(); ++k)
+    model.dtau_reserve_path[k] = to_core(dtau_reserve_path[k], dofs, Field::dtau_reserve);
   if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
   return model;
 }

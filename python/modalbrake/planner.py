@@ -154,7 +154,8 @@ class BrakePlanner:
         else:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
-    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None) -> BrakePlan:
+    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None,
+             dtau_reserve_path=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
@@ -162,14 +163,16 @@ class BrakePlanner:
         ``M_path``, up to four mass matrices at points of the stop (e.g. of a first plan),
         under every one of which the torque and torque-rate limits are held too; and
         ``dtau_reserve`` [Nm/s] per joint, torque rate kept free for the rate of
-        n = C dq + g. ``M_path_times`` [s], when along the stop each matrix holds: the
-        critical stop then holds each limit under the matrices of the instants around it
-        (the direct stop holds them all everywhere). ``robot.plan(planner, state)``
-        computes all three from the model."""
-        if ((M_path is not None or dtau_reserve is not None or M_path_times is not None)
-                and self.method not in JOINT_SPACE_METHODS):
-            raise ValueError(f"M_path, dtau_reserve and M_path_times are used by methods {JOINT_SPACE_METHODS} "
-                             f"only, not {self.method!r}")
+        n = C dq + g. ``M_path_times`` [s], when along the stop each matrix holds, and
+        ``dtau_reserve_path`` [Nm/s], the torque rate to keep free at each of those
+        instants: the critical stop then holds each phase's limits under the matrices of
+        the instants around it and keeps their reserve free (the direct stop holds every
+        matrix everywhere, with dtau_reserve). ``robot.plan(planner, state)`` computes
+        them all from the model."""
+        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path)
+        if any(x is not None for x in model) and self.method not in JOINT_SPACE_METHODS:
+            raise ValueError(f"M_path, dtau_reserve, M_path_times and dtau_reserve_path are used by methods "
+                             f"{JOINT_SPACE_METHODS} only, not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
@@ -183,4 +186,5 @@ class BrakePlanner:
         if self.method == "direct":
             return BrakePlan(self._core.plan(*args, M_path, reserve))
         times = None if M_path_times is None else _optional_vector(M_path_times)
-        return BrakePlan(self._core.plan(*args, M_path, reserve, times))
+        path_reserve = [] if dtau_reserve_path is None else [_optional_vector(r) for r in dtau_reserve_path]
+        return BrakePlan(self._core.plan(*args, M_path, reserve, times, path_reserve))

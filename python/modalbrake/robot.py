@@ -267,8 +267,9 @@ class Robot:
         torque-rate limits under the mass matrices at points of the first plan (its ramp
         ends or knots, and its rest position) as well, and keeps the rate of n free
         (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
-        the instants, ``M_path_times``), so the real robot, whose M changes along the
-        stop, keeps them too. The modal methods keep the paper's frozen M."""
+        the instants, ``M_path_times``, and the rate of n at each, ``dtau_reserve_path``),
+        so the real robot, whose M changes along the stop, keeps them too. The modal
+        methods keep the paper's frozen M."""
         from .planner import JOINT_SPACE_METHODS
 
         plan = planner.plan(state)
@@ -276,17 +277,22 @@ class Robot:
             return plan
         core = plan.core
         instants = _model_instants(core, plan.duration)
-        points = plan.sample_many(instants).q
+        path = plan.sample_many(instants)
         # The rate of n is largest while the robot is fast: near the trigger, with ddq
         # moving from ddq0 to the first plateau (n's rate is linear in ddq).
         reserve = np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq))
         for ddq in _early_accelerations(core):
             reserve = np.maximum(reserve, np.abs(self.nonlinear_effects_rate(state.q, state.dq, ddq)))
         reserve += RATE_MARGIN * planner.limits.dtau_max
-        M_path = [self.mass_matrix(q) for q in points]
+        M_path = [self.mass_matrix(q) for q in path.q]
         if planner.method == "direct":
             return planner.plan(state, M_path=M_path, dtau_reserve=reserve)
-        return planner.plan(state, M_path=M_path, dtau_reserve=reserve, M_path_times=instants)
+        # The critical stop holds each phase with its own instants: their rate of n (which
+        # falls with the speed) is what they keep free.
+        path_reserve = [np.abs(self.nonlinear_effects_rate(q, dq, ddq)) + RATE_MARGIN * planner.limits.dtau_max
+                        for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
+        return planner.plan(state, M_path=M_path, dtau_reserve=reserve, M_path_times=instants,
+                            dtau_reserve_path=path_reserve)
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""

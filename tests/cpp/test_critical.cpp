@@ -175,6 +175,18 @@ TEST(Critical, RefusedInputLeavesThePlanUntouched) {
   EXPECT_EQ(planner.plan(bad, plan).code, Result::ErrorNotSymmetric);
   KnotPlan<Dynamic> wrong(3);
   EXPECT_EQ(planner.plan(to_input(s), wrong).code, Result::ErrorWrongSize);
+  // The reserves along the stop (read by this planner only): NaN is "as at the trigger".
+  DirectModel<Dynamic> model(7);
+  model.mass_matrices = 1;
+  model.M[0] = s.M;
+  model.t[0] = 0.1;
+  model.dtau_reserve_path[0][2] = -1.0;
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNonPositiveLimit);
+  EXPECT_EQ(e.field, Field::dtau_reserve);
+  EXPECT_EQ(e.index, 2);
+  model.dtau_reserve_path[0][2] = s.L.dtau_max[2];
+  EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorInfeasibleLimits);
   EXPECT_EQ(plan.duration, duration);
   EXPECT_TRUE(std::isfinite(plan.duration));
 }

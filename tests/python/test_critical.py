@@ -140,3 +140,30 @@ def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
     assert error.value.field == "M_path"
     with pytest.raises(ValueError, match="M_path_times"):
         mb.BrakePlanner(L, "optimized").plan(state, M_path_times=instants)
+
+
+def test_the_reserve_along_the_stop_is_kept_free_in_its_phase(panda3):
+    """dtau_reserve_path: a reserve at the last two instants (the exit's) lengthens the exit
+    only (the direct fallback would keep it everywhere); NaN means the trigger's reserve; a
+    negative one is refused naming the field."""
+    L = panda3.limits
+    state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
+    planner = mb.BrakePlanner(L, "critical")
+    first = planner.plan(state)
+    t = first.core.knot_times
+    instants = [t[1], 0.5 * (t[2] + t[3]), t[4], t[5]]
+    M_path = [state.M] * 4
+    zero = [np.zeros(3)] * 4
+    free = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=zero)
+    exit_reserved = planner.plan(state, M_path=M_path, M_path_times=instants,
+                                 dtau_reserve_path=zero[:2] + [0.3 * L.dtau_max] * 2)
+    assert free.core.critical and exit_reserved.core.critical
+    assert free.duration == pytest.approx(first.duration, rel=1e-9)  # M frozen, nothing reserved: the same stop
+    t_free, t_res = free.core.knot_times, exit_reserved.core.knot_times
+    assert t_res[1] == pytest.approx(t_free[1], rel=1e-9)             # the entry is untouched
+    assert t_res[5] - t_res[4] > 1.3 * (t_free[5] - t_free[4])         # the exit has 70 % of the torque rate
+    nan = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=[np.full(3, np.nan)] * 4)
+    assert nan.duration == pytest.approx(free.duration, rel=1e-9)     # dtau_reserve (zero) everywhere
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=[-np.ones(3)] * 4)
+    assert error.value.field == "dtau_reserve"
