@@ -1,11 +1,5 @@
 // The direct stop and its planner (direct_stop.hpp).
 #include <nanobind/eigen/dense.h>
-#include <optional>
-#include <vector>
-
-#include <nanobind/stl/optional.h>
-#include <nanobind/stl/vector.h>
-#include <nanobind/stl/string.h>
 
 #include "bind_sampling.hpp"
 #include "modalbrake/instantiations.hpp"
@@ -43,25 +37,7 @@ void bind_direct(nb::module_& m) {
                   .def_prop_ro("method", [](const Plan&) { return std::string("direct"); });
   def_stop_protocol<Plan>(plan);
 
-  nb::class_<Planner>(m, "CoreDirectPlanner", "Plans direct stops (real-time core).")
-      .def(nb::init<const JointLimits<Dynamic>&>(), "limits"_a)
-      .def_prop_ro("method", [](const Planner&) { return std::string("direct"); })
-      .def(
-          "plan",
-          [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
-             const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n,
-             const std::vector<Eigen::MatrixXd>& M_path, const std::optional<Eigen::VectorXd>& dtau_reserve) {
-            const Index dofs = planner.limits().dofs();
-            const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
-            const DirectModel<Dynamic> model = make_model(dofs, M_path, dtau_reserve);
-            Plan plan(dofs);
-            raise_if_error(planner.plan(in, model, plan));
-            return plan;
-          },
-          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "M_path"_a = std::vector<Eigen::MatrixXd>(),
-          "dtau_reserve"_a = nb::none(),
-          "Plans the stop from the state at the trigger; M_path (up to 4 mass matrices along the stop) and "
-          "dtau_reserve [Nm/s] as in DirectModel.");
+  def_joint_space_planner<Planner, Plan>(m, "CoreDirectPlanner", "Plans direct stops (real-time core).", "direct");
 }
 
 }  // namespace modalbrake::python

@@ -1,12 +1,16 @@
 #pragma once
 // What every plan class exposes to Python the same way: the state at the trigger as a
-// BrakeInput, a robot model's DirectModel, and the stop protocol (duration, flags, q0, q_stop, M, sample, sample_many).
+// BrakeInput, a robot model's DirectModel, the stop protocol (duration, flags, q0, q_stop,
+// M, sample, sample_many), and the joint-space planners' constructor and plan().
 #include <optional>
 #include <tuple>
 #include <vector>
 
 #include <nanobind/eigen/dense.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
 #include "modalbrake/brake_io.hpp"
@@ -88,6 +92,37 @@ void def_stop_protocol(Class& cls) {
             return std::make_tuple(q, dq, ddq, dddq, tau);
           },
           "ts"_a, "sample() at every time in ts: arrays of shape (len(ts), dofs).");
+}
+
+/// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name`: constructed from
+/// the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
+/// M_path_times, dtau_reserve_path) -> Plan, the model arguments as in DirectModel.
+template <class Planner, class Plan>
+void def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc, const char* method) {
+  namespace nb = nanobind;
+  using namespace nanobind::literals;
+  nb::class_<Planner>(m, name, doc)
+      .def(nb::init<const JointLimits<Eigen::Dynamic>&>(), "limits"_a)
+      .def_prop_ro("method", [method](const Planner&) { return std::string(method); })
+      .def(
+          "plan",
+          [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
+             const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n,
+             const std::vector<Eigen::MatrixXd>& M_path, const std::optional<Eigen::VectorXd>& dtau_reserve,
+             const std::optional<Eigen::VectorXd>& M_path_times, const std::vector<Eigen::VectorXd>& dtau_reserve_path) {
+            const Index dofs = planner.limits().dofs();
+            const BrakeInput<Eigen::Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
+            const DirectModel<Eigen::Dynamic> model = make_model(dofs, M_path, dtau_reserve, M_path_times, dtau_reserve_path);
+            Plan plan(dofs);
+            raise_if_error(planner.plan(in, model, plan));
+            return plan;
+          },
+          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "M_path"_a = std::vector<Eigen::MatrixXd>(),
+          "dtau_reserve"_a = nb::none(), "M_path_times"_a = nb::none(),
+          "dtau_reserve_path"_a = std::vector<Eigen::VectorXd>(),
+          "Plans the stop from the state at the trigger; M_path (up to 4 mass matrices along the stop), "
+          "dtau_reserve [Nm/s], M_path_times [s] (when along the stop each holds) and dtau_reserve_path [Nm/s] "
+          "(the torque rate to keep free at each of those instants) as in DirectModel.");
 }
 
 }  // namespace modalbrake::python

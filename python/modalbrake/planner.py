@@ -183,8 +183,6 @@ class BrakePlanner:
             return BrakePlan(self._core.plan(*args))
         M_path = [] if M_path is None else [_matrix(Mk, "M_path") for Mk in M_path]
         reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)
-        if self.method == "direct":
-            return BrakePlan(self._core.plan(*args, M_path, reserve))
         times = None if M_path_times is None else _optional_vector(M_path_times)
         path_reserve = [] if dtau_reserve_path is None else [_optional_vector(r) for r in dtau_reserve_path]
         return BrakePlan(self._core.plan(*args, M_path, reserve, times, path_reserve))

@@ -285,10 +285,8 @@ class Robot:
             reserve = np.maximum(reserve, np.abs(self.nonlinear_effects_rate(state.q, state.dq, ddq)))
         reserve += RATE_MARGIN * planner.limits.dtau_max
         M_path = [self.mass_matrix(q) for q in path.q]
-        if planner.method == "direct":
-            return planner.plan(state, M_path=M_path, dtau_reserve=reserve)
         # The critical stop holds each phase with its own instants: their rate of n (which
-        # falls with the speed) is what they keep free.
+        # falls with the speed) is what they keep free (the direct stop keeps `reserve`).
         path_reserve = [np.abs(self.nonlinear_effects_rate(q, dq, ddq)) + RATE_MARGIN * planner.limits.dtau_max
                         for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
         return planner.plan(state, M_path=M_path, dtau_reserve=reserve, M_path_times=instants,
