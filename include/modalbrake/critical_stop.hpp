@@ -19,8 +19,8 @@
 /// t_in (the end's Mdot ddq term, bilinear, taken at the straight-line plateau). A
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
-/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (n
-/// columns, about 7 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
+/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (under n
+/// columns, about 6 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
 /// T in closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
 /// fixed point, like the direct stop's r1).
@@ -61,7 +61,7 @@ class CriticalPlanner {
   explicit CriticalPlanner(const JointLimits<N>& limits)
       : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
         direct_plan_(limits.dofs()),
-        candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), 2 * limits.dofs() + 1),
+        candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
         lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), reserve_(limits.dofs()), target_(limits.dofs()),
         a_est_(limits.dofs()),
         lower_(limits.dofs()), upper_(limits.dofs()),
@@ -76,7 +76,8 @@ class CriticalPlanner {
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, KnotPlan<N>& out) noexcept { return plan(in, frozen_, out); }
 
   /// The same, every torque and torque-rate limit held under the mass matrices of
-  /// `model` as well, and `model.dtau_reserve` kept free of the torque rate.
+  /// `model` as well (with their times, each phase under those around it), and
+  /// `model.dtau_reserve` (with the times, `dtau_reserve_path` per phase) kept free.
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
     // The reserves along the stop (only this planner reads them): NaN, or in [0, dtau_max).
     // The direct fallback keeps the largest of them and dtau_reserve everywhere.
@@ -117,8 +118,8 @@ class CriticalPlanner {
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
-  /// each), plus jerk (2 n), acceleration (n), held-back joints (n) and closeness (2 n).
-  static Index max_lp_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 6 * n; }
+  /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
+  static Index max_lp_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
 
   /// Whether plan `a` should replace `b`: fewer position and speed flags, then shorter.
   static bool better(const KnotPlan<N>& a, const KnotPlan<N>& b) noexcept {
@@ -299,7 +300,7 @@ class CriticalPlanner {
             }
           }
         }
-        // Torque at the ramp's far end from rest: lo <= M_i a <= hi.
+        // Torque at a (the entry's end, the exit's start): lo <= M_i a <= hi.
         g_ = M.row(i).transpose();
         row(g_, 0.0, hi_[i], hi_[i]);
         g_ = -g_;
