@@ -19,7 +19,7 @@
 /// t_in (the end's Mdot ddq term, bilinear, taken at the straight-line plateau). A
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
-/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (under n
+/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (at most n
 /// columns, about 6 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
 /// T in closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
