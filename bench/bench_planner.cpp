@@ -125,6 +125,16 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
   mb::KnotPlan<N> knot_plan(n);
 
   // Per-state results (untimed): durations, flags, and the torque-rate check.
+  // One plan's record; false if the plan was refused.
+  const auto record = [&](PerMethod& pm, std::size_t s, const mb::InputError& e, const auto& p, int used) {
+    pm.code[s] = int(e.code);
+    if (!e) return false;
+    pm.duration[s] = p.duration;
+    pm.flags[s] = p.flags;
+    pm.used[s] = used;
+    pm.dtau_ratio[s] = torque_rate_use(p, limits, out);
+    return true;
+  };
   for (int k = 0; k < kMethodCount; ++k) {
     PerMethod& pm = results.method[k];
     pm.duration.assign(count, NAN);
@@ -135,33 +145,15 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
     for (std::size_t s = 0; s < count; ++s) {
       if (k == kCritical) {
         const mb::InputError e = critical.plan(input[s], knot_plan);
-        pm.code[s] = int(e.code);
-        if (!e) continue;
-        pm.duration[s] = knot_plan.duration;
-        pm.flags[s] = knot_plan.flags;
-        pm.used[s] = knot_plan.critical ? kCriticalUsed : kDirectUsed;
-        pm.dtau_ratio[s] = torque_rate_use(knot_plan, limits, out);
-        continue;
+        record(pm, s, e, knot_plan, knot_plan.critical ? kCriticalUsed : kDirectUsed);
+      } else if (k == kDirect) {
+        record(pm, s, direct.plan(input[s], direct_plan), direct_plan, kDirectUsed);
+      } else {
+        const mb::InputError e = planners[size_t(k)].plan(input[s], plan);
+        if (!record(pm, s, e, plan, int(plan.method))) continue;
+        if (k == 0) sampled[s] = plan;
+        sink += plan.duration;
       }
-      if (k == kDirect) {
-        const mb::InputError e = direct.plan(input[s], direct_plan);
-        pm.code[s] = int(e.code);
-        if (!e) continue;
-        pm.duration[s] = direct_plan.duration;
-        pm.flags[s] = direct_plan.flags;
-        pm.used[s] = kDirectUsed;
-        pm.dtau_ratio[s] = torque_rate_use(direct_plan, limits, out);
-        continue;
-      }
-      const mb::InputError e = planners[size_t(k)].plan(input[s], plan);
-      pm.code[s] = int(e.code);
-      if (!e) continue;
-      pm.duration[s] = plan.duration;
-      pm.flags[s] = plan.flags;
-      pm.used[s] = int(plan.method);
-      pm.dtau_ratio[s] = torque_rate_use(plan, limits, out);
-      if (k == 0) sampled[s] = plan;
-      sink += plan.duration;
     }
   }
 
