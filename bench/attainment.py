@@ -1,7 +1,7 @@
 """Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
 
     PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
-                                                 [--frozen-lp 40] [--critical-first]
+                                                 [--frozen-lp 40] [--critical-first] [--nlp-cache FILE.npz]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
 every planner method of mb.METHODS (through robot.plan, so "direct" and "critical" hold their
@@ -61,6 +61,26 @@ def ruckig_stop(robot, state) -> tuple:
     return trajectory.duration, torque_rate_use(trajectory, state.M, robot.limits.dtau_max)
 
 
+def optimal_durations(robot, states, args, solve_many) -> np.ndarray:
+    """The NLP's duration per state (NaN where it failed), from ``args.nlp_cache`` when it
+    holds these states (same count, seed, ddq mode and intervals), else solved (and saved)."""
+    key = np.array([len(states), args.seed, args.intervals, ("along", "free", "zero").index(args.ddq)])
+    if args.nlp_cache is not None and args.nlp_cache.exists():
+        cached = np.load(args.nlp_cache)
+        if np.array_equal(cached["key"], key):
+            print(f"NLP durations from {args.nlp_cache}: {np.count_nonzero(np.isfinite(cached['T']))} of "
+                  f"{len(states)} solved")
+            return cached["T"]
+    started = time.perf_counter()
+    stops = solve_many(robot, states, args.intervals, workers=args.workers)
+    T = np.array([s.duration if s.success else np.nan for s in stops])
+    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {np.count_nonzero(np.isfinite(T))} of "
+          f"{len(stops)} solved")
+    if args.nlp_cache is not None:
+        np.savez(args.nlp_cache, key=key, T=T)
+    return T
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--states", type=int, default=200)
@@ -72,6 +92,9 @@ def main() -> int:
                    help="also the frozen-M LP bound with K jerk intervals (0: off)")
     p.add_argument("--critical-first", action="store_true",
                    help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
+    p.add_argument("--nlp-cache", type=Path, default=None, metavar="FILE.npz",
+                   help="keep the NLP's durations here and reuse them while the states are the same "
+                        "(comparing planner changes then takes seconds, not minutes)")
     args = p.parse_args()
 
     import modalbrake as mb
@@ -80,12 +103,9 @@ def main() -> int:
     robot = mb.Robot.panda(moving_joints=[1, 2, 4])
     states = draw_states(robot, args.states, args.seed, args.ddq)
     print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}")
-    started = time.perf_counter()
-    stops = solve_many(robot, states, args.intervals, workers=args.workers)
-    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; "
-          f"{sum(s.success for s in stops)} of {len(stops)} solved")
-    solved = [i for i, s in enumerate(stops) if s.success]
-    T_opt = np.array([stops[i].duration for i in solved])
+    T_all = optimal_durations(robot, states, args, solve_many)
+    solved = [i for i in range(len(states)) if np.isfinite(T_all[i])]
+    T_opt = T_all[solved]
 
     rows = []
     for method in mb.METHODS:
