@@ -63,7 +63,7 @@ class CriticalPlanner {
         direct_plan_(limits.dofs()),
         candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
         lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), reserve_(limits.dofs()), target_(limits.dofs()),
-        a_est_(limits.dofs()),
+        md_target_(limits.dofs()),
         lower_(limits.dofs()), upper_(limits.dofs()),
         g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), b_(limits.dofs()),
         area_(limits.dofs()), change_(limits.dofs()), row_(limits.dofs()), q_lo_(limits.dofs()), q_hi_(limits.dofs()),
@@ -136,7 +136,6 @@ class CriticalPlanner {
     model_ = &model;
     lo_ = L.tau_min - in.n;
     hi_ = L.tau_max - in.n;
-    R_ = L.dtau_max - model.dtau_reserve;
     t_ref_ = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
     for (Index j = 0; j < n; ++j) t_ref_ = std::max(t_ref_, L.ddq_max[j] / L.dddq_max[j]);
     Index c = 0;
@@ -260,7 +259,7 @@ class CriticalPlanner {
   /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
   /// acceleration at its start (ramp from a to rest); a_c = a_c_ is fixed. With
   /// t_known > 0 the rows are exact at that t; otherwise the Mdot a term of the
-  /// torque rate is taken at a_est_ (it is bilinear in a and t).
+  /// torque rate is taken at the straight-line plateau target_ (it is bilinear in a and t).
   template <class Row>
   void ramp_rows(Phase phase, double t_known, Row&& row) noexcept {
     const JointLimits<N>& L = limits_;
@@ -268,6 +267,7 @@ class CriticalPlanner {
     const Index n = L.dofs();
     const bool exact = t_known > 0.0;
     md_.noalias() = in.Mdot * in.ddq;  // Mdot ddq0
+    if (!exact) md_target_.noalias() = in.Mdot * target_;
     use_masses(phase);
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
@@ -286,7 +286,7 @@ class CriticalPlanner {
               g_ += (s * t_known) * in.Mdot.row(i).transpose();
               row(g_, -R_[i], s * M.row(i).dot(in.ddq), R_[i]);
             } else {
-              row(g_, s * in.Mdot.row(i).dot(a_est_) - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+              row(g_, s * md_target_[i] - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
             }
           } else {
             // Exit's start: s [-M_i a + t (Mdot a)_i] <= R_i t; at rest: s [-M_i a] <= R_i t.
@@ -296,7 +296,7 @@ class CriticalPlanner {
               g_ += (s * t_known) * in.Mdot.row(i).transpose();
               row(g_, -R_[i], 0.0, R_[i]);
             } else {
-              row(g_, s * in.Mdot.row(i).dot(a_est_) - R_[i], 0.0, R_[i]);
+              row(g_, s * md_target_[i] - R_[i], 0.0, R_[i]);
             }
           }
         }
@@ -389,7 +389,6 @@ class CriticalPlanner {
   double shortest(Phase phase, Vector<N>& a, bool& found) noexcept {
     const Index free = limits_.dofs() - 1;
     found = false;
-    a_est_ = target_;
     if (!set_box(phase, 0.0, a)) return kInf;
     if (!lp_.reset(count_rows(phase, -1.0) + free, free + 1)) return kInf;
     Index r = 0;
@@ -540,7 +539,7 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_, reserve_, target_, a_est_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  Vector<N> lo_, hi_, R_, reserve_, target_, md_target_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
   BrakeSample<N> sample_;
 };
 

@@ -11,7 +11,7 @@ namespace modalbrake {
 
 /// Instants (evenly spaced over the stop, besides rest) at which `stop_flags` looks at
 /// positions and speeds. A plan that can do better checks itself (DirectPlanner finds
-/// every joint's position range and speed peak in closed form).
+/// every joint's position range and speed peak in closed form, and so does KnotPlan).
 constexpr int kPlanChecks = 16;
 
 /// Relative slack before a speed counts as above its limit (rounding of the profiles).

@@ -138,7 +138,7 @@ TEST(Critical, PositionRangeIsExact) {
     CriticalPlanner<Dynamic> planner(s.L);
     KnotPlan<Dynamic> plan(dofs);
     ASSERT_TRUE(planner.plan(to_input(s), plan).ok());
-    VectorX lo(dofs), hi(dofs), seen_lo = s.q, seen_hi = s.q;
+    VectorX seen_lo = s.q, seen_hi = s.q;
     Vector<Dynamic> range_lo(dofs), range_hi(dofs);
     plan.position_range(range_lo, range_hi);
     BrakeSample<Dynamic> y(dofs);

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake.robot import PANDA_READY
+from modalbrake.robot import PANDA_READY, _model_instants
 from test_direct import GRID, LIMIT_TOL, REFERENCE, ratios
 
 ATTAINMENT = 0.98
@@ -127,12 +127,10 @@ def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
         state = panda3.state(q0, speed * L.dq_max * signs, accel * L.ddq_max * signs)
         timed = panda3.plan(planner, state)
         first = planner.plan(state)
-        instants = [float(t) for t in first.core.knot_times[1:-1]]
-        instants = [instants[0], 0.5 * (instants[1] + instants[-2]), instants[-1], first.duration]
+        instants = _model_instants(first.core, first.duration)  # where robot.plan evaluates M
         M_path = [panda3.mass_matrix(q) for q in first.sample_many(instants).q]
-        everywhere = planner.plan(state, M_path=M_path, dtau_reserve=np.zeros(3) + 1e-3 * L.dtau_max)
-        around = planner.plan(state, M_path=M_path, dtau_reserve=np.zeros(3) + 1e-3 * L.dtau_max,
-                              M_path_times=instants)
+        everywhere = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max)
+        around = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max, M_path_times=instants)
         assert around.duration <= everywhere.duration * (1 + 1e-9), key
         assert timed.core.critical, key
     with pytest.raises(mb.InvalidInputError) as error:
@@ -150,8 +148,7 @@ def test_the_reserve_along_the_stop_is_kept_free_in_its_phase(panda3):
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
     planner = mb.BrakePlanner(L, "critical")
     first = planner.plan(state)
-    t = first.core.knot_times
-    instants = [t[1], 0.5 * (t[2] + t[3]), t[4], t[5]]
+    instants = _model_instants(first.core, first.duration)
     M_path = [state.M] * 4
     zero = [np.zeros(3)] * 4
     free = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=zero)
