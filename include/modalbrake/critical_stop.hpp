@@ -19,7 +19,8 @@
 /// t_in (the end's Mdot ddq term, bilinear, taken at the straight-line plateau). A
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
-/// reach anyway. The exit is the same, backwards from a_pre. Both LPs are small (at most n
+/// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
+/// LP is tried there first, and the first is solved only if the others do not fit. The exit is the same, backwards from a_pre. Both LPs are small (at most n
 /// columns, about 6 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
 /// T in closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
@@ -28,8 +29,10 @@
 /// Every candidate is checked at its knots, where the piecewise-linear acceleration,
 /// torque and torque rate peak, under M at the trigger and the mass matrices of the
 /// model (DirectModel: all of them, or with their times those around each phase), and
-/// for rest at T. If none is found, the ramps are lengthened (kLengthening), then c is
-/// held below its limit (kLevels). A joint that the entry speeds up past its velocity
+/// for rest at T. If the shortest ramps give none, they are lengthened towards
+/// straight-line ramps (every joint straight from its start to target_, so that the middle
+/// is the plateau target_, which always fits) by bisection on the fraction of the way
+/// (kBisections); if even those break a limit, c is held below its limit (kLevels). A joint that the entry speeds up past its velocity
 /// limit (accelerating along its motion, to help c's ramp) is held back in a second
 /// search: its entry may not end accelerating along its motion. Speeds and positions
 /// are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
@@ -37,6 +40,7 @@
 /// the direct stop does not, or where no critical-joint stop was found (so position
 /// limits get the direct stop's split). Every plan is a KnotPlan.
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -51,9 +55,10 @@ class CriticalPlanner {
  public:
   /// Fractions of ddq_max_c that c holds, tried in turn.
   static constexpr double kLevels[] = {1.0, 0.97, 0.93, 0.85, 0.7};
-  /// Factors on the shortest entry and exit, tried in turn: longer ramps leave the
-  /// others room for the middle.
-  static constexpr double kLengthening[] = {1.0, 1.05, 1.2, 1.5, 2.0, 3.0};
+  /// Bisection between the shortest ramps and straight-line ramps (search()): at most
+  /// this many steps, until the stop's duration is known within this fraction.
+  static constexpr int kBisections = 6;
+  static constexpr double kBisectionTolerance = 2e-3;
   /// Fixed-point steps of the middle's ramps.
   static constexpr int kMiddleIterations = 60;
 
@@ -61,13 +66,17 @@ class CriticalPlanner {
   explicit CriticalPlanner(const JointLimits<N>& limits)
       : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
         direct_plan_(limits.dofs()),
-        candidate_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
+        candidate_(limits.dofs()), best_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
         lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), reserve_(limits.dofs()), target_(limits.dofs()),
         md_target_(limits.dofs()),
-        lower_(limits.dofs()), upper_(limits.dofs()),
-        g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), b_(limits.dofs()),
+        lower_(limits.dofs()), upper_(limits.dofs()), origin_(limits.dofs()), sign_(limits.dofs()),
+        g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), short_in_(limits.dofs()), short_pre_(limits.dofs()), b_(limits.dofs()),
         area_(limits.dofs()), change_(limits.dofs()), row_(limits.dofs()), q_lo_(limits.dofs()), q_hi_(limits.dofs()),
-        sample_(limits.dofs()) {}
+        sample_(limits.dofs()) {
+    for (auto& v : at_b_) v = Vector<N>::Zero(limits.dofs());
+    for (auto& p : products_)
+      for (auto& v : p) v = Vector<N>::Zero(limits.dofs());
+  }
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
@@ -117,6 +126,8 @@ class CriticalPlanner {
  private:
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
+  enum class Phase { Entry, Middle, Exit };
+
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
   /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
   static Index max_lp_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
@@ -157,31 +168,95 @@ class CriticalPlanner {
     return search();
   }
 
-  /// The first candidate of the levels and lengthenings (top of this file) that keeps
-  /// every limit, into candidate_.
+  /// The shortest candidate that keeps every limit, into candidate_: at the first level
+  /// (top of this file) where one is found, the entry and exit as short as the LPs allow
+  /// or, if the middle does not fit, lengthened towards straight-line ramps (where every
+  /// joint goes straight to target_, and the middle is the plateau target_) by bisection.
   bool search() noexcept {
-    const JointLimits<N>& L = limits_;
     const BrakeInput<N>& in = *in_;
-    const Index c = c_;
     for (double level : kLevels) {
-      a_c_ = (in.dq[c] > 0.0 ? -1.0 : 1.0) * level * L.ddq_max[c];
-      target_ = in.dq * (a_c_ / in.dq[c]);
+      a_c_ = (in.dq[c_] > 0.0 ? -1.0 : 1.0) * level * limits_.ddq_max[c_];
+      target_ = in.dq * (a_c_ / in.dq[c_]);
       bool entry_found = false, exit_found = false;
       const double entry = shortest(Phase::Entry, a_in_, entry_found);
       const double exit = shortest(Phase::Exit, a_pre_, exit_found);
       if (!(entry < kInf && exit < kInf)) continue;
-      for (double lengthen : kLengthening) {
-        const double t_in = entry * lengthen, t_out = exit * lengthen;
-        if (lengthen != 1.0 || !entry_found || !exit_found) {
-          if (!closest(Phase::Entry, t_in, a_in_) || !closest(Phase::Exit, t_out, a_pre_)) continue;
+      if (entry_found && exit_found && try_candidate(entry, exit)) return true;
+      // Lengthened by a fraction f of the way to the straight-line ramps, each LP from
+      // the side of target_ of the shortest ramps' accelerations.
+      const double entry_line = std::max(line_ramp(Phase::Entry), entry);
+      const double exit_line = std::max(line_ramp(Phase::Exit), exit);
+      short_in_ = a_in_;
+      short_pre_ = a_pre_;
+      const auto lengthened = [&](double f) {
+        const double t_in = entry + f * (entry_line - entry), t_out = exit + f * (exit_line - exit);
+        a_in_ = short_in_;
+        a_pre_ = short_pre_;
+        return closest(Phase::Entry, t_in, a_in_) && closest(Phase::Exit, t_out, a_pre_) && try_candidate(t_in, t_out);
+      };
+      if (!lengthened(1.0)) continue;
+      best_ = candidate_;
+      best_speeding_ = speeding_;
+      double f_fails = 0.0, f_holds = 1.0;
+      // Until the stop is known within kBisectionTolerance (T grows by half the ramps' growth).
+      const double growth = 0.5 * (entry_line - entry + exit_line - exit);
+      for (int k = 0; k < kBisections && (f_holds - f_fails) * growth > kBisectionTolerance * best_.duration; ++k) {
+        const double f = 0.5 * (f_fails + f_holds);
+        if (lengthened(f)) {
+          f_holds = f;
+          best_ = candidate_;
+          best_speeding_ = speeding_;
+        } else {
+          f_fails = f;
         }
-        const double length = (-in.dq[c] - (in.ddq[c] + a_c_) * (0.5 * t_in) - a_c_ * (0.5 * t_out)) / a_c_;
-        if (!(length > 0.0)) continue;
-        double u1 = 0.0, u2 = 0.0;
-        if (middle(t_in, t_out, length, u1, u2) && assemble(t_in, t_out, length, u1, u2)) return true;
       }
+      candidate_ = best_;
+      speeding_ = best_speeding_;
+      return true;
     }
     return false;
+  }
+
+  /// The candidate with an entry of t_in and an exit of t_out (their accelerations
+  /// a_in_, a_pre_ planned) into candidate_; false if none keeps every limit.
+  bool try_candidate(double t_in, double t_out) noexcept {
+    const double length = plateau_length(t_in, t_out);
+    double u1 = 0.0, u2 = 0.0;
+    return length > 0.0 && middle(t_in, t_out, length, u1, u2) && assemble(t_in, t_out, length, u1, u2);
+  }
+
+  /// The shortest ramp of `phase` on which every joint goes straight from the phase's
+  /// start (ddq0 for the entry, rest for the exit) to target_: the jerk and torque rate
+  /// (both ends, every mass matrix of the phase) of all joints together.
+  double line_ramp(Phase phase) noexcept {
+    const JointLimits<N>& L = limits_;
+    const Index n = L.dofs();
+    use_masses(phase);
+    if (phase == Phase::Entry) {
+      change_ = target_ - in_->ddq;
+      md_.noalias() = in_->Mdot * in_->ddq;
+    } else {
+      change_ = target_;
+      md_.setZero();
+    }
+    g_.noalias() = in_->Mdot * target_;
+    double t = 0.0;
+    for (Index j = 0; j < n; ++j) t = std::max(t, std::abs(change_[j]) / L.dddq_max[j]);
+    for (int k = 0; k < mass_count(); ++k) {
+      if (!used_[k]) continue;
+      row_.noalias() = mass(k) * change_;
+      for (Index i = 0; i < n; ++i) {
+        const double room = R_[i] - std::max(std::abs(md_[i]), std::abs(g_[i]));
+        t = std::max(t, std::abs(row_[i]) / std::max(room, 1e-12 * R_[i]));
+      }
+    }
+    return t;
+  }
+
+  /// How long c holds a_c_ between an entry of t_in and an exit of t_out: its area.
+  [[nodiscard]] double plateau_length(double t_in, double t_out) const noexcept {
+    const BrakeInput<N>& in = *in_;
+    return (-in.dq[c_] - (in.ddq[c_] + a_c_) * (0.5 * t_in) - a_c_ * (0.5 * t_out)) / a_c_;
   }
 
   /// candidate_ from the phases; false if it breaks a limit.
@@ -211,8 +286,6 @@ class CriticalPlanner {
     if (speeding_ != 0u) p.flags |= kVelocityLimitExceeded;
     return true;
   }
-
-  enum class Phase { Entry, Middle, Exit };
 
   /// The mass matrices the limits are held under: M at the trigger (at t = 0), then the
   /// model's (at model.t).
@@ -348,6 +421,11 @@ class CriticalPlanner {
       if (j != c_ && !(lo <= hi)) return false;
       lower_[j] = lo;
       upper_[j] = hi;
+      // The LPs' origin (y = 0): the box's corner nearest target_ once t is known, where
+      // closest() is optimal if it is feasible, so it pivots only for the rows that bind.
+      const bool from_above = t > 0.0 && a[j] < target_[j];
+      origin_[j] = from_above ? hi : lo;
+      sign_[j] = from_above ? -1.0 : 1.0;
     }
     return true;
   }
@@ -355,8 +433,8 @@ class CriticalPlanner {
   /// Column of a_j in the LPs (-1 for c, whose a is fixed): the others in order.
   [[nodiscard]] Index column(Index j) const noexcept { return j == c_ ? -1 : (j < c_ ? j : j - 1); }
 
-  /// Adds row g'a + h t <= d to lp_ in the shifted variables y_j = a_j - lower_j >= 0
-  /// and, if t_column >= 0, t = t_ref_ * x[t_column] (else t = t_known).
+  /// Adds row g'a + h t <= d to lp_ in the variables y_j >= 0 of a_j = origin_j +
+  /// sign_j y_j and, if t_column >= 0, t = t_ref_ * x[t_column] (else t = t_known).
   void add_row(Index r, const Vector<N>& g, double h, double d, double scale, Index t_column, double t_known) noexcept {
     const Index n = limits_.dofs();
     double rhs = d;
@@ -365,8 +443,8 @@ class CriticalPlanner {
       if (j == c_) {
         rhs -= g[j] * a_c_;
       } else {
-        lp_.a(r, column(j)) = g[j] / scale;
-        rhs -= g[j] * lower_[j];
+        lp_.a(r, column(j)) = g[j] * sign_[j] / scale;
+        rhs -= g[j] * origin_[j];
       }
     }
     if (t_column >= 0) {
@@ -377,24 +455,35 @@ class CriticalPlanner {
     lp_.b(r) = rhs / scale;
   }
 
-  /// Number of rows of ramp_rows (counted by emitting them).
+  /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
+  /// end (the entry's trigger end under M at the trigger only) and 2 n torque rows, and
+  /// without t_known the jerk's 2 n - 1.
   Index count_rows(Phase phase, double t_known) noexcept {
-    Index rows = 0;
-    ramp_rows(phase, t_known, [&](const Vector<N>&, double, double, double) { ++rows; });
+    const Index n = limits_.dofs();
+    use_masses(phase);
+    Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
+    for (int k = 0; k < mass_count(); ++k)
+      if (used_[k]) rows += (phase == Phase::Entry && k > 0 ? 4 : 6) * n;
     return rows;
   }
 
   /// The shortest ramp of `phase` (an LP in the others' a and t), or infinity; `found`:
   /// whether closest() found the a there, into `a`.
   double shortest(Phase phase, Vector<N>& a, bool& found) noexcept {
-    const Index free = limits_.dofs() - 1;
-    found = false;
+    const JointLimits<N>& L = limits_;
+    const Index free = L.dofs() - 1;
+    // No ramp is shorter than c's own at its jerk limit; where the others fit into it,
+    // that is the ramp (one exact LP, from the ramp's start, instead of two).
+    if (phase == Phase::Entry) a = in_->ddq; else a.setZero();
+    const double t_c = std::abs(a_c_ - a[c_]) / L.dddq_max[c_];
+    if ((found = closest(phase, t_c, a))) return t_c;
     if (!set_box(phase, 0.0, a)) return kInf;
     if (!lp_.reset(count_rows(phase, -1.0) + free, free + 1)) return kInf;
     Index r = 0;
     ramp_rows(phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
       add_row(r++, g, h, d, scale, free, 0.0);
     });
+    assert(r == count_rows(phase, -1.0));
     add_upper_rows(r);
     lp_.c(free) = -1.0;  // maximise -t
     if (lp_.solve() != LpStatus::Optimal) return kInf;
@@ -417,27 +506,27 @@ class CriticalPlanner {
     ramp_rows(phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
       add_row(r++, g, h, d, scale, -1, t);
     });
+    assert(r == count_rows(phase, t));
     add_upper_rows(r);
     for (Index j = 0; j < L.dofs(); ++j)
-      if (j != c_) lp_.c(column(j)) = (a[j] < target_[j] ? 1.0 : -1.0) / L.ddq_max[j];
+      if (j != c_) lp_.c(column(j)) = -1.0 / L.ddq_max[j];  // the distance grows with y_j
     if (lp_.solve() != LpStatus::Optimal) return false;
     read_solution(a);
     return true;
   }
 
-  /// y_j <= upper_j - lower_j for the others (y_j >= 0 is a_j >= lower_j), from row r on.
+  /// y_j <= upper_j - lower_j for the others (y_j >= 0 is the box's other side), from row r on.
   void add_upper_rows(Index& r) noexcept {
     for (Index j = 0; j < limits_.dofs(); ++j) {
       if (j == c_) continue;
-      row_.setZero();
-      row_[j] = 1.0;
-      add_row(r++, row_, 0.0, upper_[j], limits_.ddq_max[j], -1, 0.0);
+      lp_.a(r, column(j)) = 1.0 / limits_.ddq_max[j];
+      lp_.b(r++) = (upper_[j] - lower_[j]) / limits_.ddq_max[j];
     }
   }
 
   /// a from the LP's solution (a_c = a_c_).
   void read_solution(Vector<N>& a) const noexcept {
-    for (Index j = 0; j < limits_.dofs(); ++j) a[j] = j == c_ ? a_c_ : lp_.x()[column(j)] + lower_[j];
+    for (Index j = 0; j < limits_.dofs(); ++j) a[j] = j == c_ ? a_c_ : origin_[j] + sign_[j] * lp_.x()[column(j)];
   }
 
   /// The middle between the entry (ends at a_in_ after t_in) and the exit (starts at
@@ -447,41 +536,59 @@ class CriticalPlanner {
   /// each joint's area (b_c = a_c). u1, u2 and b_ depend on each other weakly: a fixed
   /// point settles them. False if the ramps do not fit.
   bool middle(double t_in, double t_out, double length, double& u1, double& u2) noexcept {
+    const JointLimits<N>& L = limits_;
     const BrakeInput<N>& in = *in_;
+    const Index n = L.dofs();
     area_ = -in.dq - (in.ddq + a_in_) * (0.5 * t_in) - a_pre_ * (0.5 * t_out);
+    // b = (area - a_in u1 / 2 - a_pre u2 / 2) / (length - (u1 + u2) / 2): b, Mdot b and
+    // each M b are that combination of the products below, taken once.
+    use_masses(Phase::Middle);
+    int operators = 2;
+    for (int k = 0; k < mass_count(); ++k) {
+      if (!used_[k]) continue;
+      const Matrix<N>& M = mass(k);
+      Vector<N>* p = products_[operators++];
+      p[0].noalias() = M * area_;
+      p[1].noalias() = M * a_in_;
+      p[2].noalias() = M * a_pre_;
+    }
+    products_[0][0] = area_;
+    products_[0][1] = a_in_;
+    products_[0][2] = a_pre_;
+    products_[1][0].noalias() = in.Mdot * area_;
+    products_[1][1].noalias() = in.Mdot * a_in_;
+    products_[1][2].noalias() = in.Mdot * a_pre_;
     u1 = u2 = 0.05 * length;
     for (int it = 0; it < kMiddleIterations; ++it) {
-      b_ = (area_ - a_in_ * (0.5 * u1) - a_pre_ * (0.5 * u2)) / (length - 0.5 * u1 - 0.5 * u2);
-      b_[c_] = a_c_;
-      change_ = b_ - a_in_;
-      const double n1 = shortest_ramp(change_, a_in_, b_);
-      change_ = a_pre_ - b_;
-      const double n2 = shortest_ramp(change_, b_, a_pre_);
+      const double w = 1.0 / (length - 0.5 * u1 - 0.5 * u2);
+      for (int o = 0; o < operators; ++o) {
+        const Vector<N>* p = products_[o];
+        at_b_[o] = (p[0] - p[1] * (0.5 * u1) - p[2] * (0.5 * u2)) * w;
+      }
+      at_b_[0][c_] = a_c_;
+      double n1 = 0.0, n2 = 0.0;
+      for (Index j = 0; j < n; ++j) {
+        n1 = std::max(n1, std::abs(at_b_[0][j] - a_in_[j]) / L.dddq_max[j]);
+        n2 = std::max(n2, std::abs(a_pre_[j] - at_b_[0][j]) / L.dddq_max[j]);
+      }
+      // Torque rate M change / u + Mdot e at both ends e of each ramp.
+      for (Index i = 0; i < n; ++i) {
+        const double md_b = std::abs(at_b_[1][i]);
+        const double room1 = std::max(R_[i] - std::max(std::abs(products_[1][1][i]), md_b), 1e-12 * R_[i]);
+        const double room2 = std::max(R_[i] - std::max(std::abs(products_[1][2][i]), md_b), 1e-12 * R_[i]);
+        for (int o = 2; o < operators; ++o) {
+          n1 = std::max(n1, std::abs(at_b_[o][i] - products_[o][1][i]) / room1);
+          n2 = std::max(n2, std::abs(products_[o][2][i] - at_b_[o][i]) / room2);
+        }
+      }
       if (n1 + n2 > length) return false;
       const bool settled = std::abs(n1 - u1) + std::abs(n2 - u2) < 1e-12 * length;
       u1 = std::max(n1, 1e-12);
       u2 = std::max(n2, 1e-12);
       if (settled) break;
     }
+    b_ = at_b_[0];
     return true;
-  }
-
-  /// Shortest constant-jerk ramp by `change` between accelerations e0 and e1.
-  double shortest_ramp(const Vector<N>& change, const Vector<N>& e0, const Vector<N>& e1) noexcept {
-    const JointLimits<N>& L = limits_;
-    double r = 0.0;
-    for (Index j = 0; j < L.dofs(); ++j) r = std::max(r, std::abs(change[j]) / L.dddq_max[j]);
-    use_masses(Phase::Middle);
-    for (const Vector<N>* e : {&e0, &e1}) {
-      md_.noalias() = in_->Mdot * *e;
-      for (int k = 0; k < mass_count(); ++k) {
-        if (!used_[k]) continue;
-        row_.noalias() = mass(k) * change;
-        for (Index i = 0; i < L.dofs(); ++i)
-          r = std::max(r, std::abs(row_[i]) / std::max(R_[i] - std::abs(md_[i]), 1e-12 * R_[i]));
-      }
-    }
-    return r;
   }
 
   /// The phase whose mass matrices hold the torque at knot k of `p`: the entry's end,
@@ -531,7 +638,8 @@ class CriticalPlanner {
   DirectModel<N> frozen_;
   DirectModel<N> fallback_model_;  // the model with every reserve along the stop, for the direct stop
   DirectPlan<N> direct_plan_;
-  KnotPlan<N> candidate_;
+  KnotPlan<N> candidate_, best_;
+  unsigned best_speeding_ = 0u;
   SmallLp lp_;
   const BrakeInput<N>* in_ = nullptr;
   const DirectModel<N>* model_ = nullptr;
@@ -539,7 +647,11 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_, reserve_, target_, md_target_, lower_, upper_, g_, md_, a_in_, a_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  Vector<N> lo_, hi_, R_, reserve_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  // The middle's b, Mdot b and M b (each used mass matrix), and the products they are made of.
+  static constexpr int kOperators = 2 + 1 + DirectModel<N>::kMaxMassMatrices;
+  Vector<N> at_b_[kOperators];
+  Vector<N> products_[kOperators][3];  // times area_, a_in_, a_pre_
   BrakeSample<N> sample_;
 };
 

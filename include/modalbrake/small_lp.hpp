@@ -3,9 +3,11 @@
 /// (critical_stop.hpp): maximise c'x subject to A x <= b and x >= 0, with a few tens of
 /// rows and at most a few tens of columns.
 ///
-/// Two-phase tableau simplex with one auxiliary variable for phase 1 (the textbook
-/// "initialise by the most violated row" start) and Bland-style tie-breaking by variable
-/// index. The tableau is allocated once, for the largest problem, so solving allocates
+/// Where c <= 0 the origin's reduced costs are already optimal, and a dual simplex from
+/// there pivots about once per binding row (the critical-joint stop sets its LPs up so:
+/// the origin is the box corner nearest the wanted point). Otherwise a two-phase tableau
+/// simplex with one auxiliary variable for phase 1 (the textbook "initialise by the most
+/// violated row" start). Both break ties by variable index. The tableau is allocated once, for the largest problem, so solving allocates
 /// nothing; the pivot count is capped so that a solve has a bounded worst case.
 /// Rows should be scaled to comparable magnitudes (the tolerance is absolute).
 #include <algorithm>
@@ -58,6 +60,10 @@ class SmallLp {
     nonbasis_[n] = -1;
     D_(m + 1, n) = 1.0;
     pivots_ = 0;
+    bool dual_feasible = true;  // c <= 0: the origin's reduced costs are optimal
+    for (Eigen::Index j = 0; j < n; ++j) dual_feasible &= D_(m, j) >= 0.0;
+    rows_ = dual_feasible ? m + 1 : m + 2;  // the dual simplex has no phase-1 row
+    if (dual_feasible) return dual_simplex();
     Eigen::Index r = 0;
     for (Eigen::Index i = 1; i < m; ++i)
       if (D_(i, n + 1) < D_(r, n + 1)) r = i;
@@ -75,9 +81,7 @@ class SmallLp {
       }
     }
     const LpStatus phase2 = simplex(1);
-    x_.head(n).setZero();
-    for (Eigen::Index i = 0; i < m; ++i)
-      if (basis_[i] >= 0 && basis_[i] < n) x_[basis_[i]] = D_(i, n + 1);
+    read_x();
     return phase2;
   }
 
@@ -92,7 +96,7 @@ class SmallLp {
   static bool less(double v, int i, double w, int k) noexcept { return v < w || (v == w && i < k); }
 
   void pivot(Eigen::Index r, Eigen::Index s) noexcept {
-    const Eigen::Index rows = m_ + 2, cols = n_ + 2;
+    const Eigen::Index rows = rows_, cols = n_ + 2;
     const double inv = 1.0 / D_(r, s);
     double* pivot_row = &D_(r, 0);  // row-major: rows are contiguous
     for (Eigen::Index i = 0; i < rows; ++i) {
@@ -107,6 +111,43 @@ class SmallLp {
     D_(r, s) = inv;
     std::swap(basis_[r], nonbasis_[s]);
     ++pivots_;
+  }
+
+  void read_x() noexcept {
+    x_.head(n_).setZero();
+    for (Eigen::Index i = 0; i < m_; ++i)
+      if (basis_[i] >= 0 && basis_[i] < n_) x_[basis_[i]] = D_(i, n_ + 1);
+  }
+
+  /// The dual simplex from the origin, whose reduced costs are already optimal (c <= 0):
+  /// each pivot takes the most violated row out of the basis and keeps the reduced costs
+  /// optimal, so it pivots about once per binding row and needs no phase 1.
+  LpStatus dual_simplex() noexcept {
+    const Eigen::Index m = m_, n = n_;
+    for (Eigen::Index i = 0; i < m; ++i) D_(i, n) = 0.0;  // no auxiliary variable
+    for (;;) {
+      Eigen::Index r = -1;
+      for (Eigen::Index i = 0; i < m; ++i)
+        if (D_(i, n + 1) < -kEpsilon && (r == -1 || D_(i, n + 1) < D_(r, n + 1))) r = i;
+      if (r == -1) break;
+      // Entering: the smallest ratio of reduced cost to -D(r, j) over D(r, j) < 0.
+      Eigen::Index s = -1;
+      for (Eigen::Index j = 0; j < n; ++j) {
+        if (D_(r, j) >= -kEpsilon) continue;
+        if (s == -1) {
+          s = j;
+          continue;
+        }
+        // D(m, j) / -D(r, j) against D(m, s) / -D(r, s), both denominators positive.
+        const double ratio = -D_(m, j) * D_(r, s), best = -D_(m, s) * D_(r, j);
+        if (ratio < best || (ratio == best && nonbasis_[j] < nonbasis_[s])) s = j;
+      }
+      if (s == -1) return LpStatus::Infeasible;
+      if (pivots_ >= max_pivots_) return LpStatus::IterationLimit;
+      pivot(r, s);
+    }
+    read_x();
+    return LpStatus::Optimal;
   }
 
   LpStatus simplex(int phase) noexcept {
@@ -139,7 +180,7 @@ class SmallLp {
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> D_;  // tableau: rows 0..m-1 constraints, m cost, m+1 phase-1 cost
   Eigen::VectorXi basis_, nonbasis_;
   Eigen::VectorXd x_;
-  Eigen::Index max_rows_, max_cols_, m_ = 0, n_ = 0;
+  Eigen::Index max_rows_, max_cols_, m_ = 0, n_ = 0, rows_ = 0;  // rows_: the tableau rows pivots update
   int max_pivots_, pivots_ = 0;
 };
 

@@ -1,5 +1,6 @@
-// The small dense simplex (small_lp.hpp): optimal solutions are feasible and match the
-// optimum of the dual LP (strong duality), infeasible and unbounded problems are told
+// The small dense simplex (small_lp.hpp): optimal solutions, from the two-phase simplex
+// and from the dual simplex (c <= 0), are feasible and match the optimum of the dual LP
+// (strong duality), infeasible and unbounded problems are told
 // apart, and a problem larger than the workspace is refused.
 #include <gtest/gtest.h>
 
@@ -47,11 +48,39 @@ TEST(SmallLp, RandomLpsMeetTheirDualsOptimum) {
   }
 }
 
+// c <= 0 takes the dual simplex from the origin (what the critical-joint stop's LPs use).
+TEST(SmallLp, DualSimplexFromTheOriginMeetsTheDualsOptimum) {
+  std::mt19937 rng(options().seed + 1);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  SmallLp primal(40, 12), dual(12, 40);
+  int binding = 0;
+  for (int k = 0; k < std::max(200, options().count / 10); ++k) {
+    const int n = 1 + k % 12, m = n + int(u(rng) * 28);
+    Eigen::MatrixXd A(m, n);
+    for (int i = 0; i < A.size(); ++i) A(i) = normal(rng);
+    Eigen::VectorXd x0(n), c(n), b(m);
+    for (int j = 0; j < n; ++j) x0[j] = 0.5 * u(rng), c[j] = -std::abs(normal(rng));
+    for (int i = 0; i < m; ++i) b[i] = A.row(i).dot(x0) + 0.1 * u(rng);  // the origin is often infeasible
+    binding += (b.array() < 0.0).any();
+    ASSERT_EQ(solve(primal, A, b, c), LpStatus::Optimal) << "LP " << k;
+    const Eigen::VectorXd x = primal.x().head(n);
+    EXPECT_GE(x.minCoeff(), -1e-9);
+    EXPECT_LE((A * x - b).maxCoeff(), 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
+    EXPECT_NEAR(c.dot(x), primal.objective(), 1e-9 * (1.0 + std::abs(primal.objective())));
+    // The dual (max -b'y, -A'y <= -c, -c >= 0) starts feasible: the primal simplex.
+    ASSERT_EQ(solve(dual, -A.transpose(), -c, -b), LpStatus::Optimal) << "dual of LP " << k;
+    EXPECT_NEAR(primal.objective(), -dual.objective(), 1e-8 * (1.0 + std::abs(primal.objective()))) << "LP " << k;
+  }
+  EXPECT_GT(binding, 100);  // most LPs had to pivot
+}
+
 TEST(SmallLp, InfeasibleAndUnboundedAreToldApart) {
   SmallLp lp(4, 4);
   Eigen::MatrixXd A(2, 2);
   A << 1, 1, -1, -1;  // x1 + x2 <= 1 and x1 + x2 >= 2
   EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -2), Eigen::Vector2d(1, 0)), LpStatus::Infeasible);
+  EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -2), Eigen::Vector2d(-1, 0)), LpStatus::Infeasible);  // the dual simplex
   A << 1, -1, 0, -1;  // x1 - x2 <= 1, x2 >= 0.5: x1 grows with x2
   EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -0.5), Eigen::Vector2d(1, 0)), LpStatus::Unbounded);
   EXPECT_EQ(solve(lp, A, Eigen::Vector2d(1, -0.5), Eigen::Vector2d(-1, -1)), LpStatus::Optimal);
