@@ -40,6 +40,7 @@ const char* to_string(Field field) noexcept {
     case Field::dtau_max: return "dtau_max";
     case Field::M_path: return "M_path";
     case Field::dtau_reserve: return "dtau_reserve";
+    case Field::dtau_shift: return "dtau_shift";
   }
   return "unknown";
 }
@@ -51,7 +52,7 @@ const char* unit(Field field) noexcept {
     case Field::ddq: case Field::ddq_max: return "rad/s^2";
     case Field::dddq_max: return "rad/s^3";
     case Field::tau: case Field::n: case Field::tau_min: case Field::tau_max: return "Nm";
-    case Field::dtau_max: case Field::dtau_reserve: return "Nm/s";
+    case Field::dtau_max: case Field::dtau_reserve: case Field::dtau_shift: return "Nm/s";
     case Field::M: case Field::M_path: return "kg m^2";
     case Field::Mdot: return "kg m^2/s";
     case Field::None: return "";

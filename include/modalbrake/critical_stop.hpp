@@ -67,7 +67,7 @@ class CriticalPlanner {
       : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
         direct_plan_(limits.dofs()),
         candidate_(limits.dofs()), best_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
-        lo_(limits.dofs()), hi_(limits.dofs()), R_(limits.dofs()), reserve_(limits.dofs()), target_(limits.dofs()),
+        lo_(limits.dofs()), hi_(limits.dofs()), R_up_(limits.dofs()), R_down_(limits.dofs()), reserve_(limits.dofs()), shift_lo_(limits.dofs()), shift_hi_(limits.dofs()), target_(limits.dofs()),
         md_target_(limits.dofs()),
         lower_(limits.dofs()), upper_(limits.dofs()), origin_(limits.dofs()), sign_(limits.dofs()),
         g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), short_in_(limits.dofs()), short_pre_(limits.dofs()), b_(limits.dofs()),
@@ -245,10 +245,8 @@ class CriticalPlanner {
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
       row_.noalias() = mass(k) * change_;
-      for (Index i = 0; i < n; ++i) {
-        const double room = R_[i] - std::max(std::abs(md_[i]), std::abs(g_[i]));
-        t = std::max(t, std::abs(row_[i]) / std::max(room, 1e-12 * R_[i]));
-      }
+      for (Index i = 0; i < n; ++i)
+        t = std::max(t, rate_time(i, row_[i], std::min(md_[i], g_[i]), std::max(md_[i], g_[i])));
     }
     return t;
   }
@@ -298,10 +296,11 @@ class CriticalPlanner {
   /// first plan's instants: entry's end, middle, exit's start, rest), those of the
   /// instants around the phase: the first for the entry, the last two for the exit, all
   /// for the middle (between two points of the stop M moves from one to the other, and
-  /// every limit is linear in M); without times, all of them. Sets R_, the phase's
-  /// torque-rate limit less its reserve.
+  /// every limit is linear in M); without times, all of them. Sets R_up_ and R_down_,
+  /// the phase's torque-rate limits above and below, less its reserve and the rate of n
+  /// (the largest and the smallest shift of its instants).
   void use_masses(Phase phase) noexcept {
-    bool timed = true;
+    bool timed = mass_count() > 1;  // without instants, the trigger's everywhere
     for (int k = 1; k < mass_count(); ++k) timed &= std::isfinite(mass_time(k));
     // Rank of each matrix by time (0: the trigger).
     for (int k = 0; k < mass_count(); ++k) {
@@ -319,13 +318,35 @@ class CriticalPlanner {
     } else {
       reserve_.setZero();
     }
+    // The rate of n: the trigger's in the entry (and without times everywhere), and each
+    // of the phase's instants'.
+    const bool from_trigger = !timed || phase == Phase::Entry;
+    if (from_trigger) {
+      shift_hi_ = shift_lo_ = model.dtau_shift;
+    } else {
+      shift_hi_.setConstant(-kInf);
+      shift_lo_.setConstant(kInf);
+    }
     for (int k = 1; timed && k < mass_count(); ++k) {
       if (!used_[k]) continue;
       const Vector<N>& r = model.dtau_reserve_path[k - 1];
-      for (Index j = 0; j < reserve_.size(); ++j)
+      const Vector<N>& shift = model.dtau_shift_path[k - 1];
+      for (Index j = 0; j < reserve_.size(); ++j) {
         reserve_[j] = std::max(reserve_[j], std::isnan(r[j]) ? model.dtau_reserve[j] : r[j]);
+        const double v = std::isnan(shift[j]) ? model.dtau_shift[j] : shift[j];
+        shift_hi_[j] = std::max(shift_hi_[j], v);
+        shift_lo_[j] = std::min(shift_lo_[j], v);
+      }
     }
-    R_ = limits_.dtau_max - reserve_;
+    R_up_ = limits_.dtau_max - reserve_ - shift_hi_;
+    R_down_ = limits_.dtau_max - reserve_ + shift_lo_;
+  }
+
+  /// The shortest time over which torque-rate row i may change by `change` (M times the
+  /// acceleration's change) with (Mdot ddq)_i within [md_lo, md_hi] at the ramp's ends.
+  [[nodiscard]] double rate_time(Index i, double change, double md_lo, double md_hi) const noexcept {
+    const double room = change >= 0.0 ? R_up_[i] - md_hi : R_down_[i] + md_lo;
+    return std::abs(change) / std::max(room, 1e-12 * limits_.dtau_max[i]);
   }
 
   /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
@@ -347,29 +368,30 @@ class CriticalPlanner {
       const Matrix<N>& M = mass(k);
       for (Index i = 0; i < n; ++i) {
         for (double s : {1.0, -1.0}) {
+          const double R = s > 0.0 ? R_up_[i] : R_down_[i];  // the side s of the torque rate
           if (phase == Phase::Entry) {
-            // Trigger end (M at the trigger only): s [M_i (a - ddq0) + (Mdot ddq0)_i t] <= R_i t.
+            // Trigger end (M at the trigger only): s [M_i (a - ddq0) + (Mdot ddq0)_i t] <= R t.
             if (k == 0) {
               g_ = s * M.row(i).transpose();
-              row(g_, s * md_[i] - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+              row(g_, s * md_[i] - R, s * M.row(i).dot(in.ddq), R);
             }
-            // Entry's end: s [M_i (a - ddq0) + t (Mdot a)_i] <= R_i t.
+            // Entry's end: s [M_i (a - ddq0) + t (Mdot a)_i] <= R t.
             g_ = s * M.row(i).transpose();
             if (exact) {
               g_ += (s * t_known) * in.Mdot.row(i).transpose();
-              row(g_, -R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+              row(g_, -R, s * M.row(i).dot(in.ddq), R);
             } else {
-              row(g_, s * md_target_[i] - R_[i], s * M.row(i).dot(in.ddq), R_[i]);
+              row(g_, s * md_target_[i] - R, s * M.row(i).dot(in.ddq), R);
             }
           } else {
-            // Exit's start: s [-M_i a + t (Mdot a)_i] <= R_i t; at rest: s [-M_i a] <= R_i t.
+            // Exit's start: s [-M_i a + t (Mdot a)_i] <= R t; at rest: s [-M_i a] <= R t.
             g_ = -s * M.row(i).transpose();
-            row(g_, -R_[i], 0.0, R_[i]);
+            row(g_, -R, 0.0, R);
             if (exact) {
               g_ += (s * t_known) * in.Mdot.row(i).transpose();
-              row(g_, -R_[i], 0.0, R_[i]);
+              row(g_, -R, 0.0, R);
             } else {
-              row(g_, s * md_target_[i] - R_[i], 0.0, R_[i]);
+              row(g_, s * md_target_[i] - R, 0.0, R);
             }
           }
         }
@@ -571,14 +593,14 @@ class CriticalPlanner {
         n1 = std::max(n1, std::abs(at_b_[0][j] - a_in_[j]) / L.dddq_max[j]);
         n2 = std::max(n2, std::abs(a_pre_[j] - at_b_[0][j]) / L.dddq_max[j]);
       }
-      // Torque rate M change / u + Mdot e at both ends e of each ramp.
+      // Torque rate M change / u + Mdot e at both ends e of each ramp; the second ramp
+      // ends near rest, where Mdot (linear in dq) is nearly zero: also with Mdot = 0.
       for (Index i = 0; i < n; ++i) {
-        const double md_b = std::abs(at_b_[1][i]);
-        const double room1 = std::max(R_[i] - std::max(std::abs(products_[1][1][i]), md_b), 1e-12 * R_[i]);
-        const double room2 = std::max(R_[i] - std::max(std::abs(products_[1][2][i]), md_b), 1e-12 * R_[i]);
+        const double md_b = at_b_[1][i], md_in = products_[1][1][i], md_pre = products_[1][2][i];
+        const double lo2 = std::min({0.0, md_pre, md_b}), hi2 = std::max({0.0, md_pre, md_b});
         for (int o = 2; o < operators; ++o) {
-          n1 = std::max(n1, std::abs(at_b_[o][i] - products_[o][1][i]) / room1);
-          n2 = std::max(n2, std::abs(products_[o][2][i] - at_b_[o][i]) / room2);
+          n1 = std::max(n1, rate_time(i, at_b_[o][i] - products_[o][1][i], std::min(md_in, md_b), std::max(md_in, md_b)));
+          n2 = std::max(n2, rate_time(i, products_[o][2][i] - at_b_[o][i], lo2, hi2));
         }
       }
       if (n1 + n2 > length) return false;
@@ -619,13 +641,21 @@ class CriticalPlanner {
       change_ = (p.ddq[k + 1] - a) / (p.t[k + 1] - p.t[k]);  // the segment's jerk
       if ((change_.cwiseAbs().array() > kSlack * L.dddq_max.array()).any()) return false;
       use_masses(k == 0 ? Phase::Entry : k + 2 == p.knots ? Phase::Exit : Phase::Middle);  // segment k
-      for (int end = k; end <= k + 1; ++end) {
-        md_.noalias() = in.Mdot * p.ddq[end];
+      // The last two segments end near rest, where Mdot (linear in dq) is nearly zero:
+      // also with Mdot = 0 (the rows are linear in Mdot).
+      const bool near_rest = k + 3 >= p.knots;
+      for (int end = k; end <= k + 1 + int(near_rest); ++end) {
+        if (end <= k + 1) {
+          md_.noalias() = in.Mdot * p.ddq[end];
+        } else {
+          md_.setZero();
+        }
         for (int m = 0; m < mass_count(); ++m) {
           if (!used_[m]) continue;
           row_.noalias() = mass(m) * change_;
           row_ += md_;
-          if ((row_.cwiseAbs().array() > kSlack * R_.array()).any()) return false;
+          if ((row_.array() > kSlack * R_up_.array()).any() || (-row_.array() > kSlack * R_down_.array()).any())
+            return false;
         }
       }
     }
@@ -647,7 +677,7 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_, reserve_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  Vector<N> lo_, hi_, R_up_, R_down_, reserve_, shift_lo_, shift_hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
   // The middle's b, Mdot b and M b (each used mass matrix), and the products they are made of.
   static constexpr int kOperators = 2 + 1 + DirectModel<N>::kMaxMassMatrices;
   Vector<N> at_b_[kOperators];

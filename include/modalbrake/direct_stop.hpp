@@ -216,12 +216,22 @@ struct DirectModel {
   /// each phase the largest of its instants' (and dtau_reserve in the entry); the direct
   /// stop keeps dtau_reserve everywhere.
   Vector<N> dtau_reserve_path[kMaxMassMatrices];
+  /// The rate of n itself, signed, where it is known [Nm/s]: at the trigger (zero by
+  /// default), and with the times at each instant (NaN: the trigger's). The plan keeps
+  /// -dtau_max + reserve <= M dddq + Mdot ddq + dtau_shift <= dtau_max - reserve: the
+  /// critical-joint stop per phase between the smallest and largest shift of its
+  /// instants, so that n's rate takes from one side only; the direct stop keeps the
+  /// largest magnitude of all of them free on both sides.
+  Vector<N> dtau_shift;
+  Vector<N> dtau_shift_path[kMaxMassMatrices];
 
   /// Allocates for `dofs` joints. Not real-time safe.
-  explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N)) : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))) {
+  explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N))
+      : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))), dtau_shift(Vector<N>::Zero(dofs)) {
     for (auto& m : M) m = Matrix<N>::Identity(dofs, dofs);
     for (double& x : t) x = std::numeric_limits<double>::quiet_NaN();
     for (auto& r : dtau_reserve_path) r = Vector<N>::Constant(dofs, std::numeric_limits<double>::quiet_NaN());
+    for (auto& r : dtau_shift_path) r = Vector<N>::Constant(dofs, std::numeric_limits<double>::quiet_NaN());
   }
 };
 
@@ -252,7 +262,8 @@ class DirectPlanner {
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept { return plan(in, frozen_, out); }
 
   /// The same, with every torque and torque-rate limit held under the mass matrices of
-  /// `model` as well as M, and `model.dtau_reserve` kept free of the torque rate.
+  /// `model` as well as M, and `model.dtau_reserve` (and the largest |dtau_shift|) kept
+  /// free of the torque rate.
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, DirectPlan<N>& out) noexcept {
     const Index n = limits_.dofs();
     if (auto e = check_vector(in.q, n, Field::q); !e) return e;
@@ -265,14 +276,27 @@ class DirectPlanner {
     for (int k = 0; k < model.mass_matrices; ++k)
       if (auto e = check_mass_matrix(model.M[k], Field::M_path); !e) return e;
     if (auto e = check_vector(model.dtau_reserve, n, Field::dtau_reserve); !e) return e;
+    if (auto e = check_vector(model.dtau_shift, n, Field::dtau_shift); !e) return e;
+    // The rate of n along the stop, NaN (the trigger's) or finite; its largest magnitude
+    // is kept free on both sides.
+    R_base_ = model.dtau_shift.cwiseAbs();
+    for (int k = 0; k < model.mass_matrices; ++k) {
+      const Vector<N>& shift = model.dtau_shift_path[k];
+      if (shift.size() != n) return make_error(Result::ErrorWrongSize, Field::dtau_shift, -1, k, double(shift.size()), double(n));
+      for (Index j = 0; j < n; ++j) {
+        if (std::isnan(shift[j])) continue;
+        if (!std::isfinite(shift[j])) return make_error(Result::ErrorNotFinite, Field::dtau_shift, int(j), k, shift[j], 0.0);
+        R_base_[j] = std::max(R_base_[j], std::abs(shift[j]));
+      }
+    }
     for (Index j = 0; j < n; ++j) {
       if (!(model.dtau_reserve[j] >= 0.0))
         return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), -1, model.dtau_reserve[j], 0.0);
-      if (!(model.dtau_reserve[j] < limits_.dtau_max[j]))
+      if (!(model.dtau_reserve[j] + R_base_[j] < limits_.dtau_max[j]))
         return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1,
-                          limits_.dtau_max[j] - model.dtau_reserve[j], 0.0);
+                          limits_.dtau_max[j] - model.dtau_reserve[j] - R_base_[j], 0.0);
     }
-    R_base_ = limits_.dtau_max - model.dtau_reserve;
+    R_base_ = limits_.dtau_max - model.dtau_reserve - R_base_;
     mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
     if (auto e = check_matrix(in.Mdot, n, Field::Mdot); !e) return e;
     if (auto e = check_vector(in.n, n, Field::n); !e) return e;

@@ -32,6 +32,7 @@ enum class Field : int {
   q_min, q_max, dq_max, ddq_max, dddq_max, tau_min, tau_max, dtau_max,
   M_path,        ///< a mass matrix along the stop (DirectModel)
   dtau_reserve,  ///< torque rate kept for the rate of n (DirectModel)
+  dtau_shift,    ///< the rate of n, signed (DirectModel)
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

@@ -34,12 +34,23 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
   return in;
 }
 
+/// A per-instant argument (one vector per mass matrix of M_path, or none) into `into`.
+inline void set_path(Index dofs, const std::vector<Eigen::VectorXd>& path, size_t instants, Field field,
+                     Vector<Eigen::Dynamic>* into) {
+  if (!path.empty() && path.size() != instants)
+    raise_if_error(make_error(Result::ErrorWrongSize, field, -1, -1, double(path.size()), double(instants)));
+  for (size_t k = 0; k < path.size(); ++k) into[k] = to_core(path[k], dofs, field);
+}
+
 /// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices, and
-/// optionally the time of each along the stop and the torque rate to keep free there).
+/// optionally the time of each along the stop, the torque rate to keep free there and
+/// the rate of n, signed, at the trigger and there).
 inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eigen::MatrixXd>& M_path,
                                               const std::optional<Eigen::VectorXd>& dtau_reserve,
                                               const std::optional<Eigen::VectorXd>& M_path_times = std::nullopt,
-                                              const std::vector<Eigen::VectorXd>& dtau_reserve_path = {}) {
+                                              const std::vector<Eigen::VectorXd>& dtau_reserve_path = {},
+                                              const std::optional<Eigen::VectorXd>& dtau_shift = std::nullopt,
+                                              const std::vector<Eigen::VectorXd>& dtau_shift_path = {}) {
   DirectModel<Eigen::Dynamic> model(dofs);
   if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
     raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
@@ -51,12 +62,10 @@ inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eige
                                 double(M_path.size())));
     for (Index k = 0; k < M_path_times->size(); ++k) model.t[k] = (*M_path_times)[k];
   }
-  if (!dtau_reserve_path.empty() && dtau_reserve_path.size() != M_path.size())
-    raise_if_error(make_error(Result::ErrorWrongSize, Field::dtau_reserve, -1, -1, double(dtau_reserve_path.size()),
-                              double(M_path.size())));
-  for (size_t k = 0; k < dtau_reserve_path.size(); ++k)
-    model.dtau_reserve_path[k] = to_core(dtau_reserve_path[k], dofs, Field::dtau_reserve);
+  set_path(dofs, dtau_reserve_path, M_path.size(), Field::dtau_reserve, model.dtau_reserve_path);
+  set_path(dofs, dtau_shift_path, M_path.size(), Field::dtau_shift, model.dtau_shift_path);
   if (dtau_reserve) model.dtau_reserve = to_core(*dtau_reserve, dofs, Field::dtau_reserve);
+  if (dtau_shift) model.dtau_shift = to_core(*dtau_shift, dofs, Field::dtau_shift);
   return model;
 }
 
@@ -96,7 +105,8 @@ void def_stop_protocol(Class& cls) {
 
 /// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name`: constructed from
 /// the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
-/// M_path_times, dtau_reserve_path) -> Plan, the model arguments as in DirectModel.
+/// M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path) -> Plan, the model
+/// arguments as in DirectModel.
 template <class Planner, class Plan>
 void def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc, const char* method) {
   namespace nb = nanobind;
@@ -109,20 +119,24 @@ void def_joint_space_planner(nanobind::module_& m, const char* name, const char*
           [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
              const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n,
              const std::vector<Eigen::MatrixXd>& M_path, const std::optional<Eigen::VectorXd>& dtau_reserve,
-             const std::optional<Eigen::VectorXd>& M_path_times, const std::vector<Eigen::VectorXd>& dtau_reserve_path) {
+             const std::optional<Eigen::VectorXd>& M_path_times, const std::vector<Eigen::VectorXd>& dtau_reserve_path,
+             const std::optional<Eigen::VectorXd>& dtau_shift, const std::vector<Eigen::VectorXd>& dtau_shift_path) {
             const Index dofs = planner.limits().dofs();
             const BrakeInput<Eigen::Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
-            const DirectModel<Eigen::Dynamic> model = make_model(dofs, M_path, dtau_reserve, M_path_times, dtau_reserve_path);
+            const DirectModel<Eigen::Dynamic> model =
+                make_model(dofs, M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path);
             Plan plan(dofs);
             raise_if_error(planner.plan(in, model, plan));
             return plan;
           },
           "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "M_path"_a = std::vector<Eigen::MatrixXd>(),
           "dtau_reserve"_a = nb::none(), "M_path_times"_a = nb::none(),
-          "dtau_reserve_path"_a = std::vector<Eigen::VectorXd>(),
+          "dtau_reserve_path"_a = std::vector<Eigen::VectorXd>(), "dtau_shift"_a = nb::none(),
+          "dtau_shift_path"_a = std::vector<Eigen::VectorXd>(),
           "Plans the stop from the state at the trigger; M_path (up to 4 mass matrices along the stop), "
-          "dtau_reserve [Nm/s], M_path_times [s] (when along the stop each holds) and dtau_reserve_path [Nm/s] "
-          "(the torque rate to keep free at each of those instants) as in DirectModel.");
+          "dtau_reserve [Nm/s], M_path_times [s] (when along the stop each holds), dtau_reserve_path [Nm/s] "
+          "(the torque rate to keep free at each of those instants), dtau_shift and dtau_shift_path [Nm/s] "
+          "(the rate of n, signed, at the trigger and at each instant) as in DirectModel.");
 }
 
 }  // namespace modalbrake::python

@@ -155,7 +155,7 @@ class BrakePlanner:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
     def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None,
-             dtau_reserve_path=None) -> BrakePlan:
+             dtau_reserve_path=None, dtau_shift=None, dtau_shift_path=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
@@ -167,12 +167,16 @@ class BrakePlanner:
         ``dtau_reserve_path`` [Nm/s], the torque rate to keep free at each of those
         instants: the critical stop then holds each phase's limits under the matrices of
         the instants around it and keeps their reserve free (the direct stop holds every
-        matrix everywhere, with dtau_reserve). ``robot.plan(planner, state)`` computes
-        them all from the model."""
-        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path)
+        matrix everywhere, with dtau_reserve). ``dtau_shift`` and ``dtau_shift_path``
+        [Nm/s], the rate of n itself, signed, at the trigger and at each instant (NaN:
+        the trigger's): the critical stop then keeps each phase's torque rate within
+        [-dtau_max + reserve, dtau_max - reserve] with n's rate added, which takes from one
+        side only; the direct stop keeps its largest magnitude free on both sides.
+        ``robot.plan(planner, state)`` computes them all from the model."""
+        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path)
         if any(x is not None for x in model) and self.method not in JOINT_SPACE_METHODS:
-            raise ValueError(f"M_path, dtau_reserve, M_path_times and dtau_reserve_path are used by methods "
-                             f"{JOINT_SPACE_METHODS} only, not {self.method!r}")
+            raise ValueError(f"M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift and dtau_shift_path "
+                             f"are used by methods {JOINT_SPACE_METHODS} only, not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
@@ -185,4 +189,6 @@ class BrakePlanner:
         reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)
         times = None if M_path_times is None else _optional_vector(M_path_times)
         path_reserve = [] if dtau_reserve_path is None else [_optional_vector(r) for r in dtau_reserve_path]
-        return BrakePlan(self._core.plan(*args, M_path, reserve, times, path_reserve))
+        shift = None if dtau_shift is None else _optional_vector(dtau_shift)
+        path_shift = [] if dtau_shift_path is None else [_optional_vector(r) for r in dtau_shift_path]
+        return BrakePlan(self._core.plan(*args, M_path, reserve, times, path_reserve, shift, path_shift))

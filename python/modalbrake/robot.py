@@ -267,7 +267,8 @@ class Robot:
         torque-rate limits under the mass matrices at points of the first plan (its ramp
         ends or knots, and its rest position) as well, and keeps the rate of n free
         (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
-        the instants, ``M_path_times``, and the rate of n at each, ``dtau_reserve_path``),
+        the instants, ``M_path_times``, and the rate of n, signed, at the trigger and at
+        each, ``dtau_shift`` and ``dtau_shift_path``),
         so the real robot, whose M changes along the stop, keeps them too. The modal
         methods keep the paper's frozen M."""
         from .planner import JOINT_SPACE_METHODS
@@ -278,19 +279,22 @@ class Robot:
         core = plan.core
         instants = _model_instants(core, plan.duration)
         path = plan.sample_many(instants)
+        M_path = [self.mass_matrix(q) for q in path.q]
+        margin = RATE_MARGIN * planner.limits.dtau_max
         # The rate of n is largest while the robot is fast: near the trigger, with ddq
         # moving from ddq0 to the first plateau (n's rate is linear in ddq).
-        reserve = np.abs(self.nonlinear_effects_rate(state.q, state.dq, state.ddq))
-        for ddq in _early_accelerations(core):
-            reserve = np.maximum(reserve, np.abs(self.nonlinear_effects_rate(state.q, state.dq, ddq)))
-        reserve += RATE_MARGIN * planner.limits.dtau_max
-        M_path = [self.mass_matrix(q) for q in path.q]
-        # The critical stop holds each phase with its own instants: their rate of n (which
-        # falls with the speed) is what they keep free (the direct stop keeps `reserve`).
-        path_reserve = [np.abs(self.nonlinear_effects_rate(q, dq, ddq)) + RATE_MARGIN * planner.limits.dtau_max
-                        for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
-        return planner.plan(state, M_path=M_path, dtau_reserve=reserve, M_path_times=instants,
-                            dtau_reserve_path=path_reserve)
+        early = np.array([self.nonlinear_effects_rate(state.q, state.dq, ddq)
+                          for ddq in [state.ddq] + _early_accelerations(core)])
+        if planner.method == "direct":
+            return planner.plan(state, M_path=M_path, dtau_reserve=np.abs(early).max(axis=0) + margin)
+        # The critical stop takes n's rate with its sign, phase by phase: in the entry the
+        # range of the early rates (its middle as the shift, half its width kept free), at
+        # each instant its own rate there (which falls with the speed).
+        lo, hi = early.min(axis=0), early.max(axis=0)
+        path_rates = [self.nonlinear_effects_rate(q, dq, ddq) for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
+        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=0.5 * (hi - lo) + margin,
+                            dtau_shift=0.5 * (hi + lo), dtau_reserve_path=[margin] * len(instants),
+                            dtau_shift_path=path_rates)
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""

@@ -1,7 +1,8 @@
 // Random-invariant tests of the critical-joint stop (critical_stop.hpp, knot_plan.hpp):
 // exact start and rest, every limit held (torque rate including Mdot ddq, under every
 // mass matrix of the model), never longer than the direct stop and never more flagged,
-// the critical joint held near its limit, exact position ranges, refused inputs.
+// the critical joint held near its limit, the rate of n taken with its sign, exact
+// position ranges, refused inputs.
 #include <gtest/gtest.h>
 
 #include <limits>
@@ -22,15 +23,18 @@ BrakeInput<Dynamic> to_input(const RandomState& s) {
 }
 
 /// Largest ratio to its limit of acceleration, torque (under M), jerk and torque rate
-/// (M dddq + Mdot ddq), sampled just inside both ends of every segment (each is linear
-/// or constant there, so the ends bound it) and on a grid of 200 instants.
-double worst_ratio(const RandomState& s, const KnotPlan<Dynamic>& plan, const Eigen::MatrixXd& M) {
+/// (M dddq + Mdot ddq + shift, the rate of n), sampled just inside both ends of every
+/// segment (each is linear or constant there, so the ends bound it) and on a grid of 200
+/// instants.
+double worst_ratio(const RandomState& s, const KnotPlan<Dynamic>& plan, const Eigen::MatrixXd& M,
+                   const VectorX& shift = VectorX()) {
   const VectorX hi = s.L.tau_max - s.n, lo = s.L.tau_min - s.n;
+  const VectorX rate_of_n = shift.size() ? shift : VectorX::Zero(plan.dofs());
   BrakeSample<Dynamic> x(plan.dofs());
   double worst = 0.0;
   auto look = [&](double t) {
     plan.sample(t, x);
-    const VectorX tau = M * x.ddq, dtau = M * x.dddq + s.Mdot * x.ddq;
+    const VectorX tau = M * x.ddq, dtau = M * x.dddq + s.Mdot * x.ddq + rate_of_n;
     for (Index j = 0; j < plan.dofs(); ++j) {
       if (t > 0.0) {  // the trigger's acceleration and torque are the caller's
         worst = std::max(worst, std::abs(x.ddq[j]) / s.L.ddq_max[j]);
@@ -128,6 +132,43 @@ TEST(Critical, ModelMassMatricesAreHeldToo) {
   EXPECT_GT(critical, 15);  // 23 with the default seed
 }
 
+// The rate of n, signed (dtau_shift), takes from one side of the torque-rate limit only:
+// the stop keeps M dddq + Mdot ddq + shift within the limit, and is shorter than with
+// |shift| kept free on both sides, which is what the direct stop does with it.
+TEST(Critical, RateOfNTakesFromOneSideOnly) {
+  std::mt19937 rng(options().seed + 3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int critical = 0, shorter = 0, longer = 0;
+  double signed_total = 0.0, symmetric_total = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    DirectModel<Dynamic> shifted(dofs), symmetric(dofs);
+    for (Index j = 0; j < dofs; ++j) shifted.dtau_shift[j] = 0.3 * u(rng) * s.L.dtau_max[j];
+    symmetric.dtau_reserve = shifted.dtau_shift.cwiseAbs();
+    CriticalPlanner<Dynamic> planner(s.L);
+    KnotPlan<Dynamic> plan(dofs), plan_symmetric(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), shifted, plan).ok());
+    ASSERT_TRUE(planner.plan(to_input(s), symmetric, plan_symmetric).ok());
+    DirectPlanner<Dynamic> direct(s.L);
+    DirectPlan<Dynamic> direct_shifted(dofs), direct_symmetric(dofs);
+    ASSERT_TRUE(direct.plan(to_input(s), shifted, direct_shifted).ok());
+    ASSERT_TRUE(direct.plan(to_input(s), symmetric, direct_symmetric).ok());
+    EXPECT_EQ(direct_shifted.duration, direct_symmetric.duration) << "state " << k;
+    if (!plan.critical) continue;
+    ++critical;
+    EXPECT_LE(worst_ratio(s, plan, s.M, shifted.dtau_shift), 1.0 + kLimitTol) << "state " << k;
+    shorter += plan.duration < plan_symmetric.duration * (1.0 - 1e-9);
+    longer += plan.duration > plan_symmetric.duration * (1.0 + 1e-9);
+    signed_total += plan.duration;
+    symmetric_total += plan_symmetric.duration;
+  }
+  EXPECT_GT(critical, 15);
+  EXPECT_GT(shorter, critical / 3) << longer << " longer";
+  EXPECT_LT(longer, critical / 10);
+  EXPECT_LT(signed_total, symmetric_total);
+}
+
 TEST(Critical, PositionRangeIsExact) {
   // The exact range contains every sampled position and is reached by one of them
   // (to the sampling's resolution).
@@ -187,6 +228,22 @@ TEST(Critical, RefusedInputLeavesThePlanUntouched) {
   EXPECT_EQ(e.index, 2);
   model.dtau_reserve_path[0][2] = s.L.dtau_max[2];
   EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorInfeasibleLimits);
+  model.dtau_reserve_path[0][2] = 0.0;
+  model.dtau_shift_path[0][1] = std::numeric_limits<double>::infinity();
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dtau_shift);
+  EXPECT_EQ(e.index, 1);
+  EXPECT_EQ(e.column, 0);
+  model.dtau_shift_path[0][1] = -s.L.dtau_max[1];  // n's rate takes the whole limit
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorInfeasibleLimits);
+  EXPECT_EQ(e.index, 1);
+  model.dtau_shift_path[0][1] = std::numeric_limits<double>::quiet_NaN();  // the trigger's
+  model.dtau_shift[0] = std::numeric_limits<double>::quiet_NaN();
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dtau_shift);
   EXPECT_EQ(plan.duration, duration);
   EXPECT_TRUE(std::isfinite(plan.duration));
 }

@@ -68,7 +68,8 @@ def test_random_states_keep_every_limit_and_never_lose_to_direct(panda7, panda3,
 
 def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
     """Frozen at the trigger, the critical stop's torque rate under M(q(t)) breaks the
-    limit (it rides the limits closer than direct); through robot.plan it holds."""
+    limit (it rides the limits closer than direct); through robot.plan it holds, with the
+    rate of n = C dq + g (which robot.plan passes with its sign) added."""
     L = panda3.limits
     q0 = PANDA_READY[[0, 1, 3]]
     state = panda3.state(q0, L.dq_max * np.array([1.0, 1.0, 1.0]))
@@ -76,7 +77,8 @@ def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
 
     def rate_under_moving_M(p):
         s = p.sample_many(np.linspace(0.0, p.duration, GRID))
-        return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq) / L.dtau_max)
+        return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq
+                                 + panda3.nonlinear_effects_rate(q, dq, ddq)) / L.dtau_max)
                    for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq))
 
     frozen, modelled = planner.plan(state), panda3.plan(planner, state)
@@ -164,3 +166,28 @@ def test_the_reserve_along_the_stop_is_kept_free_in_its_phase(panda3):
     with pytest.raises(mb.InvalidInputError) as error:
         planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=[-np.ones(3)] * 4)
     assert error.value.field == "dtau_reserve"
+
+
+def test_the_rate_of_n_takes_from_one_side_only(panda3):
+    """dtau_shift: with n's rate passed signed, the stop needs less than with its
+    magnitude kept free on both sides (dtau_reserve), and stays within the limit with it
+    added; a shift past the limit or of the wrong size is refused naming the field."""
+    L = panda3.limits
+    state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
+    planner = mb.BrakePlanner(L, "critical")
+    shift = 0.3 * L.dtau_max * np.array([1.0, -1.0, 1.0])
+    signed = planner.plan(state, dtau_shift=shift)
+    symmetric = planner.plan(state, dtau_reserve=np.abs(shift))
+    assert signed.core.critical and symmetric.core.critical
+    assert signed.duration < symmetric.duration
+    s = signed.sample_many(np.linspace(0.0, signed.duration, GRID))
+    rate = np.array([state.M @ dddq + state.Mdot @ ddq + shift for ddq, dddq in zip(s.ddq, s.dddq)])
+    assert np.max(np.abs(rate) / L.dtau_max) <= 1 + LIMIT_TOL
+    with pytest.raises(mb.InfeasibleLimitsError) as error:
+        planner.plan(state, dtau_shift=1.5 * L.dtau_max)
+    assert error.value.field == "dtau_max"
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, M_path=[state.M], dtau_shift_path=[np.zeros(2)])
+    assert error.value.field == "dtau_shift"
+    with pytest.raises(ValueError, match="dtau_shift"):
+        mb.BrakePlanner(L, "conservative").plan(state, dtau_shift=shift)
