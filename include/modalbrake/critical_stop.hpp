@@ -459,22 +459,19 @@ class CriticalPlanner {
   /// sign_j y_j and, if t_column >= 0, t = t_ref_ * x[t_column] (else t = t_known).
   void add_row(Index r, const Vector<N>& g, double h, double d, double scale, Index t_column, double t_known) noexcept {
     const Index n = limits_.dofs();
-    double rhs = d;
+    const double inv = 1.0 / scale;
+    double rhs = d - g[c_] * a_c_;
     for (Index j = 0; j < n; ++j) {
-      if (g[j] == 0.0) continue;
-      if (j == c_) {
-        rhs -= g[j] * a_c_;
-      } else {
-        lp_.a(r, column(j)) = g[j] * sign_[j] / scale;
-        rhs -= g[j] * origin_[j];
-      }
+      if (j == c_ || g[j] == 0.0) continue;
+      lp_.a(r, column(j)) = g[j] * sign_[j] * inv;
+      rhs -= g[j] * origin_[j];
     }
     if (t_column >= 0) {
-      lp_.a(r, t_column) = h * t_ref_ / scale;
+      lp_.a(r, t_column) = h * t_ref_ * inv;
     } else {
       rhs -= h * t_known;
     }
-    lp_.b(r) = rhs / scale;
+    lp_.b(r) = rhs * inv;
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -604,7 +601,9 @@ class CriticalPlanner {
         }
       }
       if (n1 + n2 > length) return false;
-      const bool settled = std::abs(n1 - u1) + std::abs(n2 - u2) < 1e-12 * length;
+      // Settled to 1e-10 of the plateau (the exact check at the knots decides): the same
+      // stops as 1e-12 on the bench states, in fewer steps.
+      const bool settled = std::abs(n1 - u1) + std::abs(n2 - u2) < 1e-10 * length;
       u1 = std::max(n1, 1e-12);
       u2 = std::max(n2, 1e-12);
       if (settled) break;
