@@ -276,6 +276,15 @@ class Robot:
         plan = planner.plan(state)
         if planner.method not in JOINT_SPACE_METHODS or plan.duration == 0:
             return plan
+        plan = self._model_pass(planner, state, plan)
+        if planner.method == "critical":
+            # It rides its limits under M at the instants of the plan it was given, and the
+            # model pass moves them (the rest position most): once more, from its own plan.
+            plan = self._model_pass(planner, state, plan)
+        return plan
+
+    def _model_pass(self, planner, state, plan):
+        """``planner.plan(state)`` with the model taken along ``plan`` (see :meth:`plan`)."""
         core = plan.core
         instants = _model_instants(core, plan.duration)
         path = plan.sample_many(instants)
@@ -287,14 +296,20 @@ class Robot:
                           for ddq in [state.ddq] + _early_accelerations(core)])
         if planner.method == "direct":
             return planner.plan(state, M_path=M_path, dtau_reserve=np.abs(early).max(axis=0) + margin)
-        # The critical stop takes n's rate with its sign, phase by phase: in the entry the
-        # range of the early rates (its middle as the shift, half its width kept free), at
-        # each instant its own rate there (which falls with the speed).
+        # The critical stop takes n's rate with its sign, phase by phase, each range as its
+        # middle (the shift) and half its width (kept free): in the entry the range of the
+        # early rates; at each instant the range between the rate there and the rate there
+        # with the middle's plateau (which the stop reaches at nearly the trigger's speed
+        # and leaves near rest).
         lo, hi = early.min(axis=0), early.max(axis=0)
-        path_rates = [self.nonlinear_effects_rate(q, dq, ddq) for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
+        plateau = _early_accelerations(core)[-1]
+        path_shift, path_reserve = [], []
+        for q, dq, ddq in zip(path.q, path.dq, path.ddq):
+            at, on_plateau = self.nonlinear_effects_rate(q, dq, ddq), self.nonlinear_effects_rate(q, dq, plateau)
+            path_shift.append(0.5 * (at + on_plateau))
+            path_reserve.append(0.5 * np.abs(at - on_plateau) + margin)
         return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=0.5 * (hi - lo) + margin,
-                            dtau_shift=0.5 * (hi + lo), dtau_reserve_path=[margin] * len(instants),
-                            dtau_shift_path=path_rates)
+                            dtau_shift=0.5 * (hi + lo), dtau_reserve_path=path_reserve, dtau_shift_path=path_shift)
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""

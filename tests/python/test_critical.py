@@ -89,6 +89,29 @@ def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
     assert modelled.core.critical
 
 
+def test_robot_plan_holds_the_full_torque_rate_on_random_states(panda3, rng):
+    """Along robot.plan's critical stops, d/dt (M(q) ddq + n(q, dq)) = M(q) dddq + Mdot(q, dq)
+    ddq + dn/dt stays within dtau_max on random states (q in the middle half of the range,
+    dq within dq_max, ddq along the motion: bench/attainment.py's states). Before the rate
+    of n was taken at the middle's plateau and the model pass repeated from its own plan,
+    37 of 300 such states passed the limit, by up to 4.4 %."""
+    L = panda3.limits
+    planner = mb.BrakePlanner(L, "critical")
+    worst = []
+    for _ in range(60):
+        q = rng.uniform(0.75 * L.q_min + 0.25 * L.q_max, 0.25 * L.q_min + 0.75 * L.q_max)
+        dq = rng.uniform(-1, 1, 3) * L.dq_max
+        ddq = rng.uniform(-0.5, 0.5) * np.min(L.ddq_max / np.maximum(np.abs(dq), 1e-9)) * dq
+        plan = panda3.plan(planner, panda3.state(q, dq, ddq))
+        s = plan.sample_many(np.linspace(0.0, plan.duration, 400))
+        worst.append(max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq
+                                       + panda3.nonlinear_effects_rate(q, dq, ddq)) / L.dtau_max)
+                         for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)))
+    print(f"\nfull torque rate / dtau_max over 60 states: median {np.median(worst):.4f}, max {max(worst):.4f}")
+    assert max(worst) <= 1.0 + 1e-3  # the model is evaluated at instants, between them it moves
+    assert np.median(worst) > 0.99   # and the stops do ride the limit
+
+
 def test_a_position_limit_the_critical_stop_would_cross_gets_the_direct_split(panda3):
     import dataclasses
 
