@@ -23,6 +23,19 @@ LpStatus solve(SmallLp& lp, const Eigen::MatrixXd& A, const Eigen::VectorXd& b, 
   return lp.solve();
 }
 
+/// Solves LP k in `primal`: optimal, feasible, its objective c'x, and equal to the optimum
+/// of its dual (min b'y, A'y >= c, y >= 0, i.e. max -b'y, -A'y <= -c) solved in `dual`.
+void expect_optimal_as_its_dual(SmallLp& primal, SmallLp& dual, const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                const Eigen::VectorXd& c, int k) {
+  ASSERT_EQ(solve(primal, A, b, c), LpStatus::Optimal) << "LP " << k;
+  const Eigen::VectorXd x = primal.x().head(A.cols());
+  EXPECT_GE(x.minCoeff(), -1e-9);
+  EXPECT_LE((A * x - b).maxCoeff(), 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
+  EXPECT_NEAR(c.dot(x), primal.objective(), 1e-9 * (1.0 + std::abs(primal.objective())));
+  ASSERT_EQ(solve(dual, -A.transpose(), -c, -b), LpStatus::Optimal) << "dual of LP " << k;
+  EXPECT_NEAR(primal.objective(), -dual.objective(), 1e-8 * (1.0 + std::abs(primal.objective()))) << "LP " << k;
+}
+
 TEST(SmallLp, RandomLpsMeetTheirDualsOptimum) {
   std::mt19937 rng(options().seed);
   std::normal_distribution<double> normal;
@@ -37,14 +50,7 @@ TEST(SmallLp, RandomLpsMeetTheirDualsOptimum) {
     Eigen::VectorXd x0(n), c(n), b(m);
     for (int j = 0; j < n; ++j) x0[j] = u(rng), c[j] = normal(rng);
     for (int i = 0; i < m; ++i) b[i] = A.row(i).dot(x0) + u(rng);
-    ASSERT_EQ(solve(primal, A, b, c), LpStatus::Optimal) << "LP " << k;
-    const Eigen::VectorXd x = primal.x().head(n);
-    EXPECT_GE(x.minCoeff(), -1e-9);
-    EXPECT_LE((A * x - b).maxCoeff(), 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
-    EXPECT_NEAR(c.dot(x), primal.objective(), 1e-9 * (1.0 + std::abs(primal.objective())));
-    // The dual: min b'y, A'y >= c, y >= 0, i.e. max -b'y, -A'y <= -c.
-    ASSERT_EQ(solve(dual, -A.transpose(), -c, -b), LpStatus::Optimal) << "dual of LP " << k;
-    EXPECT_NEAR(primal.objective(), -dual.objective(), 1e-8 * (1.0 + std::abs(primal.objective()))) << "LP " << k;
+    expect_optimal_as_its_dual(primal, dual, A, b, c, k);
   }
 }
 
@@ -63,14 +69,7 @@ TEST(SmallLp, DualSimplexFromTheOriginMeetsTheDualsOptimum) {
     for (int j = 0; j < n; ++j) x0[j] = 0.5 * u(rng), c[j] = -std::abs(normal(rng));
     for (int i = 0; i < m; ++i) b[i] = A.row(i).dot(x0) + 0.1 * u(rng);  // the origin is often infeasible
     binding += (b.array() < 0.0).any();
-    ASSERT_EQ(solve(primal, A, b, c), LpStatus::Optimal) << "LP " << k;
-    const Eigen::VectorXd x = primal.x().head(n);
-    EXPECT_GE(x.minCoeff(), -1e-9);
-    EXPECT_LE((A * x - b).maxCoeff(), 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
-    EXPECT_NEAR(c.dot(x), primal.objective(), 1e-9 * (1.0 + std::abs(primal.objective())));
-    // The dual (max -b'y, -A'y <= -c, -c >= 0) starts feasible: the primal simplex.
-    ASSERT_EQ(solve(dual, -A.transpose(), -c, -b), LpStatus::Optimal) << "dual of LP " << k;
-    EXPECT_NEAR(primal.objective(), -dual.objective(), 1e-8 * (1.0 + std::abs(primal.objective()))) << "LP " << k;
+    expect_optimal_as_its_dual(primal, dual, A, b, c, k);  // the dual (-c >= 0) starts feasible: the primal simplex
   }
   EXPECT_GT(binding, 100);  // most LPs had to pivot
 }
