@@ -20,8 +20,10 @@
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
 /// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
-/// LP is tried there first, and the first is solved only if the others do not fit. The exit is the same, backwards from a_pre. Both LPs are small (at most n
-/// columns, about 6 n rows per mass matrix) and solved by SmallLp. Joint c's area then gives
+/// LP is tried there first, and the first is solved only if the others do not fit. The
+/// exit is the same, backwards from a_pre. Both LPs are small (at most n columns, about
+/// 6 n rows per mass matrix) and solved by SmallLp, from the box corner nearest the
+/// straight-line plateau (a dual simplex). Joint c's area then gives
 /// T in closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
 /// fixed point, like the direct stop's r1).
@@ -32,10 +34,13 @@
 /// for rest at T. If the shortest ramps give none, they are lengthened towards
 /// straight-line ramps (every joint straight from its start to target_, so that the middle
 /// is the plateau target_, which always fits) by bisection on the fraction of the way
-/// (kBisections); if even those break a limit, c is held below its limit (kLevels). A joint that the entry speeds up past its velocity
-/// limit (accelerating along its motion, to help c's ramp) is held back in a second
-/// search: its entry may not end accelerating along its motion. Speeds and positions
-/// are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
+/// (kBisections); if even those break a limit, c is held below its limit (kLevels). A
+/// joint that the entry speeds up past its velocity limit (accelerating along its
+/// motion, to help c's ramp) is held back in a second search: its entry may not end
+/// accelerating along its motion. The torque rate is held above and below separately
+/// (the rate of n, DirectModel::dtau_shift, takes from one side), and on the last two
+/// segments, near rest where Mdot (linear in dq) vanishes, also with Mdot = 0. Speeds
+/// and positions are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
 /// it is shorter, where the critical-joint stop crosses a position or speed limit that
 /// the direct stop does not, or where no critical-joint stop was found (so position
 /// limits get the direct stop's split). Every plan is a KnotPlan.
@@ -65,14 +70,12 @@ class CriticalPlanner {
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit CriticalPlanner(const JointLimits<N>& limits)
       : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
-        direct_plan_(limits.dofs()),
-        candidate_(limits.dofs()), best_(limits.dofs()), lp_(max_lp_rows(limits.dofs()), limits.dofs()),
-        lo_(limits.dofs()), hi_(limits.dofs()), R_up_(limits.dofs()), R_down_(limits.dofs()), reserve_(limits.dofs()), shift_lo_(limits.dofs()), shift_hi_(limits.dofs()), target_(limits.dofs()),
-        md_target_(limits.dofs()),
-        lower_(limits.dofs()), upper_(limits.dofs()), origin_(limits.dofs()), sign_(limits.dofs()),
-        g_(limits.dofs()), md_(limits.dofs()), a_in_(limits.dofs()), a_pre_(limits.dofs()), short_in_(limits.dofs()), short_pre_(limits.dofs()), b_(limits.dofs()),
-        area_(limits.dofs()), change_(limits.dofs()), row_(limits.dofs()), q_lo_(limits.dofs()), q_hi_(limits.dofs()),
-        sample_(limits.dofs()) {
+        direct_plan_(limits.dofs()), candidate_(limits.dofs()), best_(limits.dofs()),
+        lp_(max_lp_rows(limits.dofs()), limits.dofs()), sample_(limits.dofs()) {
+    for (Vector<N>* v : {&lo_, &hi_, &R_up_, &R_down_, &reserve_, &shift_lo_, &shift_hi_, &target_, &md_target_,
+                         &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_, &a_pre_, &short_in_, &short_pre_, &b_,
+                         &area_, &change_, &row_, &q_lo_, &q_hi_})
+      v->setZero(limits.dofs());
     for (auto& v : at_b_) v = Vector<N>::Zero(limits.dofs());
     for (auto& p : products_)
       for (auto& v : p) v = Vector<N>::Zero(limits.dofs());
@@ -493,7 +496,11 @@ class CriticalPlanner {
     const Index free = L.dofs() - 1;
     // No ramp is shorter than c's own at its jerk limit; where the others fit into it,
     // that is the ramp (one exact LP, from the ramp's start, instead of two).
-    if (phase == Phase::Entry) a = in_->ddq; else a.setZero();
+    if (phase == Phase::Entry) {
+      a = in_->ddq;
+    } else {
+      a.setZero();
+    }
     const double t_c = std::abs(a_c_ - a[c_]) / L.dddq_max[c_];
     if ((found = closest(phase, t_c, a))) return t_c;
     if (!set_box(phase, 0.0, a)) return kInf;
@@ -676,7 +683,8 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_up_, R_down_, reserve_, shift_lo_, shift_hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  Vector<N> lo_, hi_, R_up_, R_down_, reserve_, shift_lo_, shift_hi_, target_, md_target_, lower_, upper_, origin_,
+      sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
   // The middle's b, Mdot b and M b (each used mass matrix), and the products they are made of.
   static constexpr int kOperators = 2 + 1 + DirectModel<N>::kMaxMassMatrices;
   Vector<N> at_b_[kOperators];

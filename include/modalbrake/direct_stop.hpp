@@ -282,7 +282,8 @@ class DirectPlanner {
     R_base_ = model.dtau_shift.cwiseAbs();
     for (int k = 0; k < model.mass_matrices; ++k) {
       const Vector<N>& shift = model.dtau_shift_path[k];
-      if (shift.size() != n) return make_error(Result::ErrorWrongSize, Field::dtau_shift, -1, k, double(shift.size()), double(n));
+      if (shift.size() != n)
+        return make_error(Result::ErrorWrongSize, Field::dtau_shift, -1, k, double(shift.size()), double(n));
       for (Index j = 0; j < n; ++j) {
         if (std::isnan(shift[j])) continue;
         if (!std::isfinite(shift[j])) return make_error(Result::ErrorNotFinite, Field::dtau_shift, int(j), k, shift[j], 0.0);

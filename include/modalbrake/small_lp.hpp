@@ -7,8 +7,9 @@
 /// there pivots about once per binding row (the critical-joint stop sets its LPs up so:
 /// the origin is the box corner nearest the wanted point). Otherwise a two-phase tableau
 /// simplex with one auxiliary variable for phase 1 (the textbook "initialise by the most
-/// violated row" start). Both break ties by variable index. The tableau is allocated once, for the largest problem, so solving allocates
-/// nothing; the pivot count is capped so that a solve has a bounded worst case.
+/// violated row" start). Both break ties by variable index. The tableau is allocated
+/// once, for the largest problem, so solving allocates nothing; the pivot count is
+/// capped so that a solve has a bounded worst case.
 /// Rows should be scaled to comparable magnitudes (the tolerance is absolute).
 #include <algorithm>
 #include <cmath>
