@@ -99,6 +99,11 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
                            "%s 0, else no braking torque is left [%s]",
                            where, e.value, e.field == Field::tau_min ? "<" : ">", u);
     case Result::ErrorInfeasibleLimits:
+      if (e.field == Field::dtau_reserve)  // a joint-space stop's model (DirectModel)
+        return std::snprintf(buffer, size,
+                             "no torque rate left: %s (with the largest |dtau_shift|, the rate of n) leaves "
+                             "%g of dtau_max, must leave > 0 [%s]",
+                             where, e.value, u);
       return std::snprintf(buffer, size,
                            "no admissible modal box: %s has %g left after the current motion "
                            "(Mdot ddq, or the current acceleration), must be > 0 [%s]",

@@ -104,7 +104,7 @@ class CriticalPlanner {
         if (!(r >= 0.0 && std::isfinite(r)))
           return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
         if (!(r < limits_.dtau_max[j]))
-          return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), k, limits_.dtau_max[j] - r, 0.0);
+          return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), k, limits_.dtau_max[j] - r, 0.0);
         larger |= r > model.dtau_reserve[j];
       }
     }

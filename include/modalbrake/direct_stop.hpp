@@ -294,7 +294,7 @@ class DirectPlanner {
       if (!(model.dtau_reserve[j] >= 0.0))
         return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), -1, model.dtau_reserve[j], 0.0);
       if (!(model.dtau_reserve[j] + R_base_[j] < limits_.dtau_max[j]))
-        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_max, int(j), -1,
+        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), -1,
                           limits_.dtau_max[j] - model.dtau_reserve[j] - R_base_[j], 0.0);
     }
     R_base_ = limits_.dtau_max - model.dtau_reserve - R_base_;

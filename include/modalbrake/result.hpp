@@ -21,7 +21,7 @@ enum class Result : int {
   ErrorNonPositiveLimit = -104,         ///< a limit that must be > 0 is not
   ErrorInvertedBounds = -105,           ///< a lower bound not below its upper bound
   ErrorTorqueBoundsExcludeZero = -106,  ///< compensated torque box [tau_min-n, tau_max-n] excludes 0
-  ErrorInfeasibleLimits = -110,         ///< no admissible modal box exists
+  ErrorInfeasibleLimits = -110,         ///< no admissible modal box (field dtau_reserve: no torque rate left)
   ErrorNumerical = -120,                ///< a decomposition or solver failed numerically
 };
 

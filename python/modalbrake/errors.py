@@ -39,7 +39,8 @@ class TorqueBoundsError(InvalidInputError):
 
 
 class InfeasibleLimitsError(ModalbrakeError):
-    """No admissible modal box exists for this state."""
+    """No admissible modal box exists for this state (field ``dtau_reserve``: the
+    joint-space model's reserve and rate of n leave no torque rate)."""
 
 
 class NumericalError(ModalbrakeError):

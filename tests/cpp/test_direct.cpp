@@ -431,7 +431,9 @@ TEST(Direct, BadModelInputsAreRefused) {
   model.dtau_reserve[1] = s.L.dtau_max[1];
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorInfeasibleLimits);
-  EXPECT_EQ(e.field, Field::dtau_max);
+  EXPECT_EQ(e.field, Field::dtau_reserve);
+  EXPECT_EQ(e.index, 1);
+  EXPECT_EQ(message(e).rfind("no torque rate left: dtau_reserve[1]", 0), 0u) << message(e);
   model.dtau_reserve.setZero();
   model.mass_matrices = 1;
   model.M[0] = -Eigen::MatrixXd::Identity(3, 3);

@@ -208,7 +208,7 @@ def test_the_rate_of_n_takes_from_one_side_only(panda3):
     assert np.max(np.abs(rate) / L.dtau_max) <= 1 + LIMIT_TOL
     with pytest.raises(mb.InfeasibleLimitsError) as error:
         planner.plan(state, dtau_shift=1.5 * L.dtau_max)
-    assert error.value.field == "dtau_max"
+    assert error.value.field == "dtau_reserve" and str(error.value).startswith("no torque rate left: dtau_reserve[0]")
     with pytest.raises(mb.InvalidInputError) as error:
         planner.plan(state, M_path=[state.M], dtau_shift_path=[np.zeros(2)])
     assert error.value.field == "dtau_shift"
