@@ -22,8 +22,9 @@
 /// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
 /// LP is tried there first, and the first is solved only if the others do not fit. The
 /// exit is the same, backwards from a_pre. Both LPs are small (at most n columns, about
-/// 6 n rows per mass matrix) and solved by SmallLp, from the box corner nearest the
-/// straight-line plateau (a dual simplex). Joint c's area then gives
+/// 6 n rows per mass matrix) and solved by SmallLp's dual simplex (both have c <= 0);
+/// the second from the box corner nearest the straight-line plateau, its optimum when
+/// feasible. Joint c's area then gives
 /// T in closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
 /// fixed point, like the direct stop's r1).

@@ -4,8 +4,8 @@
 /// rows and at most a few tens of columns.
 ///
 /// Where c <= 0 the origin's reduced costs are already optimal, and a dual simplex from
-/// there pivots about once per binding row (the critical-joint stop sets its LPs up so:
-/// the origin is the box corner nearest the wanted point). Otherwise a two-phase tableau
+/// there pivots about once per binding row (the critical-joint stop sets its LPs up so;
+/// the closest-point LP's origin is the box corner nearest the wanted point). Otherwise a two-phase tableau
 /// simplex with one auxiliary variable for phase 1 (the textbook "initialise by the most
 /// violated row" start). Both break ties by variable index. The tableau is allocated
 /// once, for the largest problem, so solving allocates nothing; the pivot count is

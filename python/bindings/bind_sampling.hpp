@@ -47,10 +47,10 @@ inline void set_path(Index dofs, const std::vector<Eigen::VectorXd>& path, size_
 /// the rate of n, signed, at the trigger and there).
 inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const std::vector<Eigen::MatrixXd>& M_path,
                                               const std::optional<Eigen::VectorXd>& dtau_reserve,
-                                              const std::optional<Eigen::VectorXd>& M_path_times = std::nullopt,
-                                              const std::vector<Eigen::VectorXd>& dtau_reserve_path = {},
-                                              const std::optional<Eigen::VectorXd>& dtau_shift = std::nullopt,
-                                              const std::vector<Eigen::VectorXd>& dtau_shift_path = {}) {
+                                              const std::optional<Eigen::VectorXd>& M_path_times,
+                                              const std::vector<Eigen::VectorXd>& dtau_reserve_path,
+                                              const std::optional<Eigen::VectorXd>& dtau_shift,
+                                              const std::vector<Eigen::VectorXd>& dtau_shift_path) {
   DirectModel<Eigen::Dynamic> model(dofs);
   if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
     raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),

@@ -268,9 +268,8 @@ class Robot:
         ends or knots, and its rest position) as well, and keeps the rate of n free
         (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
         the instants, ``M_path_times``, and the rate of n, signed, at the trigger and at
-        each, ``dtau_shift`` and ``dtau_shift_path``),
-        so the real robot, whose M changes along the stop, keeps them too. The modal
-        methods keep the paper's frozen M."""
+        each, ``dtau_shift`` and ``dtau_shift_path``), so the real robot, whose M changes
+        along the stop, keeps them too. The modal methods keep the paper's frozen M."""
         from .planner import JOINT_SPACE_METHODS
 
         plan = planner.plan(state)
@@ -301,15 +300,14 @@ class Robot:
         # early rates; at each instant the range between the rate there and the rate there
         # with the middle's plateau (which the stop reaches at nearly the trigger's speed
         # and leaves near rest).
-        lo, hi = early.min(axis=0), early.max(axis=0)
+        shift, half_width = _middle_and_half_width(early)
         plateau = _early_accelerations(core)[-1]
-        path_shift, path_reserve = [], []
-        for q, dq, ddq in zip(path.q, path.dq, path.ddq):
-            at, on_plateau = self.nonlinear_effects_rate(q, dq, ddq), self.nonlinear_effects_rate(q, dq, plateau)
-            path_shift.append(0.5 * (at + on_plateau))
-            path_reserve.append(0.5 * np.abs(at - on_plateau) + margin)
-        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=0.5 * (hi - lo) + margin,
-                            dtau_shift=0.5 * (hi + lo), dtau_reserve_path=path_reserve, dtau_shift_path=path_shift)
+        ranges = [_middle_and_half_width([self.nonlinear_effects_rate(q, dq, ddq),
+                                          self.nonlinear_effects_rate(q, dq, plateau)])
+                  for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
+        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=half_width + margin,
+                            dtau_shift=shift, dtau_reserve_path=[w + margin for _, w in ranges],
+                            dtau_shift_path=[s for s, _ in ranges])
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
@@ -344,6 +342,13 @@ def _model_instants(core, duration: float) -> list:
         return [core.r1, core.r1 + core.h, duration]
     r1, h, _ = core.split_ramps
     return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
+
+
+def _middle_and_half_width(rates) -> tuple:
+    """(middle, half width) per joint of the range of ``rates`` (a list of vectors)."""
+    rates = np.asarray(rates)
+    lo, hi = rates.min(axis=0), rates.max(axis=0)
+    return 0.5 * (hi + lo), 0.5 * (hi - lo)
 
 
 def _early_accelerations(core) -> list:
