@@ -1,7 +1,8 @@
 """Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
 
     PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
-                                                 [--frozen-lp 40] [--critical-first] [--nlp-cache FILE.npz]
+                                                 [--torque-bounds trigger|along] [--frozen-lp 40]
+                                                 [--critical-first] [--nlp-cache FILE.npz]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
 every planner method of mb.METHODS (through robot.plan, so "direct" and "critical" hold their
@@ -31,6 +32,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from planner import ruckig_input, torque_rate_use  # noqa: E402  (the checks bench/planner.py applies)
+
+from modalbrake.optimal.nlp import TORQUE_BOUNDS  # noqa: E402
 
 TARGET = 0.97
 
@@ -64,7 +67,8 @@ def ruckig_stop(robot, state) -> tuple:
 def optimal_durations(robot, states, args, solve_many) -> np.ndarray:
     """The NLP's duration per state (NaN where it failed), from ``args.nlp_cache`` when it
     holds these states (same count, seed, ddq mode and intervals), else solved (and saved)."""
-    key = np.array([len(states), args.seed, args.intervals, ("along", "free", "zero").index(args.ddq)])
+    key = np.array([len(states), args.seed, args.intervals, ("along", "free", "zero").index(args.ddq),
+                    TORQUE_BOUNDS.index(args.torque_bounds)])
     if args.nlp_cache is not None and args.nlp_cache.exists():
         cached = np.load(args.nlp_cache)
         if np.array_equal(cached["key"], key):
@@ -72,7 +76,7 @@ def optimal_durations(robot, states, args, solve_many) -> np.ndarray:
                   f"{len(states)} solved")
             return cached["T"]
     started = time.perf_counter()
-    stops = solve_many(robot, states, args.intervals, workers=args.workers)
+    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=args.torque_bounds)
     T = np.array([s.duration if s.success else np.nan for s in stops])
     print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {np.count_nonzero(np.isfinite(T))} of "
           f"{len(stops)} solved")
@@ -88,6 +92,10 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
+    p.add_argument("--torque-bounds", choices=TORQUE_BOUNDS, default="trigger",
+                   help="the NLP's torque limits: 'trigger' (n frozen at the trigger, the rate of M ddq: what "
+                        "the planners hold without a model) or 'along' (the actuator torque M ddq + n along the "
+                        "stop and its full rate: what robot.plan's direct and critical stops hold)")
     p.add_argument("--frozen-lp", type=int, default=0, metavar="K",
                    help="also the frozen-M LP bound with K jerk intervals (0: off)")
     p.add_argument("--critical-first", action="store_true",
@@ -102,7 +110,8 @@ def main() -> int:
 
     robot = mb.Robot.panda(moving_joints=[1, 2, 4])
     states = draw_states(robot, args.states, args.seed, args.ddq)
-    print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}")
+    print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}, "
+          f"torque bounds {args.torque_bounds!r}")
     T_all = optimal_durations(robot, states, args, solve_many)
     solved = [i for i in range(len(states)) if np.isfinite(T_all[i])]
     T_opt = T_all[solved]

@@ -41,6 +41,8 @@ const char* to_string(Field field) noexcept {
     case Field::M_path: return "M_path";
     case Field::dtau_reserve: return "dtau_reserve";
     case Field::dtau_shift: return "dtau_shift";
+    case Field::dn_dv: return "dn_dv";
+    case Field::Mdot_path: return "Mdot_path";
   }
   return "unknown";
 }
@@ -54,7 +56,8 @@ const char* unit(Field field) noexcept {
     case Field::tau: case Field::n: case Field::tau_min: case Field::tau_max: return "Nm";
     case Field::dtau_max: case Field::dtau_reserve: case Field::dtau_shift: return "Nm/s";
     case Field::M: case Field::M_path: return "kg m^2";
-    case Field::Mdot: return "kg m^2/s";
+    case Field::Mdot: case Field::Mdot_path: return "kg m^2/s";
+    case Field::dn_dv: return "Nm s/rad";
     case Field::None: return "";
   }
   return "";

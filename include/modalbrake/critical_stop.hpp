@@ -14,9 +14,9 @@
 ///   T - t_out -> T:        exit, constant jerk from a_pre (a_pre_c = a_c) to rest
 ///
 /// Entry: t_in is the shortest entry for which some jerk of the others keeps the torque
-/// rate M dddq + Mdot ddq (at both ends), the jerk, and the acceleration and torque at
+/// rate M dddq + D ddq (at both ends; D: Mdot, below), the jerk, and the acceleration and torque at
 /// its end within the limits: one linear program in the others' end acceleration and
-/// t_in (the end's Mdot ddq term, bilinear, taken at the straight-line plateau). A
+/// t_in (the end's D ddq term, bilinear, taken at the straight-line plateau). A
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
 /// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
@@ -38,10 +38,11 @@
 /// (kBisections); if even those break a limit, c is held below its limit (kLevels). A
 /// joint that the entry speeds up past its velocity limit (accelerating along its
 /// motion, to help c's ramp) is held back in a second search: its entry may not end
-/// accelerating along its motion. The torque rate is held above and below separately
-/// (the rate of n, DirectModel::dtau_shift, takes from one side), and on the last two
-/// segments, near rest where Mdot (linear in dq) vanishes, also with Mdot = 0. Speeds
-/// and positions are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
+/// accelerating along its motion. The torque rate is M dddq + D ddq + shift under each
+/// mass matrix, D = Mdot + dn/d(dq) and shift = dn/dq dq (the rate of n, DirectModel)
+/// those of its instant, held above and below separately (n's rate takes from one
+/// side), and on the last two segments, near rest where D (linear in dq) vanishes, also
+/// with D = 0. Speeds and positions are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
 /// it is shorter, where the critical-joint stop crosses a position or speed limit that
 /// the direct stop does not, or where no critical-joint stop was found (so position
 /// limits get the direct stop's split). Every plan is a KnotPlan.
@@ -73,10 +74,14 @@ class CriticalPlanner {
       : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
         direct_plan_(limits.dofs()), candidate_(limits.dofs()), best_(limits.dofs()),
         lp_(max_lp_rows(limits.dofs()), limits.dofs()), sample_(limits.dofs()) {
-    for (Vector<N>* v : {&lo_, &hi_, &R_up_, &R_down_, &reserve_, &shift_lo_, &shift_hi_, &target_, &md_target_,
-                         &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_, &a_pre_, &short_in_, &short_pre_, &b_,
-                         &area_, &change_, &row_, &q_lo_, &q_hi_})
+    for (Vector<N>* v : {&lo_, &hi_, &target_, &md_target_, &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_,
+                         &a_pre_, &short_in_, &short_pre_, &b_, &area_, &change_, &row_, &q_lo_, &q_hi_})
       v->setZero(limits.dofs());
+    for (int k = 0; k < kSlots; ++k) {
+      D_[k].setZero(limits.dofs(), limits.dofs());
+      R_up_[k].setZero(limits.dofs());
+      R_down_[k].setZero(limits.dofs());
+    }
     for (auto& v : at_b_) v = Vector<N>::Zero(limits.dofs());
     for (auto& p : products_)
       for (auto& v : p) v = Vector<N>::Zero(limits.dofs());
@@ -89,8 +94,8 @@ class CriticalPlanner {
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, KnotPlan<N>& out) noexcept { return plan(in, frozen_, out); }
 
   /// The same, every torque and torque-rate limit held under the mass matrices of
-  /// `model` as well (with their times, each phase under those around it), and
-  /// `model.dtau_reserve` (with the times, `dtau_reserve_path` per phase) kept free.
+  /// `model` as well (with their times, each phase under those around it, each with
+  /// its own Mdot, rate of n and reserve), and `model.dtau_reserve` kept free.
   [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
     // The reserves along the stop (only this planner reads them): NaN, or in [0, dtau_max).
     // The direct fallback keeps the largest of them and dtau_reserve everywhere.
@@ -130,7 +135,17 @@ class CriticalPlanner {
  private:
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
-  enum class Phase { Entry, Middle, Exit };
+  /// The stop's parts: the entry, the middle's first ramp (the lead, still at nearly the
+  /// trigger's speed), the rest of the middle, the exit.
+  enum class Phase { Entry, Lead, Middle, Exit };
+
+  /// The torque-rate rows of one mass matrix: M dddq + D ddq within [-down, up].
+  struct RateRows {
+    const Matrix<N>* M = nullptr;
+    const Matrix<N>* D = nullptr;
+    const Vector<N>* up = nullptr;
+    const Vector<N>* down = nullptr;
+  };
 
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
   /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
@@ -149,6 +164,7 @@ class CriticalPlanner {
     const Index n = L.dofs();
     in_ = &in;
     model_ = &model;
+    set_rates();
     lo_ = L.tau_min - in.n;
     hi_ = L.tau_max - in.n;
     t_ref_ = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
@@ -238,19 +254,27 @@ class CriticalPlanner {
     use_masses(phase);
     if (phase == Phase::Entry) {
       change_ = target_ - in_->ddq;
-      md_.noalias() = in_->Mdot * in_->ddq;
     } else {
       change_ = target_;
-      md_.setZero();
     }
-    g_.noalias() = in_->Mdot * target_;
     double t = 0.0;
     for (Index j = 0; j < n; ++j) t = std::max(t, std::abs(change_[j]) / L.dddq_max[j]);
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
-      row_.noalias() = mass(k) * change_;
+      // D ddq at the ramp's ends: target_ and the start (for the entry ddq0 where the
+      // rows hold at the trigger, for the exit rest).
+      const RateRows& rows = rows_[k];
+      g_.noalias() = *rows.D * target_;
+      if (phase == Phase::Exit) {
+        md_.setZero();
+      } else if (at_trigger(k)) {
+        md_.noalias() = *rows.D * in_->ddq;
+      } else {
+        md_ = g_;
+      }
+      row_.noalias() = *rows.M * change_;
       for (Index i = 0; i < n; ++i)
-        t = std::max(t, rate_time(i, row_[i], std::min(md_[i], g_[i]), std::max(md_[i], g_[i])));
+        t = std::max(t, rate_time(rows, i, row_[i], std::min(md_[i], g_[i]), std::max(md_[i], g_[i])));
     }
     return t;
   }
@@ -295,104 +319,109 @@ class CriticalPlanner {
   [[nodiscard]] const Matrix<N>& mass(int k) const noexcept { return k == 0 ? in_->M : model_->M[k - 1]; }
   [[nodiscard]] double mass_time(int k) const noexcept { return k == 0 ? 0.0 : model_->t[k - 1]; }
 
-  /// Marks in used_ the matrices the limits of `phase` are held under: M at the trigger
-  /// always (the plan keeps its frozen-M promise), and, with every model time given (the
-  /// first plan's instants: entry's end, middle, exit's start, rest), those of the
-  /// instants around the phase: the first for the entry, the last two for the exit, all
-  /// for the middle (between two points of the stop M moves from one to the other, and
-  /// every limit is linear in M); without times, all of them. Sets R_up_ and R_down_,
-  /// the phase's torque-rate limits above and below, less its reserve and the rate of n
-  /// (the largest and the smallest shift of its instants).
-  void use_masses(Phase phase) noexcept {
-    bool timed = mass_count() > 1;  // without instants, the trigger's everywhere
-    for (int k = 1; k < mass_count(); ++k) timed &= std::isfinite(mass_time(k));
-    // Rank of each matrix by time (0: the trigger).
-    for (int k = 0; k < mass_count(); ++k) {
-      int rank = 0;
-      for (int m = 0; m < mass_count(); ++m)
-        rank += mass_time(m) < mass_time(k) || (mass_time(m) == mass_time(k) && m < k);
-      const bool near = phase == Phase::Middle || (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
-      used_[k] = !timed || near || k == 0;
-    }
-    // The torque rate kept free: the trigger's reserve in the entry (and without times
-    // everywhere), else the largest of the phase's instants'.
+  /// The torque-rate rows of each mass matrix k, once per plan: the matrix D_[k] that
+  /// multiplies the acceleration (Mdot + dn_dv, n's rate growing with ddq) and the limits
+  /// above and below, R_up_[k] and R_down_[k], less the reserve and the rest of n's rate
+  /// (dtau_shift). With every model time given each instant has its own (NaN: the
+  /// trigger's); without, the trigger's hold under every matrix.
+  void set_rates() noexcept {
     const DirectModel<N>& model = *model_;
-    if (!timed || phase == Phase::Entry) {
-      reserve_ = model.dtau_reserve;
-    } else {
-      reserve_.setZero();
-    }
-    // The rate of n: the trigger's in the entry (and without times everywhere), and each
-    // of the phase's instants'.
-    const bool from_trigger = !timed || phase == Phase::Entry;
-    if (from_trigger) {
-      shift_hi_ = shift_lo_ = model.dtau_shift;
-    } else {
-      shift_hi_.setConstant(-kInf);
-      shift_lo_.setConstant(kInf);
-    }
-    for (int k = 1; timed && k < mass_count(); ++k) {
-      if (!used_[k]) continue;
-      const Vector<N>& r = model.dtau_reserve_path[k - 1];
-      const Vector<N>& shift = model.dtau_shift_path[k - 1];
-      for (Index j = 0; j < reserve_.size(); ++j) {
-        reserve_[j] = std::max(reserve_[j], std::isnan(r[j]) ? model.dtau_reserve[j] : r[j]);
-        const double v = std::isnan(shift[j]) ? model.dtau_shift[j] : shift[j];
-        shift_hi_[j] = std::max(shift_hi_[j], v);
-        shift_lo_[j] = std::min(shift_lo_[j], v);
+    const BrakeInput<N>& in = *in_;
+    timed_ = mass_count() > 1;  // without instants, the trigger's everywhere
+    for (int k = 1; k < mass_count(); ++k) timed_ &= std::isfinite(mass_time(k));
+    for (int k = 0; k < mass_count(); ++k) {
+      const int p = timed_ ? k - 1 : -1;  // the instant's own values, if any
+      const bool own_Mdot = p >= 0 && !std::isnan(model.Mdot_path[p](0, 0));
+      const bool own_dn_dv = p >= 0 && !std::isnan(model.dn_dv_path[p](0, 0));
+      D_[k] = (own_Mdot ? model.Mdot_path[p] : in.Mdot) + (own_dn_dv ? model.dn_dv_path[p] : model.dn_dv);
+      for (Index j = 0; j < limits_.dofs(); ++j) {
+        const double r = p >= 0 ? model.dtau_reserve_path[p][j] : model.dtau_reserve[j];
+        const double shift = p >= 0 ? model.dtau_shift_path[p][j] : model.dtau_shift[j];
+        const double free = limits_.dtau_max[j] - (std::isnan(r) ? model.dtau_reserve[j] : r);
+        R_up_[k][j] = free - (std::isnan(shift) ? model.dtau_shift[j] : shift);
+        R_down_[k][j] = free + (std::isnan(shift) ? model.dtau_shift[j] : shift);
       }
     }
-    R_up_ = limits_.dtau_max - reserve_ - shift_hi_;
-    R_down_ = limits_.dtau_max - reserve_ + shift_lo_;
   }
 
-  /// The shortest time over which torque-rate row i may change by `change` (M times the
-  /// acceleration's change) with (Mdot ddq)_i within [md_lo, md_hi] at the ramp's ends.
-  [[nodiscard]] double rate_time(Index i, double change, double md_lo, double md_hi) const noexcept {
-    const double room = change >= 0.0 ? R_up_[i] - md_hi : R_down_[i] + md_lo;
+  /// Whether the rows of mass matrix k hold at the trigger (t = 0): the trigger's, and
+  /// without times every one (a matrix without a time holds anywhere).
+  [[nodiscard]] bool at_trigger(int k) const noexcept { return k == 0 || !timed_; }
+
+  /// Marks in used_ the matrices the limits of `phase` are held under, and sets their
+  /// torque-rate rows in rows_: M at the trigger always (the plan keeps its frozen-M
+  /// promise), and, with every model time given (the first plan's instants: entry's end,
+  /// the middle's ramp ends, rest), those of the instants around the phase: the first
+  /// for the entry, the last two for the exit, all for the middle (between two points of
+  /// the stop M moves from one to the other, and every limit is linear in M); without
+  /// times, all of them. With the times, the trigger's rows after the lead are the
+  /// frozen-M promise alone (Mdot at the trigger, the whole limit): the robot there is
+  /// the instants'.
+  void use_masses(Phase phase) noexcept {
+    for (int k = 0; k < mass_count(); ++k) {
+      int rank = 0;  // of the matrix by time (0: the trigger)
+      for (int m = 0; m < mass_count(); ++m)
+        rank += mass_time(m) < mass_time(k) || (mass_time(m) == mass_time(k) && m < k);
+      const bool near = phase == Phase::Middle || phase == Phase::Lead ||
+                        (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
+      used_[k] = !timed_ || near || k == 0;
+      const bool promise = timed_ && k == 0 && (phase == Phase::Middle || phase == Phase::Exit);
+      rows_[k] = promise ? RateRows{&in_->M, &in_->Mdot, &limits_.dtau_max, &limits_.dtau_max}
+                         : RateRows{&mass(k), &D_[k], &R_up_[k], &R_down_[k]};
+    }
+  }
+
+  /// The shortest time over which torque-rate row i of `rows` may change by `change`
+  /// (M times the acceleration's change) with (D ddq)_i within [md_lo, md_hi] at the
+  /// ramp's ends.
+  [[nodiscard]] double rate_time(const RateRows& rows, Index i, double change, double md_lo,
+                                 double md_hi) const noexcept {
+    const double room = change >= 0.0 ? (*rows.up)[i] - md_hi : (*rows.down)[i] + md_lo;
     return std::abs(change) / std::max(room, 1e-12 * limits_.dtau_max[i]);
   }
 
   /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
   /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
   /// acceleration at its start (ramp from a to rest); a_c = a_c_ is fixed. With
-  /// t_known > 0 the rows are exact at that t; otherwise the Mdot a term of the
-  /// torque rate is taken at the straight-line plateau target_ (it is bilinear in a and t).
+  /// t_known > 0 the rows are exact at that t; otherwise the D a term of the torque
+  /// rate (D: Mdot and n's rate, set_rates) is taken at the straight-line plateau
+  /// target_ (it is bilinear in a and t).
   template <class Row>
   void ramp_rows(Phase phase, double t_known, Row&& row) noexcept {
     const JointLimits<N>& L = limits_;
     const BrakeInput<N>& in = *in_;
     const Index n = L.dofs();
     const bool exact = t_known > 0.0;
-    md_.noalias() = in.Mdot * in.ddq;  // Mdot ddq0
-    if (!exact) md_target_.noalias() = in.Mdot * target_;
     use_masses(phase);
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
-      const Matrix<N>& M = mass(k);
+      const Matrix<N>& M = *rows_[k].M;
+      const Matrix<N>& D = *rows_[k].D;  // the torque rate's ddq term (Mdot, and n's rate)
+      if (phase == Phase::Entry && at_trigger(k)) md_.noalias() = D * in.ddq;
+      if (!exact) md_target_.noalias() = D * target_;
       for (Index i = 0; i < n; ++i) {
         for (double s : {1.0, -1.0}) {
-          const double R = s > 0.0 ? R_up_[i] : R_down_[i];  // the side s of the torque rate
+          const double R = s > 0.0 ? (*rows_[k].up)[i] : (*rows_[k].down)[i];  // the side s of the torque rate
           if (phase == Phase::Entry) {
-            // Trigger end (M at the trigger only): s [M_i (a - ddq0) + (Mdot ddq0)_i t] <= R t.
-            if (k == 0) {
+            // Trigger end: s [M_i (a - ddq0) + (D ddq0)_i t] <= R t.
+            if (at_trigger(k)) {
               g_ = s * M.row(i).transpose();
               row(g_, s * md_[i] - R, s * M.row(i).dot(in.ddq), R);
             }
-            // Entry's end: s [M_i (a - ddq0) + t (Mdot a)_i] <= R t.
+            // Entry's end: s [M_i (a - ddq0) + t (D a)_i] <= R t.
             g_ = s * M.row(i).transpose();
             if (exact) {
-              g_ += (s * t_known) * in.Mdot.row(i).transpose();
+              g_ += (s * t_known) * D.row(i).transpose();
               row(g_, -R, s * M.row(i).dot(in.ddq), R);
             } else {
               row(g_, s * md_target_[i] - R, s * M.row(i).dot(in.ddq), R);
             }
           } else {
-            // Exit's start: s [-M_i a + t (Mdot a)_i] <= R t; at rest: s [-M_i a] <= R t.
+            // Exit's start: s [-M_i a + t (D a)_i] <= R t; at rest: s [-M_i a] <= R t.
             g_ = -s * M.row(i).transpose();
             row(g_, -R, 0.0, R);
             if (exact) {
-              g_ += (s * t_known) * in.Mdot.row(i).transpose();
+              g_ += (s * t_known) * D.row(i).transpose();
               row(g_, -R, 0.0, R);
             } else {
               row(g_, s * md_target_[i] - R, 0.0, R);
@@ -479,14 +508,14 @@ class CriticalPlanner {
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
-  /// end (the entry's trigger end under M at the trigger only) and 2 n torque rows, and
+  /// end (the entry's trigger end only where at_trigger) and 2 n torque rows, and
   /// without t_known the jerk's 2 n - 1.
   Index count_rows(Phase phase, double t_known) noexcept {
     const Index n = limits_.dofs();
     use_masses(phase);
     Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
     for (int k = 0; k < mass_count(); ++k)
-      if (used_[k]) rows += (phase == Phase::Entry && k > 0 ? 4 : 6) * n;
+      if (used_[k]) rows += (phase == Phase::Entry && !at_trigger(k) ? 4 : 6) * n;
     return rows;
   }
 
@@ -559,7 +588,7 @@ class CriticalPlanner {
   /// The middle between the entry (ends at a_in_ after t_in) and the exit (starts at
   /// a_pre_, lasts t_out) of `length`: every joint ramps from a_in_ to its plateau b_
   /// in u1 and on to a_pre_ in u2, both ramps shared by all joints and as short as the
-  /// jerk and the torque rate (Mdot at both ends, every mass matrix) allow; b_ keeps
+  /// jerk and the torque rate (D ddq at both ends, every mass matrix) allow; b_ keeps
   /// each joint's area (b_c = a_c). u1, u2 and b_ depend on each other weakly: a fixed
   /// point settles them. False if the ramps do not fit.
   bool middle(double t_in, double t_out, double length, double& u1, double& u2) noexcept {
@@ -567,24 +596,34 @@ class CriticalPlanner {
     const BrakeInput<N>& in = *in_;
     const Index n = L.dofs();
     area_ = -in.dq - (in.ddq + a_in_) * (0.5 * t_in) - a_pre_ * (0.5 * t_out);
-    // b = (area - a_in u1 / 2 - a_pre u2 / 2) / (length - (u1 + u2) / 2): b, Mdot b and
-    // each M b are that combination of the products below, taken once.
-    use_masses(Phase::Middle);
-    int operators = 2;
-    for (int k = 0; k < mass_count(); ++k) {
-      if (!used_[k]) continue;
-      const Matrix<N>& M = mass(k);
-      Vector<N>* p = products_[operators++];
-      p[0].noalias() = M * area_;
-      p[1].noalias() = M * a_in_;
-      p[2].noalias() = M * a_pre_;
-    }
+    // b = (area - a_in u1 / 2 - a_pre u2 / 2) / (length - (u1 + u2) / 2): b, and each
+    // M b and D b (operators 1 + 2 m and 2 + 2 m, pair m of rows) are that combination of
+    // the products below, taken once. The lead (u1) and the rest of the middle (u2) are
+    // held under the rows of their phases; the rows they share are one pair.
     products_[0][0] = area_;
     products_[0][1] = a_in_;
     products_[0][2] = a_pre_;
-    products_[1][0].noalias() = in.Mdot * area_;
-    products_[1][1].noalias() = in.Mdot * a_in_;
-    products_[1][2].noalias() = in.Mdot * a_pre_;
+    int pairs = 0;
+    for (const Phase phase : {Phase::Lead, Phase::Middle}) {
+      use_masses(phase);
+      for (int k = 0; k < mass_count(); ++k) {
+        if (!used_[k]) continue;
+        const RateRows& rows = rows_[k];
+        int m = 0;
+        while (m < pairs && !(pairs_[m].rows.D == rows.D && pairs_[m].rows.up == rows.up)) ++m;
+        if (m == pairs) {
+          pairs_[pairs++] = {rows, false, false};
+          for (int o : {2 * m + 1, 2 * m + 2}) {
+            const Matrix<N>& A = o % 2 == 1 ? *rows.M : *rows.D;
+            products_[o][0].noalias() = A * area_;
+            products_[o][1].noalias() = A * a_in_;
+            products_[o][2].noalias() = A * a_pre_;
+          }
+        }
+        (phase == Phase::Lead ? pairs_[m].lead : pairs_[m].rest) = true;
+      }
+    }
+    const int operators = 1 + 2 * pairs;
     u1 = u2 = 0.05 * length;
     for (int it = 0; it < kMiddleIterations; ++it) {
       const double w = 1.0 / (length - 0.5 * u1 - 0.5 * u2);
@@ -598,14 +637,21 @@ class CriticalPlanner {
         n1 = std::max(n1, std::abs(at_b_[0][j] - a_in_[j]) / L.dddq_max[j]);
         n2 = std::max(n2, std::abs(a_pre_[j] - at_b_[0][j]) / L.dddq_max[j]);
       }
-      // Torque rate M change / u + Mdot e at both ends e of each ramp; the second ramp
-      // ends near rest, where Mdot (linear in dq) is nearly zero: also with Mdot = 0.
-      for (Index i = 0; i < n; ++i) {
-        const double md_b = at_b_[1][i], md_in = products_[1][1][i], md_pre = products_[1][2][i];
-        const double lo2 = std::min({0.0, md_pre, md_b}), hi2 = std::max({0.0, md_pre, md_b});
-        for (int o = 2; o < operators; ++o) {
-          n1 = std::max(n1, rate_time(i, at_b_[o][i] - products_[o][1][i], std::min(md_in, md_b), std::max(md_in, md_b)));
-          n2 = std::max(n2, rate_time(i, products_[o][2][i] - at_b_[o][i], lo2, hi2));
+      // Torque rate M change / u + D e at both ends e of each ramp; the second ramp
+      // ends near rest, where Mdot and n's rate (linear in dq) nearly vanish: also with D = 0.
+      for (int m = 0; m < pairs; ++m) {
+        const int o = 1 + 2 * m;
+        const Pair& pair = pairs_[m];
+        const Vector<N>* M_products = products_[o];
+        const Vector<N>* D_products = products_[o + 1];
+        for (Index i = 0; i < n; ++i) {
+          const double md_b = at_b_[o + 1][i], md_in = D_products[1][i], md_pre = D_products[2][i];
+          if (pair.lead)
+            n1 = std::max(n1, rate_time(pair.rows, i, at_b_[o][i] - M_products[1][i], std::min(md_in, md_b),
+                                        std::max(md_in, md_b)));
+          if (pair.rest)
+            n2 = std::max(n2, rate_time(pair.rows, i, M_products[2][i] - at_b_[o][i], std::min({0.0, md_pre, md_b}),
+                                        std::max({0.0, md_pre, md_b})));
         }
       }
       if (n1 + n2 > length) return false;
@@ -626,7 +672,7 @@ class CriticalPlanner {
     return k == 1 ? Phase::Entry : k + 2 == p.knots ? Phase::Exit : Phase::Middle;
   }
 
-  /// Acceleration, torque, jerk and torque rate (M dddq + Mdot ddq) at the knots of `p`
+  /// Acceleration, torque, jerk and torque rate (M dddq + D ddq) at the knots of `p`
   /// under the mass matrices of each phase (use_masses), and rest at the last knot (the acceleration and torque
   /// at the trigger are the caller's).
   [[nodiscard]] bool within_limits(const KnotPlan<N>& p) noexcept {
@@ -647,21 +693,18 @@ class CriticalPlanner {
       if (k + 1 == p.knots || !(p.t[k + 1] > p.t[k])) continue;
       change_ = (p.ddq[k + 1] - a) / (p.t[k + 1] - p.t[k]);  // the segment's jerk
       if ((change_.cwiseAbs().array() > kSlack * L.dddq_max.array()).any()) return false;
-      use_masses(k == 0 ? Phase::Entry : k + 2 == p.knots ? Phase::Exit : Phase::Middle);  // segment k
-      // The last two segments end near rest, where Mdot (linear in dq) is nearly zero:
-      // also with Mdot = 0 (the rows are linear in Mdot).
+      use_masses(k == 0 ? Phase::Entry : k == 1 ? Phase::Lead : k + 2 == p.knots ? Phase::Exit : Phase::Middle);
+      // The last two segments end near rest, where Mdot and n's rate (linear in dq)
+      // nearly vanish: also with D = 0 (the rows are linear in D).
       const bool near_rest = k + 3 >= p.knots;
-      for (int end = k; end <= k + 1 + int(near_rest); ++end) {
-        if (end <= k + 1) {
-          md_.noalias() = in.Mdot * p.ddq[end];
-        } else {
-          md_.setZero();
-        }
-        for (int m = 0; m < mass_count(); ++m) {
-          if (!used_[m]) continue;
-          row_.noalias() = mass(m) * change_;
-          row_ += md_;
-          if ((row_.array() > kSlack * R_up_.array()).any() || (-row_.array() > kSlack * R_down_.array()).any())
+      for (int m = 0; m < mass_count(); ++m) {
+        if (!used_[m]) continue;
+        for (int end = k; end <= k + 1 + int(near_rest); ++end) {
+          if (end == 0 && !at_trigger(m)) continue;
+          const RateRows& rows = rows_[m];
+          row_.noalias() = *rows.M * change_;
+          if (end <= k + 1) row_.noalias() += *rows.D * p.ddq[end];
+          if ((row_.array() > kSlack * rows.up->array()).any() || (-row_.array() > kSlack * rows.down->array()).any())
             return false;
         }
       }
@@ -684,10 +727,23 @@ class CriticalPlanner {
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, R_up_, R_down_, reserve_, shift_lo_, shift_hi_, target_, md_target_, lower_, upper_, origin_,
-      sign_, g_, md_, a_in_, a_pre_, short_in_, short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
-  // The middle's b, Mdot b and M b (each used mass matrix), and the products they are made of.
-  static constexpr int kOperators = 2 + 1 + DirectModel<N>::kMaxMassMatrices;
+  Vector<N> lo_, hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_,
+      short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+  // Per mass matrix (set_rates): D = Mdot + dn_dv and the torque-rate limits above and
+  // below; and those the current phase holds it under (use_masses).
+  static constexpr int kSlots = 1 + DirectModel<N>::kMaxMassMatrices;
+  bool timed_ = false;  // every model instant has its time
+  Matrix<N> D_[kSlots];
+  Vector<N> R_up_[kSlots], R_down_[kSlots];
+  RateRows rows_[kSlots];
+  // The middle's rows: the lead's and the rest's (the trigger's differ with the times).
+  struct Pair {
+    RateRows rows;
+    bool lead, rest;  // whether they hold u1, u2
+  };
+  Pair pairs_[kSlots + 1];
+  // The middle's b, M b and D b (each pair of rows), and the products they are made of.
+  static constexpr int kOperators = 1 + 2 * (kSlots + 1);
   Vector<N> at_b_[kOperators];
   Vector<N> products_[kOperators][3];  // times area_, a_in_, a_pre_
   BrakeSample<N> sample_;

@@ -224,14 +224,29 @@ struct DirectModel {
   /// largest magnitude of all of them free on both sides.
   Vector<N> dtau_shift;
   Vector<N> dtau_shift_path[kMaxMassMatrices];
+  /// How the rate of n grows with the acceleration, dn/d(dq) [Nm s/rad] (Pinocchio's
+  /// RNEA derivative dtau/dv at zero acceleration): at the trigger (zero by default), and
+  /// with the times at each instant (NaN throughout: the trigger's). n's rate is then
+  /// dtau_shift + dn_dv ddq, and the torque rate M dddq + (Mdot + dn_dv) ddq + dtau_shift.
+  /// The critical-joint stop holds each instant's rows with its own; the direct stop
+  /// uses the trigger's everywhere.
+  Matrix<N> dn_dv;
+  Matrix<N> dn_dv_path[kMaxMassMatrices];
+  /// With the times: Mdot at each instant [kg m^2/s], or NaN throughout: Mdot at the
+  /// trigger. Read by the critical-joint stop only.
+  Matrix<N> Mdot_path[kMaxMassMatrices];
 
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N))
-      : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))), dtau_shift(Vector<N>::Zero(dofs)) {
+      : dtau_reserve(Vector<N>::Zero(checked_dofs<N>(dofs))), dtau_shift(Vector<N>::Zero(dofs)),
+        dn_dv(Matrix<N>::Zero(dofs, dofs)) {
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     for (auto& m : M) m = Matrix<N>::Identity(dofs, dofs);
-    for (double& x : t) x = std::numeric_limits<double>::quiet_NaN();
-    for (auto& r : dtau_reserve_path) r = Vector<N>::Constant(dofs, std::numeric_limits<double>::quiet_NaN());
-    for (auto& r : dtau_shift_path) r = Vector<N>::Constant(dofs, std::numeric_limits<double>::quiet_NaN());
+    for (double& x : t) x = kNaN;
+    for (auto& r : dtau_reserve_path) r = Vector<N>::Constant(dofs, kNaN);
+    for (auto& r : dtau_shift_path) r = Vector<N>::Constant(dofs, kNaN);
+    for (auto& m : dn_dv_path) m = Matrix<N>::Constant(dofs, dofs, kNaN);
+    for (auto& m : Mdot_path) m = Matrix<N>::Constant(dofs, dofs, kNaN);
   }
 };
 
@@ -241,7 +256,8 @@ class DirectPlanner {
  public:
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit DirectPlanner(const JointLimits<N>& limits)
-      : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()), lo_(limits.dofs()),
+      : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()),
+        Mdot_(Matrix<N>::Zero(limits.dofs(), limits.dofs())), lo_(limits.dofs()),
         hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
         ddq_p_(limits.dofs()), lo_base_(limits.dofs()), hi_base_(limits.dofs()), R_base_(limits.dofs()),
@@ -300,6 +316,12 @@ class DirectPlanner {
     R_base_ = limits_.dtau_max - model.dtau_reserve - R_base_;
     mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
     if (auto e = check_matrix(in.Mdot, n, Field::Mdot); !e) return e;
+    if (auto e = check_matrix(model.dn_dv, n, Field::dn_dv); !e) return e;
+    for (int k = 0; k < model.mass_matrices; ++k) {
+      if (auto e = check_optional_matrix(model.dn_dv_path[k], n, Field::dn_dv); !e) return e;
+      if (auto e = check_optional_matrix(model.Mdot_path[k], n, Field::Mdot_path); !e) return e;
+    }
+    Mdot_ = in.Mdot + model.dn_dv;
     if (auto e = check_vector(in.n, n, Field::n); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
     lo_base_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
@@ -349,7 +371,7 @@ class DirectPlanner {
       double r_prev = 0.0, f_prev = 0.0;
       for (int it = 0; it < kMaxIterations && !settled; ++it) {
         c_ = in.dq + in.ddq * (0.5 * r1);
-        Mdc_.noalias() = in.Mdot * c_;
+        Mdc_.noalias() = Mdot_ * c_;
         mass_rows();
         D = shortest_plateau();
         r2 = shortest_last_ramp(D);
@@ -459,7 +481,7 @@ class DirectPlanner {
     if (!plan_group(crossing_in_, hi, crossing).ok()) return;
     if (!plan_group(others_in_, 1.0 - hi, split_.group[0]).ok()) return;
     finish(in, 2, 1.0 - hi, split_);
-    if (!split_.has(kPositionLimitCrossed) && split_within_limits(split_, in.Mdot)) out = split_;
+    if (!split_.has(kPositionLimitCrossed) && split_within_limits(split_)) out = split_;
   }
 
   /// Whether a split stop's torque and torque rate stay within the limits under every
@@ -469,7 +491,7 @@ class DirectPlanner {
   /// rate keeps only the thin margin of shortest_first_ramp. Between the groups' ramp
   /// ends the jerk is constant and the acceleration linear, so the segment ends are
   /// where to look (the torque at t = 0 is the caller's).
-  [[nodiscard]] bool split_within_limits(const DirectPlan<N>& plan, const Matrix<N>& Mdot) noexcept {
+  [[nodiscard]] bool split_within_limits(const DirectPlan<N>& plan) noexcept {
     constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly
     double knots[1 + 3 * DirectPlan<N>::kMaxGroups] = {0.0};
     int count = 1;
@@ -484,7 +506,7 @@ class DirectPlanner {
       jerk_ = sample_.dddq;
       for (int end = 0; end < 2; ++end) {
         if (end == 1) plan.sample(knots[i + 1], sample_);
-        rate_.noalias() = Mdot * sample_.ddq;
+        rate_.noalias() = Mdot_ * sample_.ddq;
         for (int k = 0; k < mass_.size(); ++k) {
           sample_.tau.noalias() = mass_[k] * sample_.ddq;
           if (end == 1 && ((sample_.tau.array() > kSlack * hi_base_.array()).any() ||
@@ -614,8 +636,8 @@ class DirectPlanner {
   [[nodiscard]] double shortest_first_ramp(const BrakeInput<N>& in, const Vector<N>& target) noexcept {
     const JointLimits<N>& L = limits_;
     delta_ = target - in.ddq;
-    Md_e0_.noalias() = in.Mdot * in.ddq;
-    Md_e1_.noalias() = in.Mdot * target;
+    Md_e0_.noalias() = Mdot_ * in.ddq;
+    Md_e1_.noalias() = Mdot_ * target;
     double x = kInf;  // 1 / r1
     for (Index j = 0; j < L.dofs(); ++j)
       if (delta_[j] != 0.0) x = std::min(x, L.dddq_max[j] / std::abs(delta_[j]));
@@ -655,6 +677,7 @@ class DirectPlanner {
   Eigen::LLT<Matrix<N>> llt_;
   ModalDecomposition<N> modal_;  // only to report a mass matrix that is not positive definite
   MassMatrices mass_;
+  Matrix<N> Mdot_;  // what the torque rate's ddq term is multiplied with: Mdot + dn_dv at the trigger
   Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
   Vector<N> lo_base_, hi_base_, R_base_;  // compensated torque bounds and torque rate, whole share
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];

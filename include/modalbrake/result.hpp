@@ -33,6 +33,8 @@ enum class Field : int {
   M_path,        ///< a mass matrix along the stop (DirectModel)
   dtau_reserve,  ///< torque rate kept for the rate of n (DirectModel)
   dtau_shift,    ///< the rate of n, signed (DirectModel)
+  dn_dv,         ///< how the rate of n grows with the acceleration (DirectModel)
+  Mdot_path,     ///< Mdot along the stop (DirectModel)
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _core
 from .limits import Limits
-from .modal_limits import LIMITS_METHODS, _matrix, _optional_vector
+from .modal_limits import LIMITS_METHODS, _matrix, _optional_matrix, _optional_vector
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
 #: direct joint-space stop and the critical-joint stop (near time-optimal, issue 6).
@@ -155,7 +155,8 @@ class BrakePlanner:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
     def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None,
-             dtau_reserve_path=None, dtau_shift=None, dtau_shift_path=None) -> BrakePlan:
+             dtau_reserve_path=None, dtau_shift=None, dtau_shift_path=None, dn_dv=None, dn_dv_path=None,
+             Mdot_path=None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
@@ -166,17 +167,23 @@ class BrakePlanner:
         n = C dq + g. ``M_path_times`` [s], when along the stop each matrix holds, and
         ``dtau_reserve_path`` [Nm/s], the torque rate to keep free at each of those
         instants: the critical stop then holds each phase's limits under the matrices of
-        the instants around it and keeps their reserve free (the direct stop holds every
-        matrix everywhere, with dtau_reserve). ``dtau_shift`` and ``dtau_shift_path``
-        [Nm/s], the rate of n itself, signed, at the trigger and at each instant (NaN:
-        the trigger's): the critical stop then keeps each phase's torque rate within
-        [-dtau_max + reserve, dtau_max - reserve] with n's rate added, which takes from one
-        side only; the direct stop keeps its largest magnitude free on both sides.
+        the instants around it, each with its own reserve (the direct stop holds every
+        matrix everywhere, with dtau_reserve). The rate of n, signed, is
+        ``dtau_shift + dn_dv @ ddq``: ``dtau_shift`` [Nm/s] (dn/dq dq) and ``dn_dv``
+        [Nm s/rad] (dn/d(dq)) at the trigger, ``dtau_shift_path`` and ``dn_dv_path`` at
+        each instant (NaN: the trigger's), with ``Mdot_path`` [kg m^2/s], Mdot there. The
+        critical stop keeps the torque rate M dddq + (Mdot + dn_dv) ddq + dtau_shift of
+        each instant's rows within [-dtau_max + reserve, dtau_max - reserve], so n's rate
+        takes from one side only; the direct stop uses the trigger's dn_dv everywhere and
+        keeps the largest magnitude of dtau_shift free on both sides.
         ``robot.plan(planner, state)`` computes them all from the model."""
-        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path)
+        names = ("M_path", "dtau_reserve", "M_path_times", "dtau_reserve_path", "dtau_shift", "dtau_shift_path",
+                 "dn_dv", "dn_dv_path", "Mdot_path")
+        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path, dn_dv,
+                 dn_dv_path, Mdot_path)
         if any(x is not None for x in model) and self.method not in JOINT_SPACE_METHODS:
-            raise ValueError(f"M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift and dtau_shift_path "
-                             f"are used by methods {JOINT_SPACE_METHODS} only, not {self.method!r}")
+            raise ValueError(f"{', '.join(names)} are used by methods {JOINT_SPACE_METHODS} only, "
+                             f"not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
@@ -185,10 +192,15 @@ class BrakePlanner:
         args = (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq), M, Mdot, n)
         if self.method not in JOINT_SPACE_METHODS:
             return BrakePlan(self._core.plan(*args))
-        M_path = [] if M_path is None else [_matrix(Mk, "M_path") for Mk in M_path]
-        reserve = None if dtau_reserve is None else _optional_vector(dtau_reserve)
-        times = None if M_path_times is None else _optional_vector(M_path_times)
-        path_reserve = [] if dtau_reserve_path is None else [_optional_vector(r) for r in dtau_reserve_path]
-        shift = None if dtau_shift is None else _optional_vector(dtau_shift)
-        path_shift = [] if dtau_shift_path is None else [_optional_vector(r) for r in dtau_shift_path]
-        return BrakePlan(self._core.plan(*args, M_path, reserve, times, path_reserve, shift, path_shift))
+
+        def each(values, convert):
+            return [] if values is None else [convert(x) for x in values]
+
+        def matrix(name):
+            return lambda A: _matrix(A, name)
+
+        return BrakePlan(self._core.plan(
+            *args, each(M_path, matrix("M_path")), _optional_vector(dtau_reserve), _optional_vector(M_path_times),
+            each(dtau_reserve_path, _optional_vector), _optional_vector(dtau_shift),
+            each(dtau_shift_path, _optional_vector), _optional_matrix(dn_dv, "dn_dv"),
+            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))))

@@ -196,10 +196,16 @@ class Robot:
 
     def nonlinear_effects_rate(self, q, dq, ddq) -> np.ndarray:
         """Time derivative of n(q, dq) along a motion with acceleration ddq (size dofs)
-        [Nm/s]: dn/dq dq + dn/ddq ddq (Pinocchio's RNEA derivatives at zero acceleration)."""
-        q, dq, ddq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs), _vector(ddq, "ddq", self.dofs)
-        dn_dq, dn_ddq, _ = pin.computeRNEADerivatives(self.model, self.data, q, dq, np.zeros(self.dofs))
-        return dn_dq @ dq + dn_ddq @ ddq
+        [Nm/s]: dn/dq dq + dn/d(dq) ddq."""
+        dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
+        return dn_dq @ dq + dn_dv @ _vector(ddq, "ddq", self.dofs)
+
+    def nonlinear_effects_derivatives(self, q, dq) -> tuple:
+        """(dn/dq [Nm/rad], dn/d(dq) [Nm s/rad]) of n(q, dq) (dofs x dofs each): Pinocchio's
+        RNEA derivatives at zero acceleration."""
+        q, dq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs)
+        dn_dq, dn_dv, _ = pin.computeRNEADerivatives(self.model, self.data, q, dq, np.zeros(self.dofs))
+        return np.array(dn_dq), np.array(dn_dv)
 
     def gravity(self, q) -> np.ndarray:
         """Gravity torques g(q) (size dofs) [Nm]."""
@@ -267,8 +273,9 @@ class Robot:
         torque-rate limits under the mass matrices at points of the first plan (its ramp
         ends or knots, and its rest position) as well, and keeps the rate of n free
         (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
-        the instants, ``M_path_times``, and the rate of n, signed, at the trigger and at
-        each, ``dtau_shift`` and ``dtau_shift_path``), so the real robot, whose M changes
+        the instants, ``M_path_times``, Mdot there, ``Mdot_path``, and the rate of n,
+        signed, dn/dq dq and dn/d(dq) at the trigger and at each, ``dtau_shift``,
+        ``dn_dv``, ``dtau_shift_path``, ``dn_dv_path``), so the real robot, whose M changes
         along the stop, keeps them too. The modal methods keep the paper's frozen M."""
         from .planner import JOINT_SPACE_METHODS
 
@@ -289,25 +296,24 @@ class Robot:
         path = plan.sample_many(instants)
         M_path = [self.mass_matrix(q) for q in path.q]
         margin = RATE_MARGIN * planner.limits.dtau_max
-        # The rate of n is largest while the robot is fast: near the trigger, with ddq
-        # moving from ddq0 to the first plateau (n's rate is linear in ddq).
-        early = np.array([self.nonlinear_effects_rate(state.q, state.dq, ddq)
-                          for ddq in [state.ddq] + _early_accelerations(core)])
         if planner.method == "direct":
+            # The rate of n is largest while the robot is fast: near the trigger, with ddq
+            # moving from ddq0 to the plateau (n's rate is linear in ddq).
+            early = np.array([self.nonlinear_effects_rate(state.q, state.dq, ddq)
+                              for ddq in [state.ddq] + _early_accelerations(core)])
             return planner.plan(state, M_path=M_path, dtau_reserve=np.abs(early).max(axis=0) + margin)
-        # The critical stop takes n's rate with its sign, phase by phase, each range as its
-        # middle (the shift) and half its width (kept free): in the entry the range of the
-        # early rates; at each instant the range between the rate there and the rate there
-        # with the middle's plateau (which the stop reaches at nearly the trigger's speed
-        # and leaves near rest).
-        shift, half_width = _middle_and_half_width(early)
-        plateau = _early_accelerations(core)[-1]
-        ranges = [_middle_and_half_width([self.nonlinear_effects_rate(q, dq, ddq),
-                                          self.nonlinear_effects_rate(q, dq, plateau)])
-                  for q, dq, ddq in zip(path.q, path.dq, path.ddq)]
-        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=half_width + margin,
-                            dtau_shift=shift, dtau_reserve_path=[w + margin for _, w in ranges],
-                            dtau_shift_path=[s for s, _ in ranges])
+        # The critical stop takes n's rate at the trigger and at each instant as it is,
+        # dn/dq dq + dn/d(dq) ddq, with Mdot there: each instant's rows hold the robot there.
+        rates = [self._rate_terms(q, dq) for q, dq in zip(path.q, path.dq)]
+        shift, dn_dv = self._rate_terms(state.q, state.dq)
+        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=margin, dtau_shift=shift,
+                            dn_dv=dn_dv, dtau_shift_path=[a for a, _ in rates], dn_dv_path=[b for _, b in rates],
+                            Mdot_path=[self.mass_matrix_dot(q, dq) for q, dq in zip(path.q, path.dq)])
+
+    def _rate_terms(self, q, dq) -> tuple:
+        """(dn/dq dq, dn/d(dq)) at (q, dq): the rate of n is their sum with the second times ddq."""
+        dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
+        return dn_dq @ dq, dn_dv
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
@@ -336,19 +342,12 @@ def _model_instants(core, duration: float) -> list:
     if hasattr(core, "knot_times"):
         inner = list(core.knot_times[1:-1])
         if len(inner) > 3:
-            inner = [inner[0], 0.5 * (inner[1] + inner[-2]), inner[-1]]
+            inner = inner[:3]
         return inner + [duration]
     if core.groups == 1:
         return [core.r1, core.r1 + core.h, duration]
     r1, h, _ = core.split_ramps
     return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
-
-
-def _middle_and_half_width(rates) -> tuple:
-    """(middle, half width) per joint of the range of ``rates`` (a list of vectors)."""
-    rates = np.asarray(rates)
-    lo, hi = rates.min(axis=0), rates.max(axis=0)
-    return 0.5 * (hi + lo), 0.5 * (hi - lo)
 
 
 def _early_accelerations(core) -> list:

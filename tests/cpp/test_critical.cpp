@@ -23,18 +23,19 @@ BrakeInput<Dynamic> to_input(const RandomState& s) {
 }
 
 /// Largest ratio to its limit of acceleration, torque (under M), jerk and torque rate
-/// (M dddq + Mdot ddq + shift, the rate of n), sampled just inside both ends of every
-/// segment (each is linear or constant there, so the ends bound it) and on a grid of 200
-/// instants.
+/// (M dddq + (Mdot + dn_dv) ddq + shift, the rate of n being shift + dn_dv ddq), sampled
+/// just inside both ends of every segment (each is linear or constant there, so the ends
+/// bound it) and on a grid of 200 instants.
 double worst_ratio(const RandomState& s, const KnotPlan<Dynamic>& plan, const Eigen::MatrixXd& M,
-                   const VectorX& shift = VectorX()) {
+                   const VectorX& shift = VectorX(), const Eigen::MatrixXd& dn_dv = Eigen::MatrixXd()) {
   const VectorX hi = s.L.tau_max - s.n, lo = s.L.tau_min - s.n;
   const VectorX rate_of_n = shift.size() ? shift : VectorX::Zero(plan.dofs());
+  const Eigen::MatrixXd D = dn_dv.size() ? Eigen::MatrixXd(s.Mdot + dn_dv) : s.Mdot;
   BrakeSample<Dynamic> x(plan.dofs());
   double worst = 0.0;
   auto look = [&](double t) {
     plan.sample(t, x);
-    const VectorX tau = M * x.ddq, dtau = M * x.dddq + s.Mdot * x.ddq + rate_of_n;
+    const VectorX tau = M * x.ddq, dtau = M * x.dddq + D * x.ddq + rate_of_n;
     for (Index j = 0; j < plan.dofs(); ++j) {
       if (t > 0.0) {  // the trigger's acceleration and torque are the caller's
         worst = std::max(worst, std::abs(x.ddq[j]) / s.L.ddq_max[j]);
@@ -169,6 +170,49 @@ TEST(Critical, RateOfNTakesFromOneSideOnly) {
   EXPECT_LT(signed_total, symmetric_total);
 }
 
+// The rate of n grows with the acceleration (dn_dv, dn/d(dq)): the stop keeps
+// M dddq + (Mdot + dn_dv) ddq + shift within the limit, with dn_dv given at the trigger
+// alone or also at timed instants (here all alike, so the robot is the same everywhere
+// and the limit holds on every segment); the stop planned without dn_dv breaks it.
+TEST(Critical, RateOfNGrowingWithTheAccelerationIsHeld) {
+  std::mt19937 rng(options().seed + 4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int critical = 0, broken_without = 0;
+  for (int k = 0; k < 100; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    DirectModel<Dynamic> model(dofs);
+    for (Index j = 0; j < dofs; ++j) {
+      model.dtau_shift[j] = 0.2 * u(rng) * s.L.dtau_max[j];
+      // dn_dv ddq up to about a fifth of the torque-rate limit at ddq_max
+      for (Index i = 0; i < dofs; ++i) model.dn_dv(j, i) = 0.2 * u(rng) * s.L.dtau_max[j] / s.L.ddq_max[i] / dofs;
+    }
+    if (k % 4 >= 2) {  // with timed instants, each with the trigger's values
+      model.mass_matrices = 2;
+      for (int m = 0; m < 2; ++m) {
+        model.M[m] = s.M;
+        model.t[m] = 0.05 * (m + 1);
+        model.Mdot_path[m] = s.Mdot;
+        model.dn_dv_path[m] = model.dn_dv;
+        model.dtau_shift_path[m] = model.dtau_shift;
+      }
+    }
+    CriticalPlanner<Dynamic> planner(s.L);
+    KnotPlan<Dynamic> plan(dofs), without(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
+    DirectModel<Dynamic> shift_only = model;
+    shift_only.dn_dv.setZero();
+    for (auto& m : shift_only.dn_dv_path) m.setZero();
+    ASSERT_TRUE(planner.plan(to_input(s), shift_only, without).ok());
+    if (!plan.critical) continue;
+    ++critical;
+    EXPECT_LE(worst_ratio(s, plan, s.M, model.dtau_shift, model.dn_dv), 1.0 + kLimitTol) << "state " << k;
+    broken_without += worst_ratio(s, without, s.M, model.dtau_shift, model.dn_dv) > 1.0 + 1e-6;
+  }
+  EXPECT_GT(critical, 15);
+  EXPECT_GT(broken_without, critical / 3);
+}
+
 TEST(Critical, PositionRangeIsExact) {
   // The exact range contains every sampled position and is reached by one of them
   // (to the sampling's resolution).
@@ -244,6 +288,22 @@ TEST(Critical, RefusedInputLeavesThePlanUntouched) {
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNotFinite);
   EXPECT_EQ(e.field, Field::dtau_shift);
+  model.dtau_shift[0] = 0.0;
+  model.dn_dv(1, 2) = std::numeric_limits<double>::infinity();
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dn_dv);
+  EXPECT_EQ(e.index, 1);
+  EXPECT_EQ(e.column, 2);
+  model.dn_dv(1, 2) = 0.0;
+  model.Mdot_path[0](3, 4) = 1.0;  // given in part: the rest is NaN
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::Mdot_path);
+  model.Mdot_path[0].setZero();
+  model.dn_dv_path[0].resize(3, 3);
+  model.dn_dv_path[0].setZero();
+  EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorWrongSize);
   EXPECT_EQ(plan.duration, duration);
   EXPECT_TRUE(std::isfinite(plan.duration));
 }

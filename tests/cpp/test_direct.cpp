@@ -261,6 +261,30 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
   }
 }
 
+TEST(Direct, RateOfNGrowingWithTheAccelerationActsAsPartOfMdot) {
+  // The direct stop holds M dddq + (Mdot + dn_dv) ddq: with dn_dv it plans what it plans
+  // for a trigger state whose Mdot is Mdot + dn_dv.
+  std::mt19937 rng(options().seed + 9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int changed = 0;
+  for (int k = 0; k < 50; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    RandomState s = random_state(rng, dofs);
+    DirectModel<Dynamic> model(dofs);
+    for (Index j = 0; j < dofs; ++j)
+      for (Index i = 0; i < dofs; ++i) model.dn_dv(j, i) = 0.3 * u(rng) * s.L.dtau_max[j] / s.L.ddq_max[i] / dofs;
+    DirectPlanner<Dynamic> planner(s.L);
+    DirectPlan<Dynamic> with(dofs), folded(dofs), without(dofs);
+    ASSERT_TRUE(planner.plan(to_input(s), model, with).ok());
+    ASSERT_TRUE(planner.plan(to_input(s), without).ok());
+    s.Mdot += model.dn_dv;
+    ASSERT_TRUE(planner.plan(to_input(s), folded).ok());
+    EXPECT_EQ(with.duration, folded.duration) << "state " << k;
+    changed += with.duration != without.duration;
+  }
+  EXPECT_GT(changed, 25);
+}
+
 /// A random state at q = 0 with its position limits out of reach (1e3 rad), for the
 /// tests that then place one limit themselves.
 RandomState unbounded_state(std::mt19937& rng, int dofs) {

@@ -214,3 +214,35 @@ def test_the_rate_of_n_takes_from_one_side_only(panda3):
     assert error.value.field == "dtau_shift"
     with pytest.raises(ValueError, match="dtau_shift"):
         mb.BrakePlanner(L, "conservative").plan(state, dtau_shift=shift)
+
+
+def test_the_rate_of_n_growing_with_the_acceleration_is_held(panda3):
+    """dn_dv (dn/d(dq) at the trigger, from the model): the stop keeps M dddq + (Mdot +
+    dn_dv) ddq + dtau_shift within the limit, which the stop without it breaks; a
+    non-finite dn_dv, an Mdot_path given in part and a dn_dv_path of the wrong size are
+    refused naming the field."""
+    L = panda3.limits
+    state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max, 0.2 * L.ddq_max)
+    shift, dn_dv = panda3._rate_terms(state.q, state.dq)
+    planner = mb.BrakePlanner(L, "critical")
+
+    def worst_rate(plan):
+        s = plan.sample_many(np.linspace(0.0, plan.duration, GRID))
+        return max(np.max(np.abs(state.M @ dddq + (state.Mdot + dn_dv) @ ddq + shift) / L.dtau_max)
+                   for ddq, dddq in zip(s.ddq, s.dddq))
+
+    assert worst_rate(planner.plan(state, dtau_shift=shift, dn_dv=dn_dv)) <= 1 + LIMIT_TOL
+    assert worst_rate(planner.plan(state, dtau_shift=shift)) > 1 + 1e-3
+    bad = dn_dv.copy()
+    bad[1, 2] = np.inf
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, dn_dv=bad)
+    assert error.value.field == "dn_dv" and (error.value.index, error.value.column) == (1, 2)
+    partial = np.full((3, 3), np.nan)
+    partial[0, 0] = 1.0
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, M_path=[state.M], M_path_times=[0.1], Mdot_path=[partial])
+    assert error.value.field == "Mdot_path"
+    with pytest.raises(mb.InvalidInputError) as error:
+        planner.plan(state, M_path=[state.M], dn_dv_path=[np.zeros((2, 2))])
+    assert error.value.field == "dn_dv"
