@@ -134,6 +134,7 @@ class CriticalPlanner {
 
  private:
   static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly (within_limits)
 
   /// The stop's parts: the entry, the middle's first ramp (the lead, still at nearly the
   /// trigger's speed), the rest of the middle, the exit.
@@ -214,12 +215,20 @@ class CriticalPlanner {
         a_pre_ = short_pre_;
         return closest(Phase::Entry, t_in, a_in_) && closest(Phase::Exit, t_out, a_pre_) && try_candidate(t_in, t_out);
       };
+      // The stop is searched until it is known within kBisectionTolerance (T grows by
+      // half the ramps' growth). Where only an LP at the shortest ramps failed (the
+      // shortest-ramp LP takes the Mdot term at the straight-line plateau, so its t can
+      // be a little short), ramps longer by that tolerance nearly always hold: tried first.
+      const double growth = 0.5 * (entry_line - entry + exit_line - exit);
+      double f_fails = 0.0, f_holds = 1.0;
+      if (!(entry_found && exit_found)) {
+        const double f = kBisectionTolerance * (entry + exit + plateau_length(entry, exit)) / growth;
+        if (f < 0.5 && lengthened(f)) return true;
+        f_fails = std::min(f, 0.5);
+      }
       if (!lengthened(1.0)) continue;
       best_ = candidate_;
       best_speeding_ = speeding_;
-      double f_fails = 0.0, f_holds = 1.0;
-      // Until the stop is known within kBisectionTolerance (T grows by half the ramps' growth).
-      const double growth = 0.5 * (entry_line - entry + exit_line - exit);
       for (int k = 0; k < kBisections && (f_holds - f_fails) * growth > kBisectionTolerance * best_.duration; ++k) {
         const double f = 0.5 * (f_fails + f_holds);
         if (lengthened(f)) {
@@ -242,7 +251,12 @@ class CriticalPlanner {
   bool try_candidate(double t_in, double t_out) noexcept {
     const double length = plateau_length(t_in, t_out);
     double u1 = 0.0, u2 = 0.0;
-    return length > 0.0 && middle(t_in, t_out, length, u1, u2) && assemble(t_in, t_out, length, u1, u2);
+    if (!(length > 0.0 && middle(t_in, t_out, length, u1, u2))) return false;
+    // Most lengthened candidates that fail have the middle's plateau beyond an
+    // acceleration limit: known before the knots are integrated (within_limits checks it too).
+    for (Index j = 0; j < limits_.dofs(); ++j)
+      if (std::abs(b_[j]) > kSlack * limits_.ddq_max[j]) return false;
+    return assemble(t_in, t_out, length, u1, u2);
   }
 
   /// The shortest ramp of `phase` on which every joint goes straight from the phase's
@@ -676,7 +690,6 @@ class CriticalPlanner {
   /// under the mass matrices of each phase (use_masses), and rest at the last knot (the acceleration and torque
   /// at the trigger are the caller's).
   [[nodiscard]] bool within_limits(const KnotPlan<N>& p) noexcept {
-    constexpr double kSlack = 1.0 + 1e-9;  // rounding of limits held exactly
     const JointLimits<N>& L = limits_;
     const BrakeInput<N>& in = *in_;
     for (int k = 0; k < p.knots; ++k) {
