@@ -491,8 +491,10 @@ class CriticalPlanner {
       lower_[j] = lo;
       upper_[j] = hi;
       // The LPs' origin (y = 0): the box's corner nearest target_ once t is known, where
-      // closest() is optimal if it is feasible, so it pivots only for the rows that bind.
-      const bool from_above = t > 0.0 && a[j] < target_[j];
+      // closest() is optimal if it is feasible, so it pivots only for the rows that bind;
+      // for the shortest ramp the corner nearest the ramp's start (the others move
+      // little in a short ramp).
+      const bool from_above = t > 0.0 ? a[j] < target_[j] : start > 0.5 * (lo + hi);
       origin_[j] = from_above ? hi : lo;
       sign_[j] = from_above ? -1.0 : 1.0;
     }
@@ -503,7 +505,7 @@ class CriticalPlanner {
   [[nodiscard]] Index column(Index j) const noexcept { return j == c_ ? -1 : (j < c_ ? j : j - 1); }
 
   /// Adds row g'a + h t <= d to lp_ in the variables y_j >= 0 of a_j = origin_j +
-  /// sign_j y_j and, if t_column >= 0, t = t_ref_ * x[t_column] (else t = t_known).
+  /// sign_j y_j and t = t_known, plus t_ref_ * x[t_column] if t_column >= 0.
   void add_row(Index r, const Vector<N>& g, double h, double d, double scale, Index t_column, double t_known) noexcept {
     const Index n = limits_.dofs();
     const double inv = 1.0 / scale;
@@ -513,12 +515,8 @@ class CriticalPlanner {
       lp_.a(r, column(j)) = g[j] * sign_[j] * inv;
       rhs -= g[j] * origin_[j];
     }
-    if (t_column >= 0) {
-      lp_.a(r, t_column) = h * t_ref_ * inv;
-    } else {
-      rhs -= h * t_known;
-    }
-    lp_.b(r) = rhs * inv;
+    if (t_column >= 0) lp_.a(r, t_column) = h * t_ref_ * inv;
+    lp_.b(r) = (rhs - h * t_known) * inv;
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -549,15 +547,16 @@ class CriticalPlanner {
     if ((found = closest(phase, t_c, a))) return t_c;
     if (!set_box(phase, 0.0, a)) return kInf;
     if (!lp_.reset(count_rows(phase, -1.0) + free, free + 1)) return kInf;
+    // t from t_c on: the simplex starts nearer the optimum than from t = 0.
     Index r = 0;
     ramp_rows(phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
-      add_row(r++, g, h, d, scale, free, 0.0);
+      add_row(r++, g, h, d, scale, free, t_c);
     });
     assert(r == count_rows(phase, -1.0));
     add_upper_rows(r);
     lp_.c(free) = -1.0;  // maximise -t
     if (lp_.solve() != LpStatus::Optimal) return kInf;
-    const double t = lp_.x()[free] * t_ref_;
+    const double t = t_c + lp_.x()[free] * t_ref_;
     read_solution(a);
     found = closest(phase, t, a);
     return t;
