@@ -75,10 +75,12 @@ class CriticalPlanner {
         direct_plan_(limits.dofs()), candidate_(limits.dofs()), best_(limits.dofs()),
         lp_(max_lp_rows(limits.dofs()), limits.dofs()), sample_(limits.dofs()) {
     for (Vector<N>* v : {&lo_, &hi_, &target_, &md_target_, &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_,
-                         &a_pre_, &short_in_, &short_pre_, &b_, &area_, &change_, &row_, &q_lo_, &q_hi_})
+                         &a_pre_, &short_in_, &short_pre_, &b_, &Mddq0_, &area_, &change_, &row_, &q_lo_, &q_hi_})
       v->setZero(limits.dofs());
+    Mdot_t_.setZero(limits.dofs(), limits.dofs());
     for (int k = 0; k < kSlots; ++k) {
       D_[k].setZero(limits.dofs(), limits.dofs());
+      Dt_[k].setZero(limits.dofs(), limits.dofs());
       R_up_[k].setZero(limits.dofs());
       R_down_[k].setZero(limits.dofs());
     }
@@ -140,10 +142,12 @@ class CriticalPlanner {
   /// trigger's speed), the rest of the middle, the exit.
   enum class Phase { Entry, Lead, Middle, Exit };
 
-  /// The torque-rate rows of one mass matrix: M dddq + D ddq within [-down, up].
+  /// The torque-rate rows of one mass matrix: M dddq + D ddq within [-down, up] (Dt:
+  /// D transposed, whose columns are D's rows).
   struct RateRows {
     const Matrix<N>* M = nullptr;
     const Matrix<N>* D = nullptr;
+    const Matrix<N>* Dt = nullptr;
     const Vector<N>* up = nullptr;
     const Vector<N>* down = nullptr;
   };
@@ -341,6 +345,7 @@ class CriticalPlanner {
   void set_rates() noexcept {
     const DirectModel<N>& model = *model_;
     const BrakeInput<N>& in = *in_;
+    Mdot_t_ = in.Mdot.transpose();
     timed_ = mass_count() > 1;  // without instants, the trigger's everywhere
     for (int k = 1; k < mass_count(); ++k) timed_ &= std::isfinite(mass_time(k));
     for (int k = 0; k < mass_count(); ++k) {
@@ -348,6 +353,7 @@ class CriticalPlanner {
       const bool own_Mdot = p >= 0 && !std::isnan(model.Mdot_path[p](0, 0));
       const bool own_dn_dv = p >= 0 && !std::isnan(model.dn_dv_path[p](0, 0));
       D_[k] = (own_Mdot ? model.Mdot_path[p] : in.Mdot) + (own_dn_dv ? model.dn_dv_path[p] : model.dn_dv);
+      Dt_[k] = D_[k].transpose();
       for (Index j = 0; j < limits_.dofs(); ++j) {
         const double r = p >= 0 ? model.dtau_reserve_path[p][j] : model.dtau_reserve[j];
         const double shift = p >= 0 ? model.dtau_shift_path[p][j] : model.dtau_shift[j];
@@ -380,8 +386,8 @@ class CriticalPlanner {
                         (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
       used_[k] = !timed_ || near || k == 0;
       const bool promise = timed_ && k == 0 && (phase == Phase::Middle || phase == Phase::Exit);
-      rows_[k] = promise ? RateRows{&in_->M, &in_->Mdot, &limits_.dtau_max, &limits_.dtau_max}
-                         : RateRows{&mass(k), &D_[k], &R_up_[k], &R_down_[k]};
+      rows_[k] = promise ? RateRows{&in_->M, &in_->Mdot, &Mdot_t_, &limits_.dtau_max, &limits_.dtau_max}
+                         : RateRows{&mass(k), &D_[k], &Dt_[k], &R_up_[k], &R_down_[k]};
     }
   }
 
@@ -409,33 +415,34 @@ class CriticalPlanner {
     use_masses(phase);
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
+      // M symmetric: its columns are its rows (contiguous); Dt's columns are D's rows.
       const Matrix<N>& M = *rows_[k].M;
-      const Matrix<N>& D = *rows_[k].D;  // the torque rate's ddq term (Mdot, and n's rate)
-      if (phase == Phase::Entry && at_trigger(k)) md_.noalias() = D * in.ddq;
-      if (!exact) md_target_.noalias() = D * target_;
+      const Matrix<N>& Dt = *rows_[k].Dt;  // the torque rate's ddq term (Mdot, and n's rate)
+      if (phase == Phase::Entry) {
+        Mddq0_.noalias() = M * in.ddq;
+        if (at_trigger(k)) md_.noalias() = *rows_[k].D * in.ddq;
+      }
+      if (!exact) md_target_.noalias() = *rows_[k].D * target_;
       for (Index i = 0; i < n; ++i) {
         for (double s : {1.0, -1.0}) {
           const double R = s > 0.0 ? (*rows_[k].up)[i] : (*rows_[k].down)[i];  // the side s of the torque rate
           if (phase == Phase::Entry) {
             // Trigger end: s [M_i (a - ddq0) + (D ddq0)_i t] <= R t.
-            if (at_trigger(k)) {
-              g_ = s * M.row(i).transpose();
-              row(g_, s * md_[i] - R, s * M.row(i).dot(in.ddq), R);
-            }
+            g_ = s * M.col(i);
+            if (at_trigger(k)) row(g_, s * md_[i] - R, s * Mddq0_[i], R);
             // Entry's end: s [M_i (a - ddq0) + t (D a)_i] <= R t.
-            g_ = s * M.row(i).transpose();
             if (exact) {
-              g_ += (s * t_known) * D.row(i).transpose();
-              row(g_, -R, s * M.row(i).dot(in.ddq), R);
+              g_ += (s * t_known) * Dt.col(i);
+              row(g_, -R, s * Mddq0_[i], R);
             } else {
-              row(g_, s * md_target_[i] - R, s * M.row(i).dot(in.ddq), R);
+              row(g_, s * md_target_[i] - R, s * Mddq0_[i], R);
             }
           } else {
             // Exit's start: s [-M_i a + t (D a)_i] <= R t; at rest: s [-M_i a] <= R t.
-            g_ = -s * M.row(i).transpose();
+            g_ = -s * M.col(i);
             row(g_, -R, 0.0, R);
             if (exact) {
-              g_ += (s * t_known) * D.row(i).transpose();
+              g_ += (s * t_known) * Dt.col(i);
               row(g_, -R, 0.0, R);
             } else {
               row(g_, s * md_target_[i] - R, 0.0, R);
@@ -443,7 +450,7 @@ class CriticalPlanner {
           }
         }
         // Torque at a (the entry's end, the exit's start): lo <= M_i a <= hi.
-        g_ = M.row(i).transpose();
+        g_ = M.col(i);
         row(g_, 0.0, hi_[i], hi_[i]);
         g_ = -g_;
         row(g_, 0.0, -lo_[i], -lo_[i]);
@@ -498,6 +505,7 @@ class CriticalPlanner {
       origin_[j] = from_above ? hi : lo;
       sign_[j] = from_above ? -1.0 : 1.0;
     }
+    origin_[c_] = a_c_;  // fixed (add_row)
     return true;
   }
 
@@ -509,14 +517,11 @@ class CriticalPlanner {
   void add_row(Index r, const Vector<N>& g, double h, double d, double scale, Index t_column, double t_known) noexcept {
     const Index n = limits_.dofs();
     const double inv = 1.0 / scale;
-    double rhs = d - g[c_] * a_c_;
-    for (Index j = 0; j < n; ++j) {
-      if (j == c_ || g[j] == 0.0) continue;
-      lp_.a(r, column(j)) = g[j] * sign_[j] * inv;
-      rhs -= g[j] * origin_[j];
-    }
-    if (t_column >= 0) lp_.a(r, t_column) = h * t_ref_ * inv;
-    lp_.b(r) = (rhs - h * t_known) * inv;
+    double* coefficients = lp_.row(r);
+    for (Index j = 0, col = 0; j < n; ++j)
+      if (j != c_) coefficients[col++] = g[j] * sign_[j] * inv;
+    if (t_column >= 0) coefficients[t_column] = h * t_ref_ * inv;
+    lp_.b(r) = (d - g.dot(origin_) - h * t_known) * inv;  // origin_c = a_c_
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -638,6 +643,7 @@ class CriticalPlanner {
     }
     const int operators = 1 + 2 * pairs;
     u1 = u2 = 0.05 * length;
+    double step1 = 0.0, step2 = 0.0;  // the last step's change of u1, u2
     for (int it = 0; it < kMiddleIterations; ++it) {
       const double w = 1.0 / (length - 0.5 * u1 - 0.5 * u2);
       for (int o = 0; o < operators; ++o) {
@@ -671,9 +677,23 @@ class CriticalPlanner {
       // Settled to 1e-10 of the plateau (the exact check at the knots decides): the same
       // stops as 1e-12 on the bench states, in fewer steps.
       const bool settled = std::abs(n1 - u1) + std::abs(n2 - u2) < 1e-10 * length;
+      if (settled) {
+        u1 = std::max(n1, 1e-12);
+        u2 = std::max(n2, 1e-12);
+        break;
+      }
+      // The steps shrink by a steady ratio q (the map contracts), so every third step
+      // jumps to where they would end, u + d / (1 - q) (Aitken); the next steps check it.
+      const double d1 = n1 - u1, d2 = n2 - u2;
+      if (it % 3 == 2) {
+        const double q1 = d1 / step1, q2 = d2 / step2;
+        if (q1 > 0.0 && q1 < 0.95) n1 += d1 * q1 / (1.0 - q1);
+        if (q2 > 0.0 && q2 < 0.95) n2 += d2 * q2 / (1.0 - q2);
+      }
+      step1 = d1;
+      step2 = d2;
       u1 = std::max(n1, 1e-12);
       u2 = std::max(n2, 1e-12);
-      if (settled) break;
     }
     b_ = at_b_[0];
     return true;
@@ -740,12 +760,12 @@ class CriticalPlanner {
   bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
   Vector<N> lo_, hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_,
-      short_pre_, b_, area_, change_, row_, q_lo_, q_hi_;
+      short_pre_, b_, area_, Mddq0_, change_, row_, q_lo_, q_hi_;
   // Per mass matrix (set_rates): D = Mdot + dn_dv and the torque-rate limits above and
   // below; and those the current phase holds it under (use_masses).
   static constexpr int kSlots = 1 + DirectModel<N>::kMaxMassMatrices;
   bool timed_ = false;  // every model instant has its time
-  Matrix<N> D_[kSlots];
+  Matrix<N> D_[kSlots], Dt_[kSlots], Mdot_t_;
   Vector<N> R_up_[kSlots], R_down_[kSlots];
   RateRows rows_[kSlots];
   // The middle's rows: the lead's and the rest's (the trigger's differ with the times).

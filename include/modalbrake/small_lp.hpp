@@ -41,7 +41,9 @@ class SmallLp {
     return true;
   }
 
-  /// Coefficient A(i, j), bound b(i) and cost c(j) of the current problem.
+  /// Row i of A (contiguous, `cols` entries), coefficient A(i, j), bound b(i) and cost
+  /// c(j) of the current problem.
+  double* row(Eigen::Index i) noexcept { return &D_(i, 0); }
   double& a(Eigen::Index i, Eigen::Index j) noexcept { return D_(i, j); }
   double& b(Eigen::Index i) noexcept { return D_(i, n_ + 1); }
   double& c(Eigen::Index j) noexcept { return cost_(j); }
