@@ -219,20 +219,12 @@ class CriticalPlanner {
         a_pre_ = short_pre_;
         return closest(Phase::Entry, t_in, a_in_) && closest(Phase::Exit, t_out, a_pre_) && try_candidate(t_in, t_out);
       };
-      // The stop is searched until it is known within kBisectionTolerance (T grows by
-      // half the ramps' growth). Where only an LP at the shortest ramps failed (the
-      // shortest-ramp LP takes the Mdot term at the straight-line plateau, so its t can
-      // be a little short), ramps longer by that tolerance nearly always hold: tried first.
-      const double growth = 0.5 * (entry_line - entry + exit_line - exit);
-      double f_fails = 0.0, f_holds = 1.0;
-      if (!(entry_found && exit_found)) {
-        const double f = kBisectionTolerance * (entry + exit + plateau_length(entry, exit)) / growth;
-        if (f < 0.5 && lengthened(f)) return true;
-        f_fails = std::min(f, 0.5);
-      }
       if (!lengthened(1.0)) continue;
       best_ = candidate_;
       best_speeding_ = speeding_;
+      double f_fails = 0.0, f_holds = 1.0;
+      // Until the stop is known within kBisectionTolerance (T grows by half the ramps' growth).
+      const double growth = 0.5 * (entry_line - entry + exit_line - exit);
       for (int k = 0; k < kBisections && (f_holds - f_fails) * growth > kBisectionTolerance * best_.duration; ++k) {
         const double f = 0.5 * (f_fails + f_holds);
         if (lengthened(f)) {
@@ -537,7 +529,8 @@ class CriticalPlanner {
   }
 
   /// The shortest ramp of `phase` (an LP in the others' a and t), or infinity; `found`:
-  /// whether closest() found the a there, into `a`.
+  /// whether closest() found the a there (or at a ramp longer by the search's
+  /// tolerance, then returned), into `a`.
   double shortest(Phase phase, Vector<N>& a, bool& found) noexcept {
     const JointLimits<N>& L = limits_;
     const Index free = L.dofs() - 1;
@@ -563,7 +556,12 @@ class CriticalPlanner {
     if (lp_.solve() != LpStatus::Optimal) return kInf;
     const double t = t_c + lp_.x()[free] * t_ref_;
     read_solution(a);
-    found = closest(phase, t, a);
+    if ((found = closest(phase, t, a))) return t;
+    // The LP takes the D a term at target_, so its t can be a little short for the exact
+    // rows: then a ramp longer by the search's tolerance on the stop (about
+    // |dq0_c| / |a_c| long) nearly always holds.
+    const double longer = t + kBisectionTolerance * std::abs(in_->dq[c_] / a_c_);
+    if ((found = closest(phase, longer, a))) return longer;
     return t;
   }
 
