@@ -283,11 +283,29 @@ class Robot:
         if planner.method not in JOINT_SPACE_METHODS or plan.duration == 0:
             return plan
         plan = self._model_pass(planner, state, plan)
-        if planner.method == "critical":
-            # It rides its limits under M at the instants of the plan it was given, and the
-            # model pass moves them (the rest position most): once more, from its own plan.
-            plan = self._model_pass(planner, state, plan)
-        return plan
+        if planner.method != "critical":
+            return plan
+        # It rides its limits under M at the instants of the plan it was given, and the
+        # model pass moves them (the rest position most): again, from its own plan, until
+        # the plan has the instants and the rest position of the one it came from (a
+        # critical-joint stop planned at a direct stop's instants, or with its middle's
+        # ramps 9 ms away, or its rest 0.01 rad away, holds its limits at the wrong points:
+        # up to 1.005 of the torque rate). Where two plans keep taking turns, the one whose
+        # full torque rate at its knots is lower is kept.
+        for _ in range(3):
+            made_from, plan = plan, self._model_pass(planner, state, plan)
+            if _same_model_points(plan, made_from):
+                return plan
+        return min((made_from, plan), key=lambda p: self._torque_rate_at_knots(p, planner.limits.dtau_max))
+
+    def _torque_rate_at_knots(self, plan, dtau_max) -> float:
+        """The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max of a knot plan just inside
+        the ends of its segments."""
+        t, eps = np.asarray(plan.core.knot_times), 1e-9 * plan.duration
+        s = plan.sample_many(np.concatenate([t[:-1] + eps, t[1:] - eps]))
+        rates = [self.mass_matrix(q) @ dddq + self.mass_matrix_dot(q, dq) @ ddq + self.nonlinear_effects_rate(q, dq, ddq)
+                 for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
+        return float(np.max(np.abs(rates) / dtau_max))
 
     def _model_pass(self, planner, state, plan):
         """``planner.plan(state)`` with the model taken along ``plan`` (see :meth:`plan`)."""
@@ -326,6 +344,11 @@ class Robot:
         return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)}{payload})"
 
 
+#: How far apart the model instants (share of the stop) and rest positions [rad] of a
+#: critical-joint stop and of the plan it was planned from may be for robot.plan to take it.
+INSTANT_TOLERANCE = 1e-3
+REST_TOLERANCE = 1e-3
+
 #: Share of dtau_max that robot.plan keeps free besides the rate of n, for what the plan
 #: does not model: Mdot(q(t), dq(t)) along the stop (the plan holds Mdot at the trigger)
 #: and the feedback's correction of tracking errors. A critical stop rides the torque-rate
@@ -348,6 +371,15 @@ def _model_instants(core, duration: float) -> list:
         return [core.r1, core.r1 + core.h, duration]
     r1, h, _ = core.split_ramps
     return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
+
+
+def _same_model_points(plan, other) -> bool:
+    """Whether two stops of a critical planner have the same kind, the same model instants
+    (within INSTANT_TOLERANCE of the stop) and the same rest position (within REST_TOLERANCE)."""
+    a, b = _model_instants(plan.core, plan.duration), _model_instants(other.core, other.duration)
+    return (plan.core.critical == other.core.critical and len(a) == len(b)
+            and np.max(np.abs(np.subtract(a, b))) <= INSTANT_TOLERANCE * plan.duration
+            and np.max(np.abs(plan.core.q_stop - other.core.q_stop)) <= REST_TOLERANCE)
 
 
 def _early_accelerations(core) -> list:

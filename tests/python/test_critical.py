@@ -112,6 +112,37 @@ def test_robot_plan_holds_the_full_torque_rate_on_random_states(panda3, rng):
     assert np.median(worst) > 0.99   # and the stops do ride the limit
 
 
+# Random states (bench/attainment.py's kind) whose model passes did not settle: the plan
+# from a direct stop's instants, or one whose middle's ramps or rest moved between passes,
+# reached 1.002-1.005 of the torque rate before robot.plan checked that the instants and
+# the rest position it planned at are its own.
+UNSETTLED_STATES = [
+    ([-0.9481684584402256, 0.5705375092073109, -1.2990265376903043],
+     [1.9131675759225182, 0.5615014345055706, -1.195540526071746],
+     [0.8570631873792461, 0.2515421101799256, -0.5355797300829904]),
+    ([0.40632039332348246, 0.7322050373012247, -1.1191043236632405],
+     [-1.4746112917102332, -0.09858957846928616, -0.03511319817130746],
+     [-7.342241622261426, -0.4908876736722051, -0.1748322331135031]),
+    ([0.2996480227425766, -0.02243586536782916, -1.1890913738053632],
+     [-1.9807916090934967, 0.6926338105326991, 0.48180737732503925],
+     [1.9006121936133253, -0.6645970529983056, -0.4623045514292675]),
+]
+
+
+@pytest.mark.parametrize("q, dq, ddq", UNSETTLED_STATES)
+def test_robot_plan_keeps_a_stop_planned_at_its_own_points(panda3, q, dq, ddq):
+    """robot.plan takes a critical stop only where it rests and has its model instants
+    where the plan it was planned from did; else the better of the two that take turns.
+    Either way the full torque rate stays within the limit."""
+    L = panda3.limits
+    plan = panda3.plan(mb.BrakePlanner(L, "critical"), panda3.state(np.array(q), np.array(dq), np.array(ddq)))
+    s = plan.sample_many(np.linspace(0.0, plan.duration, 2000))
+    worst = max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq
+                              + panda3.nonlinear_effects_rate(q, dq, ddq)) / L.dtau_max)
+                for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq))
+    assert worst <= 1.0 + 1e-3
+
+
 def test_a_position_limit_the_critical_stop_would_cross_gets_the_direct_split(panda3):
     import dataclasses
 
