@@ -14,9 +14,10 @@
 ///   T - t_out -> T:        exit, constant jerk from a_pre (a_pre_c = a_c) to rest
 ///
 /// Entry: t_in is the shortest entry for which some jerk of the others keeps the torque
-/// rate M dddq + D ddq (at both ends; D: Mdot, below), the jerk, and the acceleration and torque at
-/// its end within the limits: one linear program in the others' end acceleration and
-/// t_in (the end's D ddq term, bilinear, taken at the straight-line plateau). A
+/// rate M dddq + D ddq (at both ends; D is Mdot and the rate of n, below), the jerk, and
+/// the acceleration and torque at its end within the limits: one linear program in the
+/// others' end acceleration and t_in (the end's D ddq term, bilinear, taken at the
+/// straight-line plateau). A
 /// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
 /// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
 /// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
@@ -39,11 +40,11 @@
 /// joint that the entry speeds up past its velocity limit (accelerating along its
 /// motion, to help c's ramp) is held back in a second search: its entry may not end
 /// accelerating along its motion. The torque rate is M dddq + D ddq + shift under each
-/// mass matrix, D = Mdot + dn/d(dq) and shift = dn/dq dq (the rate of n, DirectModel)
-/// those of its instant, held above and below separately (n's rate takes from one
+/// mass matrix, with D = Mdot + dn/d(dq) and shift = dn/dq dq (the rate of n,
+/// DirectModel) of its instant, held above and below separately (n's rate takes from one
 /// side), and on the last two segments, near rest where D (linear in dq) vanishes, also
-/// with D = 0. Speeds and positions are then known exactly (KnotPlan). The direct stop is planned too, and is kept where
-/// it is shorter, where the critical-joint stop crosses a position or speed limit that
+/// with D = 0. Speeds and positions are then known exactly (KnotPlan). The direct stop
+/// is planned too, and is kept where it is shorter, where the critical-joint stop crosses a position or speed limit that
 /// the direct stop does not, or where no critical-joint stop was found (so position
 /// limits get the direct stop's split). Every plan is a KnotPlan.
 #include <algorithm>
@@ -407,7 +408,8 @@ class CriticalPlanner {
     use_masses(phase);
     for (int k = 0; k < mass_count(); ++k) {
       if (!used_[k]) continue;
-      // M symmetric: its columns are its rows (contiguous); Dt's columns are D's rows.
+      // M symmetric: its columns are its rows (contiguous); Dt's columns are D's rows
+      // (7 % of the plan time against strided rows).
       const Matrix<N>& M = *rows_[k].M;
       const Matrix<N>& Dt = *rows_[k].Dt;  // the torque rate's ddq term (Mdot, and n's rate)
       if (phase == Phase::Entry) {

@@ -303,8 +303,8 @@ class Robot:
         the ends of its segments."""
         t, eps = np.asarray(plan.core.knot_times), 1e-9 * plan.duration
         s = plan.sample_many(np.concatenate([t[:-1] + eps, t[1:] - eps]))
-        rates = [self.mass_matrix(q) @ dddq + self.mass_matrix_dot(q, dq) @ ddq + self.nonlinear_effects_rate(q, dq, ddq)
-                 for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
+        rates = [self.mass_matrix(q) @ dddq + self.mass_matrix_dot(q, dq) @ ddq
+                 + self.nonlinear_effects_rate(q, dq, ddq) for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
         return float(np.max(np.abs(rates) / dtau_max))
 
     def _model_pass(self, planner, state, plan):
@@ -350,8 +350,8 @@ INSTANT_TOLERANCE = 1e-3
 REST_TOLERANCE = 1e-3
 
 #: Share of dtau_max that robot.plan keeps free besides the rate of n, for what the plan
-#: does not model: Mdot(q(t), dq(t)) along the stop (the plan holds Mdot at the trigger)
-#: and the feedback's correction of tracking errors. A critical stop rides the torque-rate
+#: does not model: M, Mdot and n's rate between the instants where it holds them (the
+#: direct stop: Mdot at the trigger) and the feedback's correction of tracking errors. A critical stop rides the torque-rate
 #: limit for most of its ramps; without it the study's closed loop reached 1.000002 of it.
 RATE_MARGIN = 1e-3
 
@@ -360,8 +360,8 @@ def _model_instants(core, duration: float) -> list:
     """Where robot.plan evaluates M along a joint-space stop (at most the core's 4 M_path
     slots): for a direct stop the end of the first ramp, the start of the last and rest
     (for a position-limit split, the later first-ramp end and the start of each group's
-    last ramp); for a knot plan its inner knots, the middle two merged into their midpoint
-    when there are more than three, and rest."""
+    last ramp); for a knot plan its first three inner knots (the entry's end and the
+    middle's ramp ends, where the torque rate peaks at speed) and rest."""
     if hasattr(core, "knot_times"):
         inner = list(core.knot_times[1:-1])
         if len(inner) > 3:
