@@ -66,7 +66,7 @@ def ruckig_stop(robot, state) -> tuple:
 
 def optimal_durations(robot, states, args, solve_many) -> np.ndarray:
     """The NLP's duration per state (NaN where it failed), from ``args.nlp_cache`` when it
-    holds these states (same count, seed, ddq mode and intervals), else solved (and saved)."""
+    holds these states (same count, seed, ddq mode, intervals and torque bounds), else solved (and saved)."""
     key = np.array([len(states), args.seed, args.intervals, ("along", "free", "zero").index(args.ddq),
                     TORQUE_BOUNDS.index(args.torque_bounds)])
     if args.nlp_cache is not None and args.nlp_cache.exists():

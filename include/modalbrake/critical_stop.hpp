@@ -17,16 +17,15 @@
 /// rate M dddq + D ddq (at both ends; D is Mdot and the rate of n, below), the jerk, and
 /// the acceleration and torque at its end within the limits: one linear program in the
 /// others' end acceleration and t_in (the end's D ddq term, bilinear, taken at the
-/// straight-line plateau). A
-/// second LP, at that t_in and exact, takes the end acceleration closest (L1, scaled by
-/// ddq_max) to the straight-line plateau dq0 a_c / dq0_c, which the others have to
-/// reach anyway. No entry is shorter than c's own ramp at its jerk limit, so the second
-/// LP is tried there first, and the first is solved only if the others do not fit. The
-/// exit is the same, backwards from a_pre. Both LPs are small (at most n columns, about
-/// 6 n rows per mass matrix) and solved by SmallLp's dual simplex (both have c <= 0);
-/// the second from the box corner nearest the straight-line plateau, its optimum when
-/// feasible. Joint c's area then gives
-/// T in closed form, and each other joint's area its plateau b_j: the middle's two
+/// straight-line plateau). A second LP, at that t_in and exact, takes the end
+/// acceleration closest (L1, scaled by ddq_max) to the straight-line plateau
+/// dq0 a_c / dq0_c, which the others have to reach anyway. No entry is shorter than c's
+/// own ramp at its jerk limit, so the second LP is tried there first, and the first is
+/// solved only if the others do not fit. The exit is the same, backwards from a_pre.
+/// Both LPs are small (at most n columns, about 6 n rows per mass matrix) and solved by
+/// SmallLp's dual simplex (both have c <= 0); the second from the box corner nearest the
+/// straight-line plateau, its optimum when feasible. Joint c's area then gives T in
+/// closed form, and each other joint's area its plateau b_j: the middle's two
 /// ramps are as short as the jerk and torque-rate rows of all joints together allow (a
 /// fixed point, like the direct stop's r1).
 ///
@@ -44,9 +43,10 @@
 /// DirectModel) of its instant, held above and below separately (n's rate takes from one
 /// side), and on the last two segments, near rest where D (linear in dq) vanishes, also
 /// with D = 0. Speeds and positions are then known exactly (KnotPlan). The direct stop
-/// is planned too, and is kept where it is shorter, where the critical-joint stop crosses a position or speed limit that
-/// the direct stop does not, or where no critical-joint stop was found (so position
-/// limits get the direct stop's split). Every plan is a KnotPlan.
+/// is planned too, and is kept where it is shorter, where the critical-joint stop
+/// crosses a position or speed limit that the direct stop does not, or where no
+/// critical-joint stop was found (so position limits get the direct stop's split).
+/// Every plan is a KnotPlan.
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -349,10 +349,11 @@ class CriticalPlanner {
       Dt_[k] = D_[k].transpose();
       for (Index j = 0; j < limits_.dofs(); ++j) {
         const double r = p >= 0 ? model.dtau_reserve_path[p][j] : model.dtau_reserve[j];
-        const double shift = p >= 0 ? model.dtau_shift_path[p][j] : model.dtau_shift[j];
+        const double s = p >= 0 ? model.dtau_shift_path[p][j] : model.dtau_shift[j];
         const double free = limits_.dtau_max[j] - (std::isnan(r) ? model.dtau_reserve[j] : r);
-        R_up_[k][j] = free - (std::isnan(shift) ? model.dtau_shift[j] : shift);
-        R_down_[k][j] = free + (std::isnan(shift) ? model.dtau_shift[j] : shift);
+        const double shift = std::isnan(s) ? model.dtau_shift[j] : s;
+        R_up_[k][j] = free - shift;
+        R_down_[k][j] = free + shift;
       }
     }
   }
@@ -757,7 +758,6 @@ class CriticalPlanner {
   const DirectModel<N>* model_ = nullptr;
   Index c_ = 0;
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
-  bool used_[1 + DirectModel<N>::kMaxMassMatrices] = {};  // mass matrices a row is held under
   double a_c_ = 0.0, t_ref_ = 1.0;
   Vector<N> lo_, hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_,
       short_pre_, b_, area_, Mddq0_, change_, row_, q_lo_, q_hi_;
@@ -765,6 +765,7 @@ class CriticalPlanner {
   // below; and those the current phase holds it under (use_masses).
   static constexpr int kSlots = 1 + DirectModel<N>::kMaxMassMatrices;
   bool timed_ = false;  // every model instant has its time
+  bool used_[kSlots] = {};  // mass matrices a row is held under
   Matrix<N> D_[kSlots], Dt_[kSlots], Mdot_t_;
   Vector<N> R_up_[kSlots], R_down_[kSlots];
   RateRows rows_[kSlots];

@@ -177,12 +177,11 @@ class BrakePlanner:
         takes from one side only; the direct stop uses the trigger's dn_dv everywhere and
         keeps the largest magnitude of dtau_shift free on both sides.
         ``robot.plan(planner, state)`` computes them all from the model."""
-        names = ("M_path", "dtau_reserve", "M_path_times", "dtau_reserve_path", "dtau_shift", "dtau_shift_path",
-                 "dn_dv", "dn_dv_path", "Mdot_path")
-        model = (M_path, dtau_reserve, M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path, dn_dv,
-                 dn_dv_path, Mdot_path)
-        if any(x is not None for x in model) and self.method not in JOINT_SPACE_METHODS:
-            raise ValueError(f"{', '.join(names)} are used by methods {JOINT_SPACE_METHODS} only, "
+        model = dict(M_path=M_path, dtau_reserve=dtau_reserve, M_path_times=M_path_times,
+                     dtau_reserve_path=dtau_reserve_path, dtau_shift=dtau_shift, dtau_shift_path=dtau_shift_path,
+                     dn_dv=dn_dv, dn_dv_path=dn_dv_path, Mdot_path=Mdot_path)
+        if any(x is not None for x in model.values()) and self.method not in JOINT_SPACE_METHODS:
+            raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
         dofs = self.limits.dofs
         M = _matrix(state.M, "M")
