@@ -23,8 +23,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    from .commands import EXTRAS_OF
+    from .extras import require
+
     args = build_parser().parse_args(argv)
     try:
+        require(EXTRAS_OF.get(args.command.replace("-", "_"), []), f"modalbrake {args.command}")
         return args.run(args)
     except ModalbrakeError as error:  # a refused input: say why, no traceback
         print(f"modalbrake: error: {error}", file=sys.stderr)

@@ -6,3 +6,6 @@ module plus its name here.
 """
 
 COMMANDS = ["reproduce", "plan", "limits", "annexb", "map", "ssm_demo", "optimal"]
+
+#: The pip extras each subcommand needs beyond the default install (modalbrake/extras.py).
+EXTRAS_OF = {"reproduce": ["study"], "annexb": ["study"], "map": ["map"], "ssm_demo": ["study"], "optimal": ["study"]}

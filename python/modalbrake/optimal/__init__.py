@@ -11,12 +11,16 @@
 See docs/optimal.md.
 """
 
-from .batch import solve_many
-from .nlp import OptimalBraking
-from .stop import OptimalSolveError, OptimalStop
-from .symbolic_dynamics import SymbolicDynamics
-from .trajectory import JerkTrajectory
-from .verification import Verification
+from ..extras import require
+
+require(["study"], "modalbrake.optimal (the time-optimal reference)")
+
+from .batch import solve_many  # noqa: E402
+from .nlp import OptimalBraking  # noqa: E402
+from .stop import OptimalSolveError, OptimalStop  # noqa: E402
+from .symbolic_dynamics import SymbolicDynamics  # noqa: E402
+from .trajectory import JerkTrajectory  # noqa: E402
+from .verification import Verification  # noqa: E402
 
 __all__ = ["JerkTrajectory", "OptimalBraking", "OptimalSolveError", "OptimalStop", "SymbolicDynamics",
            "Verification", "solve_many"]
