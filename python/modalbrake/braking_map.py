@@ -26,11 +26,21 @@ returned limits always hold at the queried configuration.
 Every batch runs through :func:`modalbrake.sweep.map_jobs` (local processes by default,
 a Dask cluster with ``scheduler=``), in chunks of configurations; the file content does
 not depend on where or in how many chunks it ran.
+
+The file is tamper-evident: it records the SHA-256 of its own bytes and of its content
+(columns and metadata), and :meth:`BrakingMap.load` refuses a file whose hashes, schema or
+metadata do not check out with :class:`modalbrake.errors.CorruptMapError`. :meth:`BrakingMap.save`
+replaces the file atomically (docs/braking_map.md).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
+import os
+import re
+import secrets
 import threading
 from dataclasses import dataclass
 from functools import partial
@@ -39,7 +49,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .errors import InfeasibleLimitsError, InvalidInputError, ModalbrakeError, TorqueBoundsError
+from .errors import CorruptMapError, InfeasibleLimitsError, InvalidInputError, ModalbrakeError, TorqueBoundsError
 from .limits import Limits
 from .modal_limits import ModalLimits, modal_decomposition, modal_limits
 from .planner import FLAGS, METHODS  # METHODS: every planner method, the modal-limit ones and beyond
@@ -49,8 +59,13 @@ LIMIT_METHODS = ("conservative", "optimized")
 SAMPLINGS = ("halton", "grid", "random")
 QUERY_MODES = ("nearest", "interpolate", "cautious")
 FORMAT = "modalbrake-braking-map"
-FORMAT_VERSION = 1
-_METADATA_KEY = b"modalbrake"
+FORMAT_VERSION = 2
+# Keys of the Parquet footer's key-value metadata.
+_INFO_KEY = b"modalbrake"
+_CONTENT_HASH_KEY = b"modalbrake_content_sha256"
+_FILE_HASH_KEY = b"modalbrake_file_sha256"
+_UNSET_FILE_HASH = b"0" * 64  # the file hash's digits while the file's own SHA-256 is taken
+_HEX_SHA256 = re.compile(rb"[0-9a-f]{64}")
 _LIMIT_FIELDS = ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max")
 _BOXES = ("dq_max", "ddq_max", "dddq_max")  # stored modal half-widths: velocity, acceleration, jerk
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
@@ -486,19 +501,20 @@ def _configurations(values, robot) -> np.ndarray:
     return qs
 
 
+def _column_type(name: str) -> str:
+    """The Arrow type of a map column: the refusal text, the integer flags and vertex, or a value."""
+    if name == "error":
+        return "string"
+    if name.endswith(("_flags", "_worst_vertex")):
+        return "int64"
+    return "double"
+
+
 def _table(rows: list[dict], names: list[str]):
     import pyarrow as pa
 
-    columns = {}
-    for name in names:
-        values = [row[name] for row in rows]
-        if name == "error":
-            columns[name] = pa.array(values, pa.string())
-        elif name.endswith(("_flags", "_worst_vertex")):
-            columns[name] = pa.array(values, pa.int64())
-        else:
-            columns[name] = pa.array(values, pa.float64())
-    return pa.table(columns)
+    return pa.table({name: pa.array([row[name] for row in rows], pa.type_for_alias(_column_type(name)))
+                     for name in names})
 
 
 def _metadata(robot, spec: RobotSpec, job: _Job, sampling: str, count: int, seed: int, qs) -> dict:
@@ -524,6 +540,228 @@ def _metadata(robot, spec: RobotSpec, job: _Job, sampling: str, count: int, seed
         "units": {"q": "rad", "m": "kg m^2", "dq_max": "rad/s", "ddq_max": "rad/s^2", "dddq_max": "rad/s^3",
                   "stopping_time": "s", "path_length": "m", "displacement": "m", "stopping_angle": "rad"},
     }
+
+
+# ---------------------------------------------------------------------------------------
+# The file: Parquet with two SHA-256 hashes, checked on read, replaced atomically
+
+def content_sha256(table, info_json: bytes) -> str:
+    """SHA-256 (hex) of what defines a map, whatever Parquet encoding stores it.
+
+    Hashed in this order, each part preceded by its length in bytes (8 bytes,
+    little-endian): the metadata JSON (UTF-8, as stored); then the row count (8 bytes,
+    little-endian); then per column in file order its name, its Arrow type (``double``,
+    ``int64`` or ``string``) and its values: the 8-byte little-endian numbers of the
+    column as one part, or each string's UTF-8 bytes as one part.
+    """
+    import pyarrow as pa
+
+    digest = hashlib.sha256()
+
+    def part(data: bytes) -> None:
+        digest.update(len(data).to_bytes(8, "little"))
+        digest.update(data)
+
+    part(info_json)
+    digest.update(table.num_rows.to_bytes(8, "little"))
+    for name, column in zip(table.column_names, table.columns):
+        part(name.encode())
+        part(str(column.type).encode())
+        if pa.types.is_string(column.type):
+            for value in column.to_pylist():
+                part(value.encode())
+        else:
+            values = column.to_numpy()
+            part(values.astype(values.dtype.newbyteorder("<"), copy=False).tobytes())
+    return digest.hexdigest()
+
+
+def _file_bytes(table, info_json: bytes, content_hash: Optional[str] = None) -> bytes:
+    """The map file: Parquet whose footer metadata holds ``info_json``, the content hash
+    (default: that of ``table`` and ``info_json``) and the file's own SHA-256."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    content_hash = content_sha256(table, info_json) if content_hash is None else content_hash
+    metadata = {_INFO_KEY: info_json, _CONTENT_HASH_KEY: content_hash.encode(), _FILE_HASH_KEY: _UNSET_FILE_HASH}
+    sink = pa.BufferOutputStream()
+    # The key occurs once in the bytes: the footer's other copy of the metadata (ARROW:schema) is base64.
+    pq.write_table(table.replace_schema_metadata(metadata), sink)
+    data = bytearray(sink.getvalue().to_pybytes())
+    digits = _file_hash_digits(data)
+    data[digits] = hashlib.sha256(data).hexdigest().encode()
+    return bytes(data)
+
+
+def _file_hash_digits(data) -> Optional[slice]:
+    """Where the file hash is: the first 64 hex digits within 8 bytes after the last
+    occurrence of its key (the footer's key-value metadata); None if there are none."""
+    key = data.rfind(_FILE_HASH_KEY)
+    if key < 0:
+        return None
+    start = key + len(_FILE_HASH_KEY)
+    match = _HEX_SHA256.search(data, start, start + 8 + 64)
+    return None if match is None or match.start() >= start + 8 else slice(*match.span())
+
+
+def _read_verified(path) -> tuple:
+    """(table, footer metadata) of a map file whose bytes match their recorded SHA-256.
+
+    The check comes first, so Parquet parses only bytes exactly as :meth:`BrakingMap.save`
+    wrote them: a flipped bit anywhere in the file is refused before anything is read.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    data = Path(path).read_bytes()
+    digits = _file_hash_digits(data)
+    if digits is None:
+        raise CorruptMapError(f"{path} is not a braking map, or is damaged: it records no "
+                              f"{_FILE_HASH_KEY.decode()} (the SHA-256 of the file)", field="file_sha256")
+    recorded = data[digits].decode()
+    actual = hashlib.sha256(data[:digits.start] + _UNSET_FILE_HASH + data[digits.stop:]).hexdigest()
+    if actual != recorded:
+        raise CorruptMapError(f"{path} is damaged: its SHA-256 {actual[:16]}... differs from the "
+                              f"{recorded[:16]}... it records", field="file_sha256")
+    try:
+        parquet = pq.ParquetFile(pa.BufferReader(data))
+        return parquet.read(), parquet.metadata.metadata or {}
+    except Exception as error:  # whatever pyarrow raises on bytes that are not Parquet
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise CorruptMapError(f"{path} is not readable Parquet: {reason}", field="file") from error
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_str(value) -> bool:
+    return isinstance(value, str)
+
+
+def _is_list(value, item, length: Optional[int] = None) -> bool:
+    return isinstance(value, list) and all(map(item, value)) and (length is None or len(value) == length)
+
+
+def _optional(check):
+    return lambda value: value is None or check(value)
+
+
+def _check_entries(entries, rules: dict, prefix: str, path) -> None:
+    """Refuses the first entry that is missing or breaks its rule (``rules``: name ->
+    (check, what it must be)), naming it ``prefix + name``."""
+    for name, (check, expected) in rules.items():
+        field = prefix + name
+        if name not in entries:
+            raise CorruptMapError(f"{path}: metadata has no {field}", field=field)
+        if not check(entries[name]):
+            shown = json.dumps(entries[name])
+            shown = shown if len(shown) <= 60 else shown[:57] + "..."
+            raise CorruptMapError(f"{path}: metadata {field} = {shown} must be {expected}", field=field)
+
+
+def _check_info(info, path) -> None:
+    """Refuses metadata that is not a map's (:class:`CorruptMapError` naming the entry)."""
+    if not isinstance(info, dict):
+        raise CorruptMapError(f"{path}: metadata is not a JSON object", field="metadata")
+    _check_entries(info, {
+        "format": (lambda v: v == FORMAT, repr(FORMAT)),
+        "format_version": (lambda v: v == FORMAT_VERSION, f"{FORMAT_VERSION} (this modalbrake's format)"),
+        "moving_joints": (lambda v: _is_list(v, _is_int) and 0 < len(v) == len(set(v)),
+                          "a non-empty list of distinct joint numbers"),
+        "methods": (lambda v: _is_list(v, lambda m: m in METHODS) and 0 < len(v) == len(set(v)),
+                    f"a non-empty list of distinct methods of {list(METHODS)}"),
+    }, "", path)
+    n = len(info["moving_joints"])
+    numbers = (lambda v: _is_list(v, _is_number, n), f"a list of {n} finite numbers")
+    _check_entries(info, {
+        "modalbrake_version": (_is_str, "a string"),
+        "robot": (lambda v: isinstance(v, dict), "an object (how to rebuild the robot)"),
+        "robot_name": (_is_str, "a string"),
+        "joint_names": (lambda v: _is_list(v, _is_str), "a list of strings"),
+        "locked_configuration": (lambda v: _is_list(v, _is_number), "a list of finite numbers [rad]"),
+        "ee_frame": (_is_str, "a string"),
+        "limits": (lambda v: isinstance(v, dict), "an object of the limit fields"),
+        "speed": (lambda v: _is_number(v) and 0 < v <= 1, "a number in (0, 1]"),
+        "dq_vertex": numbers,
+        "dt": (lambda v: _is_number(v) and v > 0, "a number > 0 [s]"),
+        "sampling": (lambda v: v in SAMPLINGS + ("given",), f"one of {list(SAMPLINGS + ('given',))}"),
+        "samples": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+        "seed": (_is_int, "an integer"),
+        "grid_shape": (_optional(lambda v: _is_list(v, _is_int, n)), f"null or a list of {n} integers"),
+        "limit_methods": (lambda v: v == list(LIMIT_METHODS), str(list(LIMIT_METHODS))),
+        "worst_case": (_is_str, "a string"),
+        "limit_states": (_is_str, "a string"),
+        "units": (lambda v: isinstance(v, dict) and _is_list(list(v.values()), _is_str), "an object of unit names"),
+    }, "", path)
+    _check_entries(info["limits"], {f: numbers for f in _LIMIT_FIELDS}, "limits.", path)
+    robot = info["robot"]
+    _check_entries(robot, {
+        "kind": (lambda v: v in ("panda", "urdf"), "'panda' or 'urdf'"),
+        "moving_joints": (_optional(lambda v: _is_list(v, _is_int)), "null or a list of joint numbers"),
+        "locked_configuration": (_optional(lambda v: _is_list(v, _is_number)), "null or a list of finite numbers"),
+        "urdf": (lambda v: _is_str(v) if robot.get("kind") == "urdf" else v is None,
+                 "the URDF path of a 'urdf' robot, else null"),
+        "limits": (lambda v: (isinstance(v, dict) and all(_is_list(v.get(f), _is_number) for f in _LIMIT_FIELDS)
+                              if robot.get("kind") == "urdf" else v is None),
+                   f"an object of {list(_LIMIT_FIELDS)} for a 'urdf' robot, else null"),
+        "ee_frame": (_optional(_is_str), "null or a frame name"),
+        "name": (_optional(_is_str), "null or a string"),
+        "payload": (_optional(lambda v: isinstance(v, list) and len(v) == 3 and _is_number(v[0])
+                              and _is_list(v[1], _is_number, 3) and _is_list(v[2], _is_number, 9)),
+                    "null or [mass, com (3), inertia (9)]"),
+    }, "robot.", path)
+
+
+def _check_schema(table, info: dict, path) -> None:
+    """Refuses columns other than the metadata's map has (names in order, types, no nulls) and a
+    row count other than ``samples`` (:class:`CorruptMapError` naming the column)."""
+    expected = column_names(info["moving_joints"], info["methods"])
+    names = table.column_names
+    if names != expected:
+        i = next((i for i, (a, b) in enumerate(zip(names, expected)) if a != b), min(len(names), len(expected)))
+        got, want = (names[i] if i < len(names) else None), (expected[i] if i < len(expected) else None)
+        raise CorruptMapError(f"{path}: column {i} is {got!r}, expected {want!r} (the columns of the metadata's "
+                              f"moving_joints and methods)", field=want or got)
+    for name, column in zip(names, table.columns):
+        if str(column.type) != _column_type(name):
+            raise CorruptMapError(f"{path}: column {name!r} has type {column.type}, expected {_column_type(name)}",
+                                  field=name)
+        if column.null_count:
+            raise CorruptMapError(f"{path}: column {name!r} has {column.null_count} missing values", field=name)
+    if table.num_rows != info["samples"]:
+        raise CorruptMapError(f"{path}: {table.num_rows} rows, but the metadata says samples = {info['samples']}",
+                              field="samples")
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """Writes ``data`` as ``path`` all at once: a reader sees the old file or the new one,
+    never part of either, whatever happens to this process or other writers meanwhile.
+
+    The bytes go to a new temporary file in the same directory (same file system, so the
+    rename is atomic), are flushed to disk, and then replace ``path``.
+    """
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(8)}.tmp")
+    fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies, as for open()
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+    if hasattr(os, "O_DIRECTORY"):  # the rename itself survives a power loss once the directory is synced
+        directory = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.fsync(directory)
+        finally:
+            os.close(directory)
 
 
 # ---------------------------------------------------------------------------------------
@@ -627,22 +865,41 @@ class BrakingMap:
     @classmethod
     def load(cls, path, robot=None) -> "BrakingMap":
         """Reads a map. ``robot``: the :class:`modalbrake.Robot` to check queries with
-        (default rebuilt from the metadata); it must match the recorded one."""
-        import pyarrow.parquet as pq
+        (default rebuilt from the metadata); it must match the recorded one.
 
-        table = pq.read_table(path)
-        raw = (table.schema.metadata or {}).get(_METADATA_KEY)
-        if raw is None:
-            raise InvalidInputError(f"{path} is not a braking map: no {_METADATA_KEY.decode()!r} metadata",
-                                    field="metadata")
-        return cls(table.replace_schema_metadata(None), json.loads(raw), robot)
+        Raises :class:`modalbrake.errors.CorruptMapError` (an ``InvalidInputError``) if
+        the file is not a map, if its bytes or content differ from the SHA-256 it records,
+        or if its metadata or columns are not a map's, naming the entry or column.
+        """
+        table, metadata = _read_verified(path)
+        info_json = metadata.get(_INFO_KEY)
+        if info_json is None:
+            raise CorruptMapError(f"{path} is not a braking map: no {_INFO_KEY.decode()!r} metadata", field="metadata")
+        try:
+            info = json.loads(info_json)
+        except ValueError as error:  # not UTF-8, or not JSON
+            raise CorruptMapError(f"{path}: metadata is not JSON: {error}", field="metadata") from error
+        _check_info(info, path)
+        _check_schema(table, info, path)
+        recorded = metadata.get(_CONTENT_HASH_KEY, b"").decode(errors="replace")
+        if content_sha256(table, info_json) != recorded:
+            raise CorruptMapError(f"{path}: its columns and metadata differ from the content SHA-256 it records",
+                                  field="content_sha256")
+        return cls(table.replace_schema_metadata(None), info, robot)
 
     def save(self, path) -> None:
-        """Writes the map as Parquet, with :attr:`info` as the file's metadata."""
-        import pyarrow.parquet as pq
+        """Writes the map as Parquet, :attr:`info` and the two SHA-256 hashes in its
+        metadata, atomically: ``path`` is replaced only by a complete file, and an
+        interrupted or concurrent save never leaves a partial one under that name."""
+        _write_atomically(Path(path), _file_bytes(self.table, self._info_json()))
 
-        pq.write_table(self.table.replace_schema_metadata({_METADATA_KEY: json.dumps(self.info, sort_keys=True)}),
-                       path)
+    @property
+    def content_sha256(self) -> str:
+        """SHA-256 of the columns and metadata (:func:`content_sha256`), as a saved file records it."""
+        return content_sha256(self.table, self._info_json())
+
+    def _info_json(self) -> bytes:
+        return json.dumps(self.info, sort_keys=True).encode()
 
     def _check_robot(self) -> None:
         info, robot = self.info, self.robot
@@ -653,7 +910,8 @@ class BrakingMap:
             if not np.array_equal(getattr(robot.limits, f), np.asarray(info["limits"][f])):
                 raise InvalidInputError(f"robot limits {f} = {getattr(robot.limits, f).tolist()} differ from the "
                                         f"map's {info['limits'][f]}", field=f)
-        if not np.allclose(robot.q_locked, info["locked_configuration"], rtol=0, atol=1e-12):
+        if (np.shape(info["locked_configuration"]) != robot.q_locked.shape
+                or not np.allclose(robot.q_locked, info["locked_configuration"], rtol=0, atol=1e-12)):
             raise InvalidInputError("robot locked configuration differs from the map's", field="locked_configuration")
         recorded = RobotSpec.from_dict(info["robot"]).payload
         if _payload_tuple(getattr(robot, "payload", None)) != recorded:

@@ -47,6 +47,12 @@ class NumericalError(ModalbrakeError):
     """A decomposition or solver failed numerically."""
 
 
+class CorruptMapError(InvalidInputError):
+    """A braking-map file that cannot be trusted: not a map, damaged (its SHA-256 does not
+    match, or it does not parse), or with a schema or metadata that is not a map's
+    (``field`` names the column or metadata entry)."""
+
+
 _BY_CODE = {
     -100: InvalidInputError,
     -101: InvalidInputError,
