@@ -15,12 +15,22 @@ does not depend on where it ran. ``function`` must be picklable (a module-level
 function, or a ``functools.partial`` of one). Each job is one task: give jobs that take
 at least tens of milliseconds (batch small items into chunks), or the scheduling
 overhead (about a millisecond per task on Dask) dominates.
+
+Workers end with the process that started them: while a batch runs, SIGTERM raises
+``SystemExit`` here (:func:`sigterm_exits`), so the local workers are stopped and a Dask
+batch is cancelled, and each local worker also ends by itself within a fraction of a
+second once its parent is gone, even after a SIGKILL that no cleanup sees.
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import numbers
 import os
+import signal
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Callable, Iterable, Optional, Union
 
@@ -39,7 +49,8 @@ def map_jobs(function: Callable[[Any], Any], jobs: Iterable[Any], *, scheduler: 
              workers: Optional[int] = None, progress: bool = True, description: str = "jobs") -> list:
     """``[function(job) for job in jobs]``, run where ``scheduler``/``workers`` say, with a progress bar.
 
-    An exception in a job is raised here; the jobs not yet started are cancelled first.
+    An exception in a job is raised here; the jobs not yet started are cancelled first,
+    and local workers are stopped mid-job.
     Callers that must keep going on a failing job (an NLP that does not converge) return
     a status instead. Raises :class:`modalbrake.InvalidInputError` (a ValueError) if
     ``workers`` is not an integer >= 1.
@@ -49,18 +60,19 @@ def map_jobs(function: Callable[[Any], Any], jobs: Iterable[Any], *, scheduler: 
     workers = _checked_workers(workers)
     jobs = list(jobs)
     bar = tqdm(total=len(jobs), desc=description, disable=not progress, unit="job")
-    try:
-        if scheduler is not None:
-            return _on_dask(function, jobs, scheduler, bar)
-        if workers == 1 or len(jobs) <= 1:
-            results = []
-            for job in jobs:
-                results.append(function(job))
-                bar.update()
-            return results
-        return _on_processes(function, jobs, min(workers, len(jobs)), bar)
-    finally:
-        bar.close()
+    with sigterm_exits():
+        try:
+            if scheduler is not None:
+                return _on_dask(function, jobs, scheduler, bar)
+            if workers == 1 or len(jobs) <= 1:
+                results = []
+                for job in jobs:
+                    results.append(function(job))
+                    bar.update()
+                return results
+            return _on_processes(function, jobs, min(workers, len(jobs)), bar)
+        finally:
+            bar.close()
 
 
 def _checked_workers(workers) -> int:
@@ -75,16 +87,63 @@ def _checked_workers(workers) -> int:
     return int(workers)
 
 
+@contextlib.contextmanager
+def sigterm_exits():
+    """While active, SIGTERM raises ``SystemExit(143)`` in the main thread instead of ending
+    the process on the spot, so that cleanup runs first (workers stopped, temporary files
+    removed). Only where SIGTERM still has its default action: an application's own
+    handler, or one outside the main thread, is left alone."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+    signal.signal(signal.SIGTERM, _exit_on_signal)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _exit_on_signal(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+def _end_with_parent(parent_pid) -> None:
+    """Pool initializer: the worker ends (os._exit) as soon as its parent is gone.
+
+    ``parent_pid`` None: the parent is the forkserver, which itself ends with the main
+    process. SIGTERM gets its default action back: a forked worker inherits the parent's
+    handler, which would turn a SIGTERM into an error result of the job it is running.
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    parent_pid = os.getppid() if parent_pid is None else parent_pid
+    if os.getppid() != parent_pid:  # the parent ended before this worker started
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="modalbrake-parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent_pid: int) -> None:
+    # An orphan is adopted by init or a subreaper: its parent id changes.
+    while os.getppid() == parent_pid:
+        time.sleep(0.2)
+    os._exit(1)
+
+
 def _on_processes(function, jobs, workers, bar) -> list:
     results: list = [None] * len(jobs)
-    pool = ProcessPoolExecutor(max_workers=workers)
+    context = multiprocessing.get_context()
+    parent = None if context.get_start_method() == "forkserver" else os.getpid()
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_end_with_parent,
+                               initargs=(parent,))
     try:
         futures = {pool.submit(function, job): i for i, job in enumerate(jobs)}
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             bar.update()
     except BaseException:
-        # A failed job (or Ctrl-C): do not wait for the jobs not yet started.
+        # A failed job, Ctrl-C or SIGTERM: the batch is void, so its workers end now, mid-job.
+        for process in list((pool._processes or {}).values()):  # no public way before Python 3.14
+            process.kill()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)

@@ -71,6 +71,14 @@ def _spec(args):
 
 
 def run(args) -> int:
+    from ..sweep import sigterm_exits
+
+    # SIGTERM ends the command through SystemExit: the workers stop and no temporary file is left.
+    with sigterm_exits():
+        return _build_and_save(args)
+
+
+def _build_and_save(args) -> int:
     from ..braking_map import build_map
     from ..errors import InvalidInputError
 
