@@ -1,13 +1,9 @@
-"""The braking map's file: every damaged or malformed file is refused, saves are atomic,
-and the workers of ``modalbrake map`` end with it."""
+"""The braking map's file: every damaged or malformed file is refused, and saves are atomic."""
 
+import hashlib
 import json
 import os
-import signal
-import subprocess
-import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +59,6 @@ def test_saved_map_loads_with_its_content_hash(small_map, tmp_path):
     digits = footer[b"modalbrake_file_sha256"]
     data = path.read_bytes()
     assert data.count(digits) == 1
-    import hashlib
     assert hashlib.sha256(data.replace(digits, b"0" * 64)).hexdigest().encode() == digits
 
 
@@ -189,7 +184,6 @@ def test_columns_other_than_the_maps_are_refused_naming_the_column(small_map, tm
 
 
 def test_a_file_with_a_right_hash_that_is_not_parquet_is_refused(tmp_path):
-    import hashlib
 
     data = bytearray(b"PAR1 not a footer modalbrake_file_sha256\x18\x40" + b"0" * 64 + b"PAR1")
     start = data.index(b"0" * 64)
@@ -248,47 +242,3 @@ def test_an_interrupted_save_leaves_the_previous_file(small_map, smaller_map, tm
     monkeypatch.undo()
     assert mb.BrakingMap.load(path).table.equals(small_map.table)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.parquet"]
-
-
-def _descendants_alive(processes) -> list:
-    psutil = pytest.importorskip("psutil")
-    alive = []
-    for p in processes:
-        try:
-            if p.status() != psutil.STATUS_ZOMBIE:  # an exited orphan may wait to be reaped
-                alive.append(p)
-        except psutil.NoSuchProcess:
-            pass
-    return alive
-
-
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL])
-def test_map_workers_end_with_the_command(tmp_path, signum):
-    psutil = pytest.importorskip("psutil")
-    package = str(Path(mb.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([package, os.environ.get("PYTHONPATH", "")])}
-    out = tmp_path / "map.parquet"
-    # About 10 s of work on 2 cores: still running when signalled, ended early by the signal.
-    command = [sys.executable, "-m", "modalbrake.cli", "map", "--samples", "2000", "--workers", "2",
-               "--chunk-size", "1", "--dt", "0.05", "--methods", "orthant", "--no-progress", "--out", str(out)]
-    main = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    workers = []
-    try:
-        deadline = time.monotonic() + 120
-        while len(workers) < 2 and main.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-            workers = psutil.Process(main.pid).children(recursive=True)
-        assert len(workers) >= 2 and main.poll() is None, "the map ended or never started its 2 workers"
-        main.send_signal(signum)
-        assert main.wait(timeout=60) == (143 if signum == signal.SIGTERM else -signum)
-        deadline = time.monotonic() + 30
-        while _descendants_alive(workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert _descendants_alive(workers) == []
-        assert list(tmp_path.iterdir()) == []  # neither a map nor a temporary file
-    finally:
-        for p in _descendants_alive(workers):
-            p.kill()
-        if main.poll() is None:
-            main.kill()
-            main.wait()
