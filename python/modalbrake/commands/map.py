@@ -18,7 +18,8 @@ def add_parser(sub) -> None:
         description="Samples configurations of the moving joints and stores per configuration the modal limits "
                     "(conservative, optimized) and, per method, the worst-case stopping time, end-effector path "
                     "length and displacement over the velocity vertices +-speed*dq_max (ddq = 0), in a Parquet "
-                    "file with the robot, limits and version in its metadata. Runs in local processes, or on a "
+                    "file with the robot, limits and version in its metadata and SHA-256 hashes that loading "
+                    "checks, written atomically. Runs in local processes, or on a "
                     "Dask cluster with --scheduler. Query it with modalbrake.BrakingMap.load(FILE).query(q).")
     p.add_argument("--samples", type=int, default=256, help="number of configurations (256); a grid uses "
                    "floor(N^(1/n)) points per joint")
