@@ -60,8 +60,23 @@ if(MODALBRAKE_BUILD_EXAMPLES)
 endif()
 
 if(NOT SKBUILD)
+  # `cmake --install` gives a package that `find_package(modalbrake CONFIG)` finds:
+  # the target modalbrake::modalbrake, its headers, and a config that finds Eigen again.
   include(GNUInstallDirs)
-  install(TARGETS modalbrake EXPORT modalbrakeTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  include(CMakePackageConfigHelpers)
+  set(MODALBRAKE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/modalbrake)
+  install(TARGETS modalbrake EXPORT modalbrakeTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(DIRECTORY include/modalbrake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/modalbrake/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/modalbrake)
+  install(EXPORT modalbrakeTargets NAMESPACE modalbrake:: DESTINATION ${MODALBRAKE_CMAKE_DIR})
+  configure_package_config_file(cmake/modalbrakeConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfig.cmake INSTALL_DESTINATION ${MODALBRAKE_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfigVersion.cmake
+          DESTINATION ${MODALBRAKE_CMAKE_DIR})
+  install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/modalbrake)
+  install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/modalbrake)
 endif()

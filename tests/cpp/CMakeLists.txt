@@ -22,3 +22,10 @@ target_link_libraries(modalbrake_no_alloc_tests PRIVATE modalbrake GTest::gtest)
 include(GoogleTest)
 gtest_discover_tests(modalbrake_tests)
 gtest_discover_tests(modalbrake_no_alloc_tests)
+
+# The installed package as an outside C++ project uses it (find_package, link, run).
+string(REPLACE ";" "|" _prefix_path "${CMAKE_PREFIX_PATH}")
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/consumer
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer "-DPREFIX_PATH=${_prefix_path}"
+          "-DGENERATOR=${CMAKE_GENERATOR}" -P ${PROJECT_SOURCE_DIR}/tests/consumer/check.cmake)
