@@ -3,7 +3,7 @@
 On 99 % of the random states the direct stop's plateau is set by one joint's acceleration
 limit: the critical joint c = argmax |dq_j| / ddq_max_j. The time-optimal stop holds that
 joint at -sign(dq_c) ddq_max_c from a few ms after the trigger to a few ms before rest,
-and spends the other joints' slack on making those two ramps short (NOTES.md §3,
+and spends the other joints' slack on making those two ramps short (docs/lower_bounds.md,
 README "How close to the optimum"). This prototype builds exactly that structure, with M,
 Mdot and n frozen at the trigger, in three phases of piecewise-linear acceleration:
 

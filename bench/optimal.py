@@ -2,7 +2,7 @@
 
     PYTHONPATH=python python bench/optimal.py [--intervals 100] [--repeats 5] [--dofs 3,7] [--quick]
 
-For the four reference states of NOTES.md §7 (the paper's 3-DoF Panda; with --dofs 7 also
+For the four reference states of docs/reference_states.md (the paper's 3-DoF Panda; with --dofs 7 also
 the 7-DoF arm, every joint moving, the same speeds) it prints, side by side from the same
 run:
 
@@ -32,7 +32,7 @@ from common import ROOT, print_header
 
 
 def reference_states(robot):
-    """NOTES.md §7: ready pose; S1 50 % of dq_max (+,+,+), S2 100 %, S3 100 % with the last
+    """docs/reference_states.md: ready pose; S1 50 % of dq_max (+,+,+), S2 100 %, S3 100 % with the last
     moving joint (joint 4 of the 3-DoF robot, joint 7 of the 7-DoF one) reversed, S4 80 %
     while accelerating at 30 % of ddq_max along the motion."""
     lim, q = robot.limits, robot.neutral()
@@ -132,7 +132,7 @@ def ours(robot, states, intervals, repeats, **options):
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--intervals", type=int, default=100, help="grid intervals N (100, as NOTES.md §7)")
+    p.add_argument("--intervals", type=int, default=100, help="grid intervals N (100, as docs/reference_states.md)")
     p.add_argument("--repeats", type=int, default=5, help="timed solves per state after the first (5)")
     p.add_argument("--dofs", default="3", help="robots: '3' (paper, default), '7' or '3,7'")
     p.add_argument("--random", type=int, default=40,

@@ -2,7 +2,7 @@
 /// Boxes inside a polytope: the two ways the core turns joint limits into modal limits.
 ///
 /// Both work on `A b <= c` with `A >= 0` entrywise and `c > 0`, the form every
-/// modal-limit question takes (NOTES.md §3): a symmetric modal box of half-widths `b`
+/// modal-limit question takes (docs/modal_limits.md): a symmetric modal box of half-widths `b`
 /// maps into a joint box iff `|Q| b <= c`.
 ///
 /// - `scale_box`: the largest uniform scaling `k L` of a given box `L` (paper Alg. 1

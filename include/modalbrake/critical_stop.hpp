@@ -5,7 +5,7 @@
 /// With M frozen at the trigger, the time-optimal stop holds one joint at its
 /// acceleration limit from a few ms after the trigger to a few ms before rest: the
 /// critical joint c = argmax |dq0_j| / ddq_max_j, whose own limit sets the shortest
-/// stop (NOTES.md §3). The other joints spend their slack on making the two ramps of c
+/// stop (docs/lower_bounds.md). The other joints spend their slack on making the two ramps of c
 /// short. The critical-joint stop builds exactly that, as a piecewise-linear
 /// acceleration with knots
 ///

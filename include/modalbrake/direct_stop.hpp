@@ -1,5 +1,5 @@
 #pragma once
-/// The direct stop: a near-time-optimal brake in joint space (issue 6, NOTES.md §3).
+/// The direct stop: a near-time-optimal brake in joint space (docs/lower_bounds.md).
 ///
 /// With M frozen at the trigger, decelerating along the current velocity with the
 /// largest admissible deceleration is time-optimal for acceleration and torque limits;

@@ -1,5 +1,5 @@
 #pragma once
-/// Modal limits (paper Sec. 3.3, Alg. 1; NOTES.md §3): boxes on the modal velocity,
+/// Modal limits (paper Sec. 3.3, Alg. 1; docs/modal_limits.md): boxes on the modal velocity,
 /// acceleration and jerk whose images under Q stay inside every joint limit of eq. (5),
 /// so that each modal coordinate can be braked on its own.
 ///
@@ -193,7 +193,7 @@ class ModalLimitsCalculator {
   /// Orthant acceleration box: mode i brakes along sigma_i; in the rotated coordinates
   /// x_i = sigma_i ddq_Q,i the box is [-keep_i, b_i], keep_i >= 0 the part of the current
   /// modal acceleration pointing away from braking. With P = Q diag(sigma) diag(m),
-  /// P+ = max(P, 0), P- = max(-P, 0), the joint rows are (NOTES.md §3)
+  /// P+ = max(P, 0), P- = max(-P, 0), the joint rows are (docs/modal_limits.md)
   ///   P+ b <= hi - P- keep,   P- b <= -lo - P+ keep   (torque; same with Q diag(sigma) for ddq).
   InputError orthant_acceleration(const ModalDecomposition<N>& modal, const JointLimits<N>& limits,
                                   const LimitsState<N>& state, ModalLimits<N>& out) noexcept {

@@ -1,5 +1,5 @@
 #pragma once
-/// Braking profile of one modal coordinate (paper Sec. 3.4-3.5, eqs. 13-17; NOTES.md §4):
+/// Braking profile of one modal coordinate (paper Sec. 3.4-3.5, eqs. 13-17; docs/blends.md):
 /// the modal velocity v(t) from the trigger (t = 0, v0, a0) to rest is
 ///
 ///   first blend  [0, t1]     quintic Bezier, acceleration a0 -> a_b
@@ -7,8 +7,8 @@
 ///   final blend  [t2, t_f]   quintic Bezier, acceleration a_b -> 0, ends at v = 0
 ///   rest         t >= t_f
 ///
-/// Each blend places its six control points evenly in time around the corner (NOTES.md
-/// §4), so its acceleration is the smoothstep a_in + (a_out - a_in)(3s^2 - 2s^3),
+/// Each blend places its six control points evenly in time around the corner
+/// (docs/blends.md), so its acceleration is the smoothstep a_in + (a_out - a_in)(3s^2 - 2s^3),
 /// s = (t - t_start)/T: jerk zero at both ends (the profile is C2 in v everywhere,
 /// including the trigger), peak jerk 1.5 |a_out - a_in| / T in the middle. Every blend
 /// here is as short as the jerk limit J allows, T = 1.5 |a_out - a_in| / J.
@@ -47,7 +47,7 @@
 namespace modalbrake {
 
 /// One quintic Bezier G2 blend of a velocity-time curve between two straight lines
-/// (NOTES.md §4). Control points at t_c + h (-1, -3/5, -1/5, 1/5, 3/5, 1), ordinates on
+/// (docs/blends.md). Control points at t_c + h (-1, -3/5, -1/5, 1/5, 3/5, 1), ordinates on
 /// the incoming line (first three) and the outgoing line (last three), t_c = t_start + h.
 struct BezierBlend {
   double t_start = 0.0;  ///< start time [s]

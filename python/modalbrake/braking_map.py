@@ -236,7 +236,7 @@ def _worst_state(limits: Limits, Q: np.ndarray, Mdot: np.ndarray, n: np.ndarray)
     """An (Mdot, n) whose modal-limit rows are the tightest over the states (Mdot[s], n[s]).
 
     The symmetric methods see the state only through the compensated torque bound
-    ``min(tau_max - n, n - tau_min)`` and ``|Mdot Q|`` (NOTES.md §3). Taking per joint the
+    ``min(tau_max - n, n - tau_min)`` and ``|Mdot Q|`` (docs/modal_limits.md). Taking per joint the
     n with the smallest bound, and ``Mdot = W Q^T`` with ``W`` the entrywise maximum of
     ``|Mdot_s Q|``, gives the modal limits that hold at every state at once.
     """
@@ -295,7 +295,7 @@ def _feasible_boxes(Q, m, limits: Limits, boxes: np.ndarray, Mdot: np.ndarray, n
 
 
 def feasible_modal_box(Q, m, limits: Limits, dq_max_Q, ddq_max_Q, dddq_max_Q, Mdot, n):
-    """Symmetric modal boxes scaled down to hold at a configuration (NOTES.md §3).
+    """Symmetric modal boxes scaled down to hold at a configuration (docs/modal_limits.md).
 
     ``Q``, ``m``: the modal basis and eigenvalues of the actual M(q). Boxes: modal
     half-widths of velocity [rad/s], acceleration [rad/s^2], jerk [rad/s^3]. ``Mdot``

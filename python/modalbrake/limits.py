@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _core
 
-#: Franka Emika Panda limits from the FCI documentation (NOTES.md §2), joints 1-7.
+#: Franka Emika Panda limits from the FCI documentation (docs/limits.md#panda), joints 1-7.
 _PANDA = dict(
     q_max=[2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
     q_min=[-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],

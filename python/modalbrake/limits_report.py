@@ -14,7 +14,7 @@ def limits_report(robot, q, dq, ddq) -> dict:
 
     The implied time is eq. (13) of the paper, max_i |dq_Q,i| / a_i with a_i the modal
     deceleration bound (blends not included); the kinematic and momentum bounds of
-    NOTES.md §3 are lower bounds on any stop.
+    docs/lower_bounds.md hold for any stop.
     """
     M = robot.mass_matrix(q)
     Mdot = robot.mass_matrix_dot(q, dq)

@@ -30,7 +30,7 @@ class ModalLimits:
     ``dq_max``, ``dddq_max`` are symmetric half-widths; the acceleration box is
     ``[ddq_min, ddq_max]`` (symmetric except for ``"orthant"``) and the modal torque box
     ``[tau_min, tau_max] = m * [ddq_min, ddq_max]``. Every box maps inside the joint
-    limits: ``|Q| dq_max <= limits.dq_max`` and so on (NOTES.md §3).
+    limits: ``|Q| dq_max <= limits.dq_max`` and so on (docs/modal_limits.md).
     """
 
     method: str

@@ -226,8 +226,8 @@ def paper_motions(robot, t_start: float = 0.1, ramp: float = PAPER_RAMP) -> Tupl
     The paper gives only their character: one at an intermediate velocity, one reaching
     the joint velocity limits ("~2 m/s": the Panda's 2.175 rad/s). The choices here:
 
-    - every moving joint moves in the positive direction (the (+,+,+) states of
-      NOTES.md §7) at the same fraction of its dq_max: 50 % (motion 1) and 99 %
+    - every moving joint moves in the positive direction (the (+,+,+) reference states,
+      docs/reference_states.md) at the same fraction of its dq_max: 50 % (motion 1) and 99 %
       (motion 2): at 100 % the 1 kHz computed-torque controller overshoots the limit
       by up to 2e-4 rad/s while tracking, and every stop from the cruise would start
       above the limit (flagged ``start_above_velocity_limit``) through no fault of the brake;

@@ -23,7 +23,7 @@ from .errors import InvalidInputError
 from .limits import Limits
 from .payload import Payload
 
-#: Panda ready pose q0 [rad], joints 1-7 (NOTES.md §7); the default locked configuration.
+#: Panda ready pose q0 [rad], joints 1-7 (docs/limits.md#panda); the default locked configuration.
 PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 
 _UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "tau": "Nm", "locked_configuration": "rad"}

@@ -7,7 +7,7 @@ frame, the rated payload, and the Annex B test poses (see :mod:`modalbrake.annex
 
 Where the limits come from (all SI; "URDF" = example-robot-data 6.0.0):
 
-- ``panda``: Franka's FCI documentation (NOTES.md §2) for every limit.
+- ``panda``: Franka's FCI documentation (docs/limits.md#panda) for every limit.
 - ``ur5``, ``ur10`` (Universal Robots CB3): position, velocity and torque from the URDF;
   they agree with the data sheets (UR5: 180 deg/s on every joint, 150 / 28 Nm for the
   size-3 / size-1 joints; UR10: 120 deg/s base and shoulder, 180 deg/s others, 330 / 150 /

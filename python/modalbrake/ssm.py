@@ -2,7 +2,7 @@
 
     S_p = S_h + S_r + S_s + C + Z_d + Z_r,   S_h = v_h (T_r + T_s),   S_r = v_r T_r
 
-(the constant-speed form, NOTES.md §5): the person approaches at v_h during the
+(the constant-speed form, docs/safety.md): the person approaches at v_h during the
 reaction time T_r and the robot's stopping time T_s; the robot moves at v_r during T_r
 and then travels S_s while it stops; C is the intrusion distance (ISO 13855), Z_d and
 Z_r the uncertainties of the person's and the robot's measured positions. The predictor

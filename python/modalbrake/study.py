@@ -191,7 +191,7 @@ def run_job(job) -> dict:
         success=True, status=status, **extra, computation_time=computation, computation_time_p90=computation_p90,
         simulation_wall_time=wall, trigger_q=state.q.tolist(), trigger_dq=state.dq.tolist(),
         trigger_ddq=state.ddq.tolist(),
-        # The two lower bounds of NOTES.md §3 at the trigger (frozen M): no stop can be shorter.
+        # The lower bounds of docs/lower_bounds.md at the trigger (frozen M): no stop can be shorter.
         kinematic_bound=float(np.max(np.abs(state.dq) / limits.ddq_max)),
         planned_dtau_ratio=_planned_dtau_ratio(stop, limits),
         stop_positions=np.asarray(stop.stop_positions).tolist(), final_q=run.q[-1].tolist(),
@@ -289,7 +289,7 @@ def results_json(result: StudyResult) -> dict:
     """The JSON document: parameters, settings, methods and one record per method and setting."""
     return dict(
         study="Hamad et al., Sec. 4: closed-loop braking of the Panda (joints 1, 2, 4), six settings",
-        robot=dict(name="panda", moving_joints=[1, 2, 4], locked="ready pose (NOTES.md §7)"),
+        robot=dict(name="panda", moving_joints=[1, 2, 4], locked="ready pose (docs/limits.md#panda)"),
         config=asdict(result.config),
         motions=[m.as_dict() for m in result.motions],
         settings=[asdict(s) for s in result.settings],

@@ -219,7 +219,7 @@ def _comparison_section(result) -> list:
             explanations.append(
                 f"`optimized` plans in {ours} against the paper's 9-10 ms for its limits alone: {factor:.0f}x faster, "
                 "because the volume-maximal modal box is a small convex program solved by a primal-dual "
-                "interior-point method in the C++ core (NOTES.md §3); the paper does not say how its time was spent.")
+                "interior-point method in the C++ core (docs/modal_limits.md); the paper does not say how its time was spent.")
         elif m == OPTIMAL:
             iters = [r.get("iterations") for r in by[m] if r.get("iterations") is not None]
             explanations.append(
@@ -264,7 +264,7 @@ def _comparison_section(result) -> list:
     explanations.append(
         "What the report cannot settle: the paper gives its motions only as a figure, so the settings here "
         "(documented above) are not its states; and its conservative method is the printed Algorithm 1, whose "
-        "two defects (NOTES.md §1, §3) are fixed here, which changes its boxes.")
+        "two defects (docs/paper.md) are fixed here, which changes its boxes.")
     text += [f"- {e}" for e in explanations]
     return text + [""]
 

@@ -81,7 +81,7 @@ TEST(ModalLimits, EveryBoxMapsInsideEveryJointBox) {
 }
 
 /// Largest k with every vertex of the box k L inside the joint box: Alg. 1 with the
-/// ratio fixed (NOTES.md §3), by enumerating all 2^n vertices.
+/// ratio fixed (docs/modal_limits.md), by enumerating all 2^n vertices.
 double brute_force_scale(const MatrixX& P, const VectorX& L, const VectorX& c) {
   const int n = int(L.size());
   double k = 1.0;

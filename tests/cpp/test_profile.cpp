@@ -2,7 +2,7 @@
 // starts at the trigger state, ends at rest, holds |a| <= max(A, |a0|) and |jerk| <= J,
 // integrates to p_f, differentiates to a and jerk, is C2 at every join, and is the
 // fastest of its family; plan_with_duration hits the requested time. Blend closed forms
-// (NOTES.md §4) are checked against the Bernstein form and numerical integration.
+// (docs/blends.md) are checked against the Bernstein form and numerical integration.
 #include <algorithm>
 #include <cmath>
 #include <limits>

@@ -73,7 +73,7 @@ def test_query_at_a_sample_returns_the_stored_values(local_map):
 
 def _violation(robot, q, limits: mb.ModalLimits, dqs) -> float:
     """Largest relative excess of any joint-limit row of the modal boxes at the states (q, dqs);
-    <= 0 when feasible. Rows as NOTES.md §3, from the robot model directly."""
+    <= 0 when feasible. Rows as docs/modal_limits.md, from the robot model directly."""
     L = robot.limits
     M = robot.mass_matrix(q)
     Q, m = limits.Q, limits.m

@@ -7,7 +7,7 @@ generic invariants (exact start, rest, prediction, refused inputs) run for every
 in test_planner.py.
 
 Tolerances: limits 1e-9 relative on a dense grid (M and Mdot frozen at the trigger, or
-M(q(t)) through robot.plan); the reference states S1-S4 (NOTES.md §7): at least 98 % of
+M(q(t)) through robot.plan); the reference states S1-S4 (docs/reference_states.md): at least 98 % of
 the NLP optimum (measured 98.4-99.9 %, printed), against 96.5 % for direct.
 """
 

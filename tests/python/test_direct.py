@@ -5,9 +5,9 @@ M(q0) dddq + Mdot ddq within dtau_max everywhere, and near time-optimality. The 
 invariants (exact start, rest, limits, prediction, refused inputs) run for every
 method in test_planner.py; these tests add what is particular to "direct".
 
-Tolerances: limits 1e-9 relative on a dense grid; the reference states S1-S4 (NOTES.md
-§7): duration at least the kinematic bound, and at least 96.5 % of the NLP optimum of
-NOTES.md §7 (measured 97.0-99.5 %, printed).
+Tolerances: limits 1e-9 relative on a dense grid; the reference states S1-S4
+(docs/reference_states.md): duration at least the kinematic bound, and at least 96.5 % of the NLP optimum there
+(measured 97.0-99.5 %, printed).
 """
 
 import dataclasses
@@ -21,7 +21,7 @@ from modalbrake.robot import PANDA_READY
 LIMIT_TOL = 1e-9
 GRID = 2001
 
-# NOTES.md §7: (speed fraction, signs on (j1, j2, j4), ddq0 fraction along the motion, NLP optimum [s]).
+# docs/reference_states.md: (speed fraction, signs on (j1, j2, j4), ddq0 fraction along the motion, NLP optimum [s]).
 REFERENCE = {
     "S1": (0.5, (1, 1, 1), 0.0, 0.1494),
     "S2": (1.0, (1, 1, 1), 0.0, 0.2947),

@@ -31,7 +31,7 @@ def test_cli_limits_prints_every_method_and_the_bounds():
     assert result.returncode == 0, result.stderr
     for method in ("conservative", "optimized", "orthant"):
         assert f"{method} modal limits" in result.stdout
-    assert "kinematic max|dq|/ddq_max = 0.1450 s" in result.stdout  # NOTES.md §7, state S1
+    assert "kinematic max|dq|/ddq_max = 0.1450 s" in result.stdout  # state S1, docs/reference_states.md
 
 
 def test_cli_reports_bad_input_without_traceback():
@@ -51,5 +51,5 @@ def test_cli_plan_prints_every_method():
     import modalbrake as mb
     assert [r["requested"] for r in rows] == list(mb.METHODS)
     for r in rows:
-        assert r["stopping_time"] >= 0.1450 - 1e-9  # the kinematic bound of state S1 (NOTES.md §7)
+        assert r["stopping_time"] >= 0.1450 - 1e-9  # the kinematic bound of state S1 (docs/reference_states.md)
         assert r["path_length"] >= r["displacement"] > 0

@@ -4,7 +4,7 @@ Each random test draws ``--count`` seeded cases (conftest.py) from three sources
 7-DoF and the 3-DoF Panda at random configurations within the position limits (M, Mdot,
 n from the robot at a random dq within the velocity limits), and random SPD matrices,
 n = 1..10, with mixed limits (torques 87 and 12 Nm, asymmetric tau_min). The rows are
-those of include/modalbrake/modal_limits.hpp and NOTES.md §3; the references they are
+those of include/modalbrake/modal_limits.hpp and docs/modal_limits.md; the references they are
 compared with (vertex enumeration, SciPy SLSQP, numpy.linalg.eigh) share no code with
 the core.
 
@@ -141,7 +141,7 @@ def assert_feasible(ml: mb.ModalLimits, case: Case):
     absQ = np.abs(Q)
     # velocity: |Q| b_v <= dq_max
     assert_rows(absQ @ ml.dq_max, L.dq_max, L.dq_max, "velocity")
-    # acceleration box [l, u]: joint range [Q+ l - Q- u, Q+ u - Q- l] (NOTES.md §3); for a
+    # acceleration box [l, u]: joint range [Q+ l - Q- u, Q+ u - Q- l] (docs/modal_limits.md); for a
     # symmetric box this is |Q| b <= min(hi, -lo).
     l, u = ml.ddq_min, ml.ddq_max
     hi, lo = L.tau_max - n, L.tau_min - n

@@ -28,7 +28,7 @@ DISCRETISATION = 0.05
 
 
 def reference_states(robot):
-    """The four states of NOTES.md §7 (for the 3-DoF Panda: signs on joints 1, 2, 4)."""
+    """The four states of docs/reference_states.md (for the 3-DoF Panda: signs on joints 1, 2, 4)."""
     lim, q = robot.limits, robot.neutral()
     up = np.ones(robot.dofs)
     s3 = up.copy()
@@ -104,7 +104,7 @@ def test_every_solve_converges_within_limits_and_reaches_rest(solved, panda3):
         assert stop.success, (name, stop.status)
         assert stop.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         assert stop.flags == frozenset(), (name, stop.flags)
-        kinematic_bound = np.max(np.abs(state.dq) / lim.ddq_max)   # NOTES.md §3
+        kinematic_bound = np.max(np.abs(state.dq) / lim.ddq_max)   # docs/lower_bounds.md
         assert stop.duration >= kinematic_bound - 1e-9, name
         v = stop.verification
         for quantity in ("dq", "ddq", "dddq"):
@@ -116,7 +116,7 @@ def test_every_solve_converges_within_limits_and_reaches_rest(solved, panda3):
 
 
 def test_reference_numbers_at_the_papers_grid(panda3):
-    """N = 100 reproduces NOTES.md §7 (an independent multiple-shooting formulation), and the
+    """N = 100 reproduces docs/reference_states.md (an independent multiple-shooting formulation), and the
     stop is decided by ddq_max and the 1000 Nm/s torque rate, never by the 87 Nm torque."""
     reference = {"S1": 0.1494, "S2": 0.2947, "S3": 0.2978, "S4": 0.2381}
     fine = OptimalBraking(panda3, intervals=100)

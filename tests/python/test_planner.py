@@ -28,7 +28,7 @@ Tolerances (stated where used, collected here):
 - prediction: stopping_time == duration exactly; ee state at t = 0 to 1e-12; rest speed
   1e-9; path_length >= displacement - 1e-12; path_length equal to the trapezoid integral
   of |ee_velocity| to 1e-3 relative.
-- the paper's reference states S1-S4 (NOTES.md §7): duration >= kinematic bound - 1e-9 and
+- the paper's reference states S1-S4 (docs/reference_states.md): duration >= kinematic bound - 1e-9 and
   >= NLP optimum - 2e-3 s; durations and attainment T_opt / T are printed.
 """
 
@@ -55,7 +55,7 @@ FD_MIN_BLEND = 1e-4                              # [s], shorter blends are skipp
 
 PATH_RTOL = 1e-3    # path_length against the trapezoid integral of |ee_velocity|
 
-# NOTES.md §7: (speed fraction of 2.175 rad/s, signs on (j1, j2, j4), ddq0 fraction of
+# docs/reference_states.md: (speed fraction of 2.175 rad/s, signs on (j1, j2, j4), ddq0 fraction of
 # ddq_max along the motion, kinematic bound [s], time-optimal NLP [s]).
 REFERENCE = {
     "S1": (0.5, (1, 1, 1), 0.0, 0.1450, 0.1494),
@@ -308,7 +308,7 @@ def test_prediction(robots, rng, count):
 # --- the paper's reference states ----------------------------------------------------------------
 
 def test_reference_states(robots):
-    """S1-S4 of NOTES.md §7: no method beats the kinematic bound or the time-optimal NLP."""
+    """S1-S4 of docs/reference_states.md: no method beats the kinematic bound or the time-optimal NLP."""
     robot = robots["panda3"]
     L = robot.limits
     q0 = PANDA_READY[[0, 1, 3]]

@@ -9,7 +9,7 @@ import pytest
 from modalbrake import InvalidInputError, Limits, Robot
 from modalbrake.robot import PANDA_READY, example_robot_data_file
 
-#: The FCI table (NOTES.md §2), written out independently of Limits.panda().
+#: The FCI table (docs/limits.md#panda), written out independently of Limits.panda().
 FCI = dict(
     q_max=[2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
     q_min=[-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],

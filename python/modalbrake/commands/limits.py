@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
         description="Prints M = Q diag(m) Q^T and the modal limits of every method at a state of "
                     "the Panda (example-robot-data, Franka FCI limits), with the braking time each "
                     "implies (paper eq. 13). Default: the paper's robot (joints 1, 2, 4 moving, the "
-                    "others locked at the ready pose) at 50 %% of the velocity limit (NOTES.md §7, S1).")
+                    "others locked at the ready pose) at 50 %% of the velocity limit (S1, docs/reference_states.md).")
     add_state_arguments(p)
     p.set_defaults(run=run)
 
