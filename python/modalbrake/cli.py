@@ -5,16 +5,27 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import Optional, Sequence
+from typing import NoReturn, Optional, Sequence
 
 from .errors import ModalbrakeError
+
+
+def _one_line(message: str) -> str:
+    return " ".join(str(message).split())
+
+
+class _Parser(argparse.ArgumentParser):
+    """Reports a bad argument in one line, not the usage block (``--help`` shows that)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     from .commands import COMMANDS
 
-    parser = argparse.ArgumentParser(prog="modalbrake", description=__doc__)
+    parser = _Parser(prog="modalbrake", description=__doc__)
     parser.add_argument("--version", action="version", version=f"modalbrake {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
@@ -27,7 +38,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         return args.run(args)
     except ModalbrakeError as error:  # a refused input: say why, no traceback
-        print(f"modalbrake: error: {error}", file=sys.stderr)
+        print(f"modalbrake {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
 
 

@@ -301,5 +301,6 @@ def test_cli_writes_a_map(tmp_path, capsys):
     m = mb.BrakingMap.load(out)
     assert len(m) == 6 and m.info["speed"] == 0.5 and m.methods == ("orthant",)
     assert summary["methods"]["orthant"]["stopping_time"]["max"] == m.column("orthant_stopping_time").max()
-    assert main(["map", "--samples", "6", "--out", str(out), "--urdf", "robot.urdf"]) == 2
+    urdf = str(example_robot_data_file("panda_description/urdf/panda.urdf"))
+    assert main(["map", "--samples", "6", "--out", str(out), "--urdf", urdf]) == 2
     assert "--urdf needs --limits" in capsys.readouterr().err

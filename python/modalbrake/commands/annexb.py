@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from .arguments import output_directory, positive_float, positive_int, scheduler_address, urdf_file, user_input
 
 
 def add_parser(sub) -> None:
@@ -17,13 +17,14 @@ def add_parser(sub) -> None:
                                    "model predictions, not a measurement per ISO 10218-1 Annex B.")
     p.add_argument("--robot", default="panda",
                    help=f"robot name ({', '.join(NAMES)}) or a JSON spec file naming a URDF (default panda)")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--out", type=output_directory, required=True, help="output directory (created if missing)")
     p.add_argument("--method", default="orthant", choices=METHODS,
                    help="modal limits (default orthant: it uses the braking direction's torque bound, so the "
                         "gravity-aided direction counts; conservative and optimized take the smaller side)")
-    p.add_argument("--dt", type=float, default=1e-3, help="prediction grid [s] (1e-3)")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--dt", type=positive_float, default=1e-3, help="prediction grid [s] (1e-3)")
+    p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: one per core)")
+    p.add_argument("--scheduler", type=scheduler_address, default=None,
+                   help="Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -31,7 +32,13 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..annexb import annexb
     from ..annexb_figures import draw
+    from ..robots import spec
 
+    with user_input(f"--robot {args.robot}"):
+        robot_spec = spec(args.robot)
+        if robot_spec.urdf is not None:
+            urdf_file(str(robot_spec.urdf_path()))
+        robot_spec.robot()
     result = annexb(args.robot, args.method, dt=args.dt, scheduler=args.scheduler, workers=args.workers,
                     progress=not args.no_progress)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -1,8 +1,24 @@
-"""Argument types and the state options that several subcommands share."""
+"""Argument types, the state options that several subcommands share, and the boundary where
+what the user gave becomes a one-line error.
+
+Argument types raise ``argparse.ArgumentTypeError``, which the parser reports as one line
+with exit code 2. Input that can only be judged once it is used (a robot name, joint
+numbers, a URDF's content) is read inside :func:`user_input`, which turns its failures
+into :class:`~modalbrake.errors.InvalidInputError`, reported the same way by ``cli.main``.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
 import numpy as np
+
+from ..errors import InvalidInputError, ModalbrakeError
 
 
 def floats(text: str) -> list[float]:
@@ -13,6 +29,167 @@ def floats(text: str) -> list[float]:
 def ints(text: str) -> list[int]:
     """'1,2,4' -> [1, 2, 4]"""
     return [int(x) for x in text.replace(",", " ").split()]
+
+
+def names(text: str) -> tuple[str, ...]:
+    """'a,b c' -> ('a', 'b', 'c')"""
+    return tuple(text.replace(",", " ").split())
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be an integer >= 1")
+    return value
+
+
+def grid_intervals(text: str) -> int:
+    """Intervals N of an NLP grid: at least two."""
+    value = int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"{text} must be an integer >= 2")
+    return value
+
+
+def existing_file(text: str) -> Path:
+    path = Path(text)
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text}: no such file")
+    return path
+
+
+def urdf_file(text: str) -> Path:
+    """An existing XML file whose root is ``<robot>``, checked before the URDF parser sees it."""
+    from xml.etree import ElementTree
+
+    path = existing_file(text)
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as error:
+        raise argparse.ArgumentTypeError(f"{text}: not a URDF (not readable XML: {error})") from None
+    if root.tag != "robot":
+        raise argparse.ArgumentTypeError(f"{text}: not a URDF (root element <{root.tag}>, expected <robot>)")
+    return path
+
+
+def _writable(folder: Path, text: str) -> None:
+    """Creates and removes a scratch directory in ``folder``: the one test that holds for
+    every user, file system and permission scheme."""
+    try:
+        with tempfile.TemporaryDirectory(dir=folder):
+            pass
+    except OSError as error:
+        raise argparse.ArgumentTypeError(f"{text}: cannot write in {folder} ({error.strerror})") from None
+
+
+def output_file(text: str) -> Path:
+    """A file to write: its directory exists and is writable, so no work is lost at the end."""
+    path = Path(text)
+    folder = path.parent
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a directory, not a file")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: directory {folder} does not exist")
+    _writable(folder, text)
+    return path
+
+
+def output_directory(text: str) -> Path:
+    """A directory to write into, created later if missing: it, or the nearest part of its
+    path that exists, is a writable directory."""
+    path = Path(text)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: {existing} is a file, not a directory")
+    _writable(existing, text)
+    return path
+
+
+def limits_file(text: str):
+    """A JSON object of :class:`~modalbrake.Limits` fields -> Limits; a missing or unknown
+    field, bad JSON or a refused value is reported naming the file."""
+    from dataclasses import MISSING, fields
+
+    from ..limits import Limits
+
+    path = existing_file(text)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise argparse.ArgumentTypeError(f"{text}: not a readable JSON file ({error})") from None
+    if not isinstance(data, dict):
+        raise argparse.ArgumentTypeError(f"{text}: expected a JSON object of limit fields")
+    declared = [f for f in fields(Limits) if f.init]
+    required = [f.name for f in declared if f.default is MISSING and f.default_factory is MISSING]
+    missing = [name for name in required if name not in data]
+    unknown = sorted(set(data) - {f.name for f in declared})
+    if missing or unknown:
+        problems = ([f"missing field(s) {', '.join(missing)}"] if missing else []) + \
+                   ([f"unknown field(s) {', '.join(unknown)}"] if unknown else [])
+        raise argparse.ArgumentTypeError(f"{text}: {'; '.join(problems)}")
+    try:
+        return Limits(**data)
+    except (ValueError, TypeError) as error:
+        raise argparse.ArgumentTypeError(f"{text}: {error}") from None
+
+
+@contextmanager
+def user_input(source: str):
+    """Reads what the user gave as ``source`` (an option, a file): its failures become one
+    :class:`InvalidInputError` naming ``source``; modalbrake's own errors pass unchanged."""
+    try:
+        yield
+    except ModalbrakeError:
+        raise
+    except OSError as error:
+        named = error.filename is not None and str(error.filename) not in source
+        where = f" {error.filename}:" if named else ""
+        raise InvalidInputError(f"{source}:{where} {error.strerror or error}") from error
+    except KeyError as error:
+        raise InvalidInputError(f"{source}: missing field {error}") from error
+    except (ValueError, TypeError, argparse.ArgumentTypeError) as error:
+        raise InvalidInputError(f"{source}: {error}") from error
+
+
+#: Seconds to reach a Dask scheduler before its address is reported as unreachable.
+SCHEDULER_TIMEOUT = 10.0
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler address that answers: a malformed or unreachable one is reported
+    before any work starts (the sweep connects again itself)."""
+    import socket
+
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(text)
+        if scheme not in ("tcp", "tls", "ws", "wss"):
+            raise ValueError(f"scheme {scheme!r} is not a network address such as tcp://HOST:PORT")
+        host, port = parse_host_port(location)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"{text}: {error}") from None
+    try:
+        socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT).close()
+    except OSError as error:
+        raise argparse.ArgumentTypeError(f"{text}: no scheduler answers ({error.strerror or error})") from None
+    return text
 
 
 def add_state_arguments(p) -> None:
@@ -30,7 +207,8 @@ def robot_and_state(args):
     """The embedded Panda and (q, dq, ddq) from the state options."""
     from ..robot import Robot
 
-    robot = Robot.panda(moving_joints=args.moving_joints)
+    with user_input("--moving-joints"):
+        robot = Robot.panda(moving_joints=args.moving_joints)
     q = np.array(args.q) if args.q is not None else robot.neutral()
     dq = np.array(args.dq) if args.dq is not None else args.speed * robot.limits.dq_max
     ddq = np.array(args.ddq) if args.ddq is not None else np.zeros(robot.dofs)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, robot_and_state
+from .arguments import add_state_arguments, grid_intervals, nonnegative_float, robot_and_state
 
 
 def add_parser(sub) -> None:
@@ -17,27 +16,13 @@ def add_parser(sub) -> None:
                                    "T_optimal, the verified limit ratios and the minimum-time attainment "
                                    "T_optimal / T_method of every real-time method.")
     add_state_arguments(p)
-    p.add_argument("--intervals", type=_intervals, default=100, help="grid intervals N >= 2 (100)")
-    p.add_argument("--tie-break", type=_tie_break, default=1e-3,
+    p.add_argument("--intervals", type=grid_intervals, default=100, help="grid intervals N >= 2 (100)")
+    p.add_argument("--tie-break", type=nonnegative_float, default=1e-3,
                    help="weight of the integrated squared torque that makes the stop unique (1e-3)")
     p.add_argument("--torque-bounds", choices=("trigger", "along"), default="trigger",
                    help="'trigger': tau~ = M ddq and its rate bounded with n frozen at the trigger (paper "
                         "Assumption 1, default); 'along': the actuator torque M ddq + n(q, dq) and its rate")
     p.set_defaults(run=run)
-
-
-def _intervals(text: str) -> int:
-    value = int(text)
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 2")
-    return value
-
-
-def _tie_break(text: str) -> float:
-    value = float(text)
-    if not (np.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{value} must be finite and >= 0")
-    return value
 
 
 def run(args) -> int:

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, robot_and_state
+from .arguments import add_state_arguments, positive_float, robot_and_state
 
 
 def add_parser(sub) -> None:
@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
                                    "embedded Panda and prints its prediction: stopping time, stopping "
                                    "angles, end-effector path length and displacement.")
     add_state_arguments(p)
-    p.add_argument("--dt", type=float, default=1e-3, help="prediction grid [s] (1e-3)")
+    p.add_argument("--dt", type=positive_float, default=1e-3, help="prediction grid [s] (1e-3)")
     p.set_defaults(run=run)
 
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
-from .arguments import floats
+from .arguments import (floats, grid_intervals, names, output_directory, positive_float, positive_int,
+                        scheduler_address)
 
 
 def add_parser(sub) -> None:
@@ -14,22 +16,57 @@ def add_parser(sub) -> None:
                     "motions, braking triggered in each phase (six settings), every real-time planner method and "
                     "the time-optimal NLP, each on the full nonlinear dynamics at 1 kHz. Writes DIR/results.json, "
                     "DIR/report.md (the Table 1 analogue and the comparison with the paper) and the figures.")
-    p.add_argument("--out", required=True, help="output directory (created if missing)")
+    p.add_argument("--out", type=output_directory, required=True, help="output directory (created if missing)")
     p.add_argument("--quick", action="store_true",
                    help="coarser NLP grid (40 intervals instead of 100) and fewer timing repeats; same settings "
                         "and methods")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-    p.add_argument("--methods", type=lambda s: tuple(x for x in s.replace(",", " ").split()), default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", type=scheduler_address, default=None,
+                   help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--methods", type=_methods, default=None,
                    help="methods to run, e.g. 'conservative,optimal' (default: every planner method and optimal)")
-    p.add_argument("--settings", type=lambda s: tuple(x for x in s.replace(",", " ").split()), default=None,
+    p.add_argument("--settings", type=_settings, default=None,
                    help="settings to run, e.g. 's_1^cruise,s_2^acc' (default: all six)")
-    p.add_argument("--intervals", type=int, default=None, help="NLP intervals N (default 100, --quick 40)")
-    p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (1e-3)")
-    p.add_argument("--substeps", type=int, default=4, help="RK4 sub-steps per control period (4)")
-    p.add_argument("--gains", type=floats, default=None, help="Kp,Kd of both controllers (default 400,40)")
+    p.add_argument("--intervals", type=grid_intervals, default=None,
+                   help="NLP intervals N >= 2 (default 100, --quick 40)")
+    p.add_argument("--dt", type=positive_float, default=1e-3, help="control period [s] (1e-3)")
+    p.add_argument("--substeps", type=positive_int, default=4, help="RK4 sub-steps per control period (4)")
+    p.add_argument("--gains", type=_gains, default=None, help="Kp,Kd of both controllers (default 400,40)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
+
+
+def _methods(text: str) -> tuple:
+    from ..study import study_methods
+
+    chosen, known = names(text), study_methods()
+    unknown = [m for m in chosen if m not in known]
+    if unknown or not chosen:
+        raise argparse.ArgumentTypeError(f"unknown method(s) {', '.join(unknown) or '(none given)'}; "
+                                         f"known: {', '.join(known)}")
+    return chosen
+
+
+def _settings(text: str) -> tuple:
+    from ..reference import paper_motions
+    from ..robot import Robot
+    from ..study import settings
+
+    chosen = names(text)
+    known = [s.name for s in settings(paper_motions(Robot.panda(moving_joints=[1, 2, 4])))]
+    unknown = [s for s in chosen if s not in known]
+    if unknown or not chosen:
+        raise argparse.ArgumentTypeError(f"unknown setting(s) {', '.join(unknown) or '(none given)'}; "
+                                         f"known: {', '.join(known)}")
+    return chosen
+
+
+def _gains(text: str) -> tuple:
+    gains = floats(text)
+    if len(gains) != 2 or not all(g > 0 for g in gains):
+        raise argparse.ArgumentTypeError(f"{text!r} must be two numbers Kp,Kd > 0")
+    return tuple(gains)
 
 
 def run(args) -> int:
@@ -39,18 +76,13 @@ def run(args) -> int:
 
     config = StudyConfig(dt=args.dt, substeps=args.substeps, settings=args.settings, methods=args.methods)
     if args.gains is not None:
-        if len(args.gains) != 2:
-            raise SystemExit(f"modalbrake reproduce: --gains needs two values Kp,Kd, got {args.gains}")
         config = replace(config, kp=args.gains[0], kd=args.gains[1])
     if args.quick:
         config = quick_config(config)
     if args.intervals is not None:
         config = replace(config, intervals=args.intervals)
     started = time.perf_counter()
-    try:
-        result = run_study(config, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
-    except ValueError as error:  # unknown method or setting names
-        raise SystemExit(f"modalbrake reproduce: {error}")
+    result = run_study(config, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
     paths = write_study(result, args.out)
     failed = [r for r in result.records if not r.get("success")]
     print(f"{len(result.records)} runs ({len(result.settings)} settings x {len(result.methods)} methods) in "

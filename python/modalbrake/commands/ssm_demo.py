@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
+
+from .arguments import nonnegative_float, output_directory, positive_float
 
 
 def add_parser(sub) -> None:
@@ -13,11 +14,12 @@ def add_parser(sub) -> None:
                                    "brake triggers when the measured distance falls to it. Writes ssm_demo.png "
                                    "and ssm_demo.json; exits 1 if the robot was not at rest before the separation "
                                    "reached the intrusion distance C.")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--trigger-delay", type=float, default=0.0,
+    p.add_argument("--out", type=output_directory, required=True, help="output directory (created if missing)")
+    p.add_argument("--trigger-delay", type=nonnegative_float, default=0.0,
                    help="brake this much later than the reaction time allows [s] (default 0; e.g. 0.2 shows "
                         "the check failing)")
-    p.add_argument("--prediction-dt", type=float, default=5e-3, help="prediction grid of the trigger [s] (5e-3)")
+    p.add_argument("--prediction-dt", type=positive_float, default=5e-3,
+                   help="prediction grid of the trigger [s] (5e-3)")
     p.set_defaults(run=run)
 
 
