@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -190,6 +191,12 @@ def scheduler_address(text: str) -> str:
     except OSError as error:
         raise argparse.ArgumentTypeError(f"{text}: no scheduler answers ({error.strerror or error})") from None
     return text
+
+
+def announce(args, text: str) -> None:
+    """One line on stderr before a phase that takes seconds, unless ``--no-progress``."""
+    if not getattr(args, "no_progress", False):
+        print(f"modalbrake {args.command}: {text}", file=sys.stderr, flush=True)
 
 
 def add_state_arguments(p) -> None:

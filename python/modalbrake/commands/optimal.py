@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, grid_intervals, nonnegative_float, robot_and_state
+from .arguments import add_state_arguments, announce, grid_intervals, nonnegative_float, robot_and_state
 
 
 def add_parser(sub) -> None:
@@ -22,6 +22,7 @@ def add_parser(sub) -> None:
     p.add_argument("--torque-bounds", choices=("trigger", "along"), default="trigger",
                    help="'trigger': tau~ = M ddq and its rate bounded with n frozen at the trigger (paper "
                         "Assumption 1, default); 'along': the actuator torque M ddq + n(q, dq) and its rate")
+    p.add_argument("--no-progress", action="store_true", help="no progress line before the NLP build")
     p.set_defaults(run=run)
 
 
@@ -31,6 +32,7 @@ def run(args) -> int:
 
     robot, q, dq, ddq = robot_and_state(args)
     state = robot.state(q, dq, ddq)
+    announce(args, f"building the NLP ({args.intervals} intervals, {robot.dofs} joints; CasADi takes seconds)")
     solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
     stop = solver.solve(state)
     methods = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from .arguments import (floats, grid_intervals, names, output_directory, positive_float, positive_int,
+from .arguments import (announce, floats, grid_intervals, names, output_directory, positive_float, positive_int,
                         scheduler_address)
 
 
@@ -72,7 +72,7 @@ def _gains(text: str) -> tuple:
 def run(args) -> int:
     from dataclasses import replace
 
-    from ..study import StudyConfig, quick_config, run_study, write_study
+    from ..study import OPTIMAL, StudyConfig, quick_config, run_study, write_study
 
     config = StudyConfig(dt=args.dt, substeps=args.substeps, settings=args.settings, methods=args.methods)
     if args.gains is not None:
@@ -81,8 +81,12 @@ def run(args) -> int:
         config = quick_config(config)
     if args.intervals is not None:
         config = replace(config, intervals=args.intervals)
+    with_nlp = config.methods is None or OPTIMAL in config.methods
+    announce(args, "simulating the study" + (" (the time-optimal NLPs start first: the bar moves once their "
+                                             "builds are done, seconds each)" if with_nlp else ""))
     started = time.perf_counter()
     result = run_study(config, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
+    announce(args, f"writing the report and figures to {args.out}")
     paths = write_study(result, args.out)
     failed = [r for r in result.records if not r.get("success")]
     print(f"{len(result.records)} runs ({len(result.settings)} settings x {len(result.methods)} methods) in "
