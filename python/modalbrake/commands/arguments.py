@@ -177,6 +177,12 @@ def scheduler_address(text: str) -> str:
     before any work starts (the sweep connects again itself)."""
     import socket
 
+    from ..extras import MissingExtraError, require
+
+    try:
+        require(["map"], f"--scheduler {text}")
+    except MissingExtraError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
     from distributed.comm import parse_address, parse_host_port
 
     try:
