@@ -38,6 +38,40 @@ def _colors(methods):
     return out
 
 
+#: Line styles and widths in the order of the methods: methods whose curves coincide
+#: (optimized and orthant, critical and the optimum) stay visible, a thin one over a wide one.
+_LINES = [("-", 2.6), ("--", 2.2), (":", 1.8), ("-.", 1.5), ("-", 1.1), ((0, (1, 1)), 0.9), ("--", 0.7)]
+
+
+def _lines(methods) -> dict:
+    """{method: (colour, line style, width)}, each method its own."""
+    colors = _colors(methods)
+    return {m: (colors[m],) + _LINES[i % len(_LINES)] for i, m in enumerate(methods)}
+
+
+#: The brake trigger's line: a colour no method has.
+_TRIGGER = dict(color="0.45", ls=(0, (4, 2, 1, 2)), lw=1.0, label="brake trigger")
+
+
+def _fit(ax, values, limit: float, unit: str) -> None:
+    """Y axis fitted to ``values``; each of the limits +-limit drawn where it is near the
+    data (the axis then reaches it), else named at the bottom edge as off scale."""
+    lo, hi = (float(np.nanmin(values)), float(np.nanmax(values))) if np.size(values) else (-limit, limit)
+    span = max(hi - lo, 1e-6 * limit)
+    lo, hi = lo - 0.08 * span, hi + 0.08 * span
+    off_scale = []
+    for bound in (limit, -limit):
+        if lo - 0.6 * span <= bound <= hi + 0.6 * span:
+            ax.axhline(bound, color="red", ls="--", lw=0.8)
+            lo, hi = min(lo, bound - 0.04 * span), max(hi, bound + 0.04 * span)
+        else:
+            off_scale.append(f"{bound:+g}")
+    if off_scale:
+        ax.text(0.99, 0.02, f"limit {' / '.join(off_scale)} {unit} off scale", transform=ax.transAxes, ha="right",
+                va="bottom", fontsize=7, color="red")
+    ax.set_ylim(lo, hi)
+
+
 def draw_figures(result, out) -> dict:
     """Draws every figure into directory ``out``; returns {key: path}."""
     import matplotlib
@@ -156,29 +190,50 @@ def _fig8(result, path) -> bool:
     from .study import _robot
 
     limits = _robot().limits
-    colors = _colors(result.methods)
+    lines = _lines(result.methods)
     dofs = next(iter(runs.values()))["dq"].shape[1]
-    fig, axes = plt.subplots(2, dofs, figsize=(4.2 * dofs, 6), sharex=True, squeeze=False)
-    for m, s in runs.items():
-        for j in range(dofs):
-            axes[0, j].step(s["t"], s["tau_J"][:, j], where="post", color=colors[m], lw=1.2, label=m)
-            axes[1, j].plot(s["t"], s["dq"][:, j], color=colors[m], lw=1.2, label=m)
+    rows = (("tau_J", "tau_J [Nm]", limits.tau_max, "Nm"),
+            ("dtau_J", "dtau_J/dt [Nm/s]", limits.dtau_max, "Nm/s"),
+            ("dq", "dq [rad/s]", limits.dq_max, "rad/s"))
+    fig, axes = plt.subplots(len(rows), dofs, figsize=(4.2 * dofs, 8.5), sharex=True, squeeze=False)
     for j in range(dofs):
-        for ax, limit, unit in ((axes[0, j], limits.tau_max[j], "tau_J [Nm]"), (axes[1, j], limits.dq_max[j], "dq [rad/s]")):
-            ax.axhline(limit, color="red", ls="--", lw=0.8)
-            ax.axhline(-limit, color="red", ls="--", lw=0.8)
-            ax.axvline(0.0, color="purple", lw=1)
-            ax.set_ylabel(f"joint {_JOINTS[j]}: {unit}")
+        for row, (key, label, limit, unit) in enumerate(rows):
+            ax, drawn = axes[row, j], []
+            for m, s in runs.items():
+                color, style, width = lines[m]
+                t, y = _fig8_series(s, key, j)
+                ax.plot(t, y, color=color, ls=style, lw=width, label=m, drawstyle="steps-post" if key != "dq" else
+                        "default")
+                drawn.append(y[t >= _FIG8_FROM])
+            _fit(ax, np.concatenate(drawn), float(limit[j]), unit)
+            ax.axvline(0.0, **_TRIGGER)
+            ax.set_ylabel(f"joint {_JOINTS[j]}: {label}")
             ax.grid(alpha=0.3)
-        axes[1, j].set_xlabel("time since trigger [s]")
-        axes[0, j].set_xlim(-0.1, max(float(s["t"][-1]) for s in runs.values()))
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"Fig. 8: joint torques (upper) and velocities (lower), setting {_label(FIG8_SETTING)}; "
+        axes[-1, j].set_xlabel("time since trigger [s]")
+        axes[0, j].set_xlim(_FIG8_FROM, max(float(s["t"][-1]) for s in runs.values()))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9)
+    fig.suptitle(f"Fig. 8: joint torques, torque rates and velocities, setting {_label(FIG8_SETTING)}; "
                  "red dashed: limits")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return True
+
+
+#: Fig. 8 starts this long before the trigger [s].
+_FIG8_FROM = -0.1
+
+
+def _fig8_series(series, key: str, joint: int) -> tuple:
+    """(t, values) of one joint: the commanded torque, its rate per control cycle (the
+    difference of consecutive commands over the period, as a torque interface's rate
+    limiter sees it), or the velocity."""
+    t = np.asarray(series["t"])
+    if key != "dtau_J":
+        return t, np.asarray(series[key])[:, joint]
+    tau = np.asarray(series["tau_J"])[:, joint]
+    return t[1:], np.diff(tau) / np.diff(t)
 
 
 def _ee_path(result, path) -> bool:

@@ -136,3 +136,22 @@ def test_unknown_names_are_refused_with_the_known_ones():
         run_study(StudyConfig(methods=("fastest",)), workers=1, progress=False)
     with pytest.raises(ValueError, match=r"unknown settings .*settings are \['s_1\^acc'"):
         run_study(StudyConfig(settings=("s_3^acc",)), workers=1, progress=False)
+
+
+def test_figure_axes_fit_the_data_and_mark_the_limit_where_it_is_near():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from modalbrake.study_figures import _fit
+
+    fig, (near, far) = plt.subplots(1, 2)
+    _fit(near, np.array([-950.0, 400.0]), 1000.0, "Nm/s")  # the torque rate: both limits on the axis
+    assert near.get_ylim()[0] < -1000.0 and near.get_ylim()[1] > 1000.0
+    assert len(near.lines) == 2 and not near.texts
+    _fit(far, np.array([20.0, 25.0]), 87.0, "Nm")  # a torque of 20-25 Nm is not squashed by +-87 Nm
+    lo, hi = far.get_ylim()
+    assert 19.0 < lo < 20.0 and 25.0 < hi < 26.0
+    assert not far.lines and "+87 / -87 Nm off scale" in far.texts[0].get_text()
+    plt.close(fig)
