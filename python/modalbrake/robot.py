@@ -10,11 +10,13 @@ and columns. All vectors are moving-joint vectors of size ``dofs``, SI units
 
 from __future__ import annotations
 
+import os
 import site
 import sys
 import sysconfig
+import threading
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import TYPE_CHECKING, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pinocchio as pin
@@ -22,6 +24,11 @@ import pinocchio as pin
 from .errors import InvalidInputError
 from .limits import Limits
 from .payload import Payload
+from .urdf_values import check_urdf_values
+
+if TYPE_CHECKING:
+    from .planner import BrakePlan, BrakePlanner, BrakeState
+    from .prediction import Prediction
 
 #: Panda ready pose q0 [rad], joints 1-7 (NOTES.md §7); the default locked configuration.
 PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -46,11 +53,37 @@ def example_robot_data_file(relative: str) -> Path:
                             "install it with `pip install example-robot-data`")
 
 
+#: A URDF: a file path, or the XML text itself (as ROS holds it in ``robot_description``).
+UrdfSource = Union[str, "os.PathLike[str]"]
+
+
+def is_urdf_xml(source: UrdfSource) -> bool:
+    """Whether ``source`` is URDF text rather than a path: a str that starts with '<'
+    after whitespace or contains '<robot'."""
+    return isinstance(source, str) and (source.lstrip().startswith("<") or "<robot" in source)
+
+
+def urdf_model(source: UrdfSource) -> pin.Model:
+    """The Pinocchio model of a URDF file or URDF text, its numbers checked first
+    (:func:`~modalbrake.urdf_values.check_urdf_values`)."""
+    xml = source if is_urdf_xml(source) else Path(source).read_text()
+    check_urdf_values(xml)
+    return pin.buildModelFromXML(xml)
+
+
+def arm_joints(model: pin.Model) -> list:
+    """The 1-based joint numbers of ``model``'s arm: every joint whose name does not contain "finger"."""
+    return [j for j in range(1, model.njoints) if "finger" not in model.names[j]]
+
+
 class Robot:
     """A robot arm reduced to its moving joints, with its joint limits.
 
+    One Robot may be shared by threads: each thread computes in its own Pinocchio data.
+
     Attributes:
-        model, data: the reduced Pinocchio model (``nq == nv == dofs``) and its data.
+        model, data: the reduced Pinocchio model (``nq == nv == dofs``) and the calling
+            thread's data of it.
         moving_joints: 1-based joint numbers of the full model that move, increasing
             (joints are numbered in URDF order of the actuated joints).
         joint_names: names of the moving joints.
@@ -67,7 +100,7 @@ class Robot:
                  ee_frame: Optional[str] = None, name: Optional[str] = None, payload: Optional[Payload] = None):
         """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`."""
         joints = range(1, model.njoints)
-        arm = [j for j in joints if "finger" not in model.names[j]]
+        arm = arm_joints(model)
         moving = tuple(int(j) for j in (arm if moving_joints is None else moving_joints))
         _check_moving_joints(model, moving)
         if locked_configuration is None:
@@ -94,17 +127,40 @@ class Robot:
                 raise TypeError(f"payload must be a modalbrake.Payload, not {type(payload).__name__}")
             # Added in the full model, so locking merges it into the moving joint that carries it.
             self.model = pin.buildReducedModel(_with_payload(model, self.ee_frame, payload), locked, q_locked)
-        self.data = self.model.createData()
+        self._per_thread = threading.local()
         self._ee_id = self.model.getFrameId(self.ee_frame)
 
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's Pinocchio data of ``model``, made on its first use there:
+        every query writes into it and reads its results from it."""
+        data = getattr(self._per_thread, "data", None)
+        if data is None:
+            data = self._per_thread.data = self.model.createData()
+        return data
+
+    def __getstate__(self) -> dict:
+        # Thread-local data does not pickle; the copy makes its own on first use.
+        state = self.__dict__.copy()
+        del state["_per_thread"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._per_thread = threading.local()
+
     @classmethod
-    def from_urdf(cls, path, limits: Optional[Limits] = None, moving_joints: Optional[Sequence[int]] = None,
+    def from_urdf(cls, urdf: UrdfSource, limits: Optional[Limits] = None,
+                  moving_joints: Optional[Sequence[int]] = None,
                   locked_configuration: Optional[Sequence[float]] = None, ee_frame: Optional[str] = None,
                   name: Optional[str] = None, payload: Optional[Payload] = None) -> "Robot":
-        """Loads a fixed-base robot from a URDF file.
+        """Loads a fixed-base robot from a URDF file or URDF text.
 
         Args:
-            path: URDF file.
+            urdf: URDF file path, or the URDF's XML text (a str starting with '<' after
+                whitespace, or containing '<robot'), e.g. ROS's ``robot_description``.
+                Its inertial, limit and joint-origin numbers must be finite decimals, else
+                :class:`~modalbrake.InvalidInputError` names the link or joint and attribute.
             limits: :class:`Limits` either for all arm joints (every joint whose name does
                 not contain "finger") or for the moving joints only; ``robot.limits`` is
                 sub-selected to the moving joints. Required: a URDF gives position,
@@ -118,8 +174,7 @@ class Robot:
             name: robot name; default the URDF robot name.
             payload: a :class:`~modalbrake.Payload` held rigidly at ``ee_frame``; default none.
         """
-        return cls(pin.buildModelFromUrdf(str(path)), limits, moving_joints, locked_configuration, ee_frame, name,
-                   payload)
+        return cls(urdf_model(urdf), limits, moving_joints, locked_configuration, ee_frame, name, payload)
 
     @classmethod
     def panda(cls, moving_joints: Optional[Sequence[int]] = None,
@@ -136,7 +191,7 @@ class Robot:
             payload: a :class:`~modalbrake.Payload` at the TCP frame ``panda_hand_tcp``
                 (rated payload of the Panda: 3 kg); default none.
         """
-        model = pin.buildModelFromUrdf(str(example_robot_data_file("panda_description/urdf/panda.urdf")))
+        model = urdf_model(example_robot_data_file("panda_description/urdf/panda.urdf"))
         if moving_joints is not None and not all(1 <= int(j) <= 7 for j in moving_joints):
             raise ValueError(f"Robot.panda moves arm joints 1-7 only (the fingers are locked), "
                              f"got moving_joints={list(moving_joints)}")
