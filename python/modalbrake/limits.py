@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Optional, Sequence
+from typing import TYPE_CHECKING, Optional, Sequence, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _core
+
+if TYPE_CHECKING:
+    from .joint_limits_file import YamlSource
+    from .robot import Robot, UrdfSource
 
 #: Franka Emika Panda limits from the FCI documentation (NOTES.md §2), joints 1-7.
 _PANDA = dict(
@@ -44,7 +49,7 @@ class Limits:
     tau_min: Optional[np.ndarray] = None  # [Nm], default -tau_max
     core: _core.JointLimits = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for f in fields(self):
             if f.name == "core":
                 continue
@@ -56,7 +61,7 @@ class Limits:
             object.__setattr__(self, f.name, array)
         object.__setattr__(self, "core", _core.JointLimits(**{name: getattr(self, name) for name in _UNITS}))
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple:
         # The core object does not pickle; the arrays rebuild (and re-validate) it.
         return Limits, tuple(getattr(self, f.name) for f in fields(self) if f.name != "core")
 
@@ -68,6 +73,45 @@ class Limits:
     def panda(cls) -> "Limits":
         """The Franka Emika Panda limits (FCI documentation, Nov 2022), joints 1-7."""
         return cls(**_PANDA)
+
+    @classmethod
+    def from_yaml(cls, source: "YamlSource", joints: Union[Sequence[str], "Robot", None] = None, *,
+                  urdf: Optional["UrdfSource"] = None, node: Optional[str] = None,
+                  dtau_max: Optional[ArrayLike] = None, ddq_max: Optional[ArrayLike] = None,
+                  dddq_max: Optional[ArrayLike] = None, dq_max: Optional[ArrayLike] = None,
+                  tau_max: Optional[ArrayLike] = None, q_min: Optional[ArrayLike] = None,
+                  q_max: Optional[ArrayLike] = None, tau_min: Optional[ArrayLike] = None) -> "Limits":
+        """The limits of ``joints`` from MoveIt's ``joint_limits.yaml`` or a ros2_control
+        joint-limits parameter file (``<node>: ros__parameters: joint_limits:``).
+
+        Args:
+            source: the file's path, or its YAML text (a str with a newline, ': ' or '{').
+            joints: the joint names in the order the limits are for, or a :class:`Robot`
+                (its moving joints, and its URDF limits fill in); default the arm joints
+                of ``urdf`` (the joints :meth:`Robot.from_urdf` takes limits for).
+            urdf: URDF path or text whose <limit> values (position, velocity, effort)
+                fill in what the file lacks.
+            node: the ros2_control node to read, where the file has several.
+            dtau_max: torque-rate limit [Nm/s], one number or one per joint; required,
+                since neither file format has one.
+            ddq_max, dddq_max, dq_max, tau_max, q_min, q_max: one number or one per joint,
+                for the joints whose entry has no such limit (its ``has_*_limits`` false
+                or missing). Each field is taken from the file first, then from the
+                argument, then from the URDF (q, dq, tau only).
+            tau_min: lower torque bound [Nm]; default -tau_max.
+
+        A ``max_deceleration`` (ros2_control; either sign) bounds ``ddq_max`` too: the
+        planner's acceleration bound is symmetric, so the smaller magnitude holds.
+        A limit no source gives, a key missing where its ``has_*_limits`` is true, or a
+        value that is not a finite number (> 0 for magnitudes) raises
+        :class:`~modalbrake.InvalidInputError` naming the key or field and the joint
+        (by number, 1-based in the caller's order or the robot's joint numbers, and by name).
+        """
+        from .joint_limits_file import limits_from_yaml
+
+        given = dict(q_min=q_min, q_max=q_max, dq_max=dq_max, ddq_max=ddq_max, dddq_max=dddq_max, tau_max=tau_max,
+                     dtau_max=dtau_max, tau_min=tau_min)
+        return limits_from_yaml(source, joints, urdf, node, given)
 
     def subset(self, indices: Sequence[int]) -> "Limits":
         """The limits of the joints at 0-based ``indices`` (e.g. the moving joints)."""
