@@ -14,3 +14,12 @@ nanobind_add_module(_core NB_STATIC
 target_link_libraries(_core PRIVATE modalbrake)
 target_compile_definitions(_core PRIVATE MODALBRAKE_VERSION_INFO="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION modalbrake)
+
+# Type stubs of the compiled module, generated from it after each build and installed
+# next to it, so that type checkers and IDEs see its signatures (py.typed ships with the package).
+nanobind_add_stub(_core_stub
+  MODULE _core
+  OUTPUT _core.pyi
+  PYTHON_PATH $<TARGET_FILE_DIR:_core>
+  DEPENDS _core)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_core.pyi" DESTINATION modalbrake)

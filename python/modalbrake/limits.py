@@ -49,6 +49,12 @@ class Limits:
     tau_min: Optional[np.ndarray] = None  # [Nm], default -tau_max
     core: _core.JointLimits = field(init=False, repr=False, compare=False)
 
+    if TYPE_CHECKING:
+        # What construction takes: anything array-like, stored as read-only float arrays.
+        def __init__(self, q_min: ArrayLike, q_max: ArrayLike, dq_max: ArrayLike, ddq_max: ArrayLike,
+                     dddq_max: ArrayLike, tau_max: ArrayLike, dtau_max: ArrayLike,
+                     tau_min: Optional[ArrayLike] = None) -> None: ...
+
     def __post_init__(self) -> None:
         for f in fields(self):
             if f.name == "core":

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _core
 from .limits import Limits
@@ -14,7 +15,7 @@ from .limits import Limits
 LIMITS_METHODS = ("conservative", "optimized", "orthant")
 
 
-def modal_decomposition(M) -> tuple[np.ndarray, np.ndarray]:
+def modal_decomposition(M: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``M = Q diag(m) Q^T``: returns ``(Q, m)``, m ascending, Q orthogonal.
 
     Raises :class:`modalbrake.InvalidInputError` (NaN, wrong size, not symmetric,
@@ -53,8 +54,9 @@ class ModalLimits:
         return float(np.sum(np.log(self.ddq_max - self.ddq_min)))
 
 
-def modal_limits(M, limits: Limits, method: str = "conservative", Mdot=None, dq=None, ddq=None,
-                 n=None) -> ModalLimits:
+def modal_limits(M: ArrayLike, limits: Limits, method: str = "conservative", Mdot: Optional[ArrayLike] = None,
+                 dq: Optional[ArrayLike] = None, ddq: Optional[ArrayLike] = None,
+                 n: Optional[ArrayLike] = None) -> ModalLimits:
     """Modal limits for mass matrix ``M`` [kg m^2] and joint ``limits``.
 
     method: ``"conservative"`` (paper Alg. 1 as intended, closed form),
@@ -73,7 +75,7 @@ def modal_limits(M, limits: Limits, method: str = "conservative", Mdot=None, dq=
                        iterations=out.iterations, converged=out.converged)
 
 
-def _matrix(A, name: str) -> np.ndarray:
+def _matrix(A: ArrayLike, name: str) -> np.ndarray:
     A = np.asarray(A, dtype=float)
     if A.ndim != 2:
         from .errors import InvalidInputError
@@ -81,9 +83,13 @@ def _matrix(A, name: str) -> np.ndarray:
     return A
 
 
-def _optional_matrix(A, name: str) -> Optional[np.ndarray]:
+def _optional_matrix(A: Optional[ArrayLike], name: str) -> Optional[np.ndarray]:
     return None if A is None else _matrix(A, name)
 
 
-def _optional_vector(x) -> Optional[np.ndarray]:
-    return None if x is None else np.asarray(x, dtype=float).reshape(-1)
+def _float_vector(x: ArrayLike) -> np.ndarray:
+    return np.asarray(x, dtype=float).reshape(-1)
+
+
+def _optional_vector(x: Optional[ArrayLike]) -> Optional[np.ndarray]:
+    return None if x is None else _float_vector(x)

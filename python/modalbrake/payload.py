@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InvalidInputError
 
@@ -24,10 +26,15 @@ class Payload:
     """
 
     mass: float
-    com: np.ndarray = (0.0, 0.0, 0.0)
-    inertia: np.ndarray = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    com: np.ndarray = (0.0, 0.0, 0.0)  # type: ignore[assignment]  # a tuple default: arrays are mutable
+    inertia: np.ndarray = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # type: ignore[assignment]
 
-    def __post_init__(self):
+    if TYPE_CHECKING:
+        # What construction takes: anything array-like, stored as read-only float arrays.
+        def __init__(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                     inertia: ArrayLike = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))) -> None: ...
+
+    def __post_init__(self) -> None:
         mass = float(self.mass)
         if not np.isfinite(mass) or mass < 0:
             raise InvalidInputError(f"payload mass = {mass:g} must be finite and >= 0 [kg]", code=-100,
@@ -57,12 +64,12 @@ class Payload:
         object.__setattr__(self, "inertia", inertia)
 
     @classmethod
-    def point(cls, mass: float, com=(0.0, 0.0, 0.0)) -> "Payload":
+    def point(cls, mass: float, com: ArrayLike = (0.0, 0.0, 0.0)) -> "Payload":
         """A point mass ``mass`` [kg] at ``com`` [m] in the end-effector frame."""
         return cls(mass, com)
 
     @classmethod
-    def box(cls, mass: float, size, com=(0.0, 0.0, 0.0)) -> "Payload":
+    def box(cls, mass: float, size: ArrayLike, com: ArrayLike = (0.0, 0.0, 0.0)) -> "Payload":
         """A solid box of uniform density, edges ``size`` = (a, b, c) [m] along the end-effector
         frame axes, centred at ``com`` [m]: I = m/12 diag(b^2 + c^2, a^2 + c^2, a^2 + b^2)."""
         a, b, c = np.asarray(size, dtype=float).reshape(3)

@@ -6,13 +6,14 @@ The work is done by the real-time C++ core; this module gives it a Pythonic face
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple, Optional
+from typing import FrozenSet, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _core
 from .limits import Limits
-from .modal_limits import LIMITS_METHODS, _matrix, _optional_matrix, _optional_vector
+from .modal_limits import LIMITS_METHODS, _float_vector, _matrix, _optional_matrix, _optional_vector
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
 #: direct joint-space stop and the critical-joint stop (near time-optimal, issue 6).
@@ -42,22 +43,22 @@ class BrakeState:
     A controller that measures the joint torque at the trigger can give ``tau`` [Nm]
     instead of ``n``: the state then holds ``n = tau - M ddq`` (eq. 2 solved for n)."""
 
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    M: np.ndarray
-    Mdot: Optional[np.ndarray] = None
-    n: Optional[np.ndarray] = None
-    tau: Optional[np.ndarray] = None
+    q: ArrayLike
+    dq: ArrayLike
+    ddq: ArrayLike
+    M: ArrayLike
+    Mdot: Optional[ArrayLike] = None
+    n: Optional[ArrayLike] = None
+    tau: Optional[ArrayLike] = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.tau is None:
             return
         from .errors import InvalidInputError
         from .robot import _vector  # the size and finiteness checks of every state vector
         if self.n is not None:
             raise InvalidInputError("give n (= C dq + g) or tau (the joint torque), not both", code=-101, field="tau")
-        ddq = _optional_vector(self.ddq)
+        ddq = _float_vector(self.ddq)
         M = _matrix(self.M, "M")
         if M.shape != (ddq.size, ddq.size):
             raise InvalidInputError(f"M has shape {M.shape}, expected ({ddq.size}, {ddq.size}) like ddq", code=-101,
@@ -75,10 +76,14 @@ class Sample(NamedTuple):
     tau: np.ndarray   # compensated torque M(q0) ddq [Nm]
 
 
+#: The C++ plan of each kind of planner.
+CorePlan = Union[_core.CoreBrakePlan, _core.CoreDirectPlan, _core.CoreKnotPlan]
+
+
 class BrakePlan:
     """A planned stop: every joint at rest after ``duration``, predicted before braking."""
 
-    def __init__(self, core):  # _core.CoreBrakePlan, CoreDirectPlan or CoreKnotPlan
+    def __init__(self, core: CorePlan):
         self._core = core
 
     @property
@@ -92,7 +97,7 @@ class BrakePlan:
         return self._core.method
 
     @property
-    def flags(self) -> frozenset:
+    def flags(self) -> FrozenSet[str]:
         """What the plan predicts beyond the limits, by name (see :data:`FLAGS`)."""
         return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit)
 
@@ -111,7 +116,7 @@ class BrakePlan:
         return self._core.q_stop - self._core.q0
 
     @property
-    def core(self):
+    def core(self) -> CorePlan:
         """The C++ plan: a CoreBrakePlan (modal data: Q, m, dq_Q0, ddq_Q0, braking_slopes);
         for "direct", a CoreDirectPlan (r1, h, r2, ddq_p); for "critical", a CoreKnotPlan
         (critical, critical_joint, knot_times, knot_accelerations)."""
@@ -121,7 +126,7 @@ class BrakePlan:
         """The planned state t [s] after the trigger (exact at 0; rest after duration)."""
         return Sample(*self._core.sample(float(t)))
 
-    def sample_many(self, ts) -> Sample:
+    def sample_many(self, ts: ArrayLike) -> Sample:
         """:meth:`sample` at every time of ``ts``: arrays of shape (len(ts), dofs)."""
         return Sample(*self._core.sample_many(np.asarray(ts, dtype=float).reshape(-1)))
 
@@ -142,11 +147,12 @@ class BrakePlanner:
     (include/modalbrake/critical_stop.hpp).
     """
 
-    def __init__(self, limits: Limits, method: str = "conservative"):
+    def __init__(self, limits: Limits, method: str = "conservative") -> None:
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
         self.limits = limits
         self.method = method
+        self._core: Union[_core.CoreBrakePlanner, _core.CoreDirectPlanner, _core.CoreCriticalPlanner]
         if method == "direct":
             self._core = _core.CoreDirectPlanner(limits.core)
         elif method == "critical":
@@ -154,9 +160,12 @@ class BrakePlanner:
         else:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
-    def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None,
-             dtau_reserve_path=None, dtau_shift=None, dtau_shift_path=None, dn_dv=None, dn_dv_path=None,
-             Mdot_path=None) -> BrakePlan:
+    def plan(self, state: BrakeState, M_path: Optional[Sequence[ArrayLike]] = None,
+             dtau_reserve: Optional[ArrayLike] = None, M_path_times: Optional[ArrayLike] = None,
+             dtau_reserve_path: Optional[Sequence[ArrayLike]] = None, dtau_shift: Optional[ArrayLike] = None,
+             dtau_shift_path: Optional[Sequence[ArrayLike]] = None, dn_dv: Optional[ArrayLike] = None,
+             dn_dv_path: Optional[Sequence[ArrayLike]] = None,
+             Mdot_path: Optional[Sequence[ArrayLike]] = None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
@@ -187,9 +196,9 @@ class BrakePlanner:
         M = _matrix(state.M, "M")
         zeros = np.zeros(dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = zeros if state.n is None else _optional_vector(state.n)
-        args = (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq), M, Mdot, n)
-        if self.method not in JOINT_SPACE_METHODS:
+        n = zeros if state.n is None else _float_vector(state.n)
+        args = (_float_vector(state.q), _float_vector(state.dq), _float_vector(state.ddq), M, Mdot, n)
+        if isinstance(self._core, _core.CoreBrakePlanner):  # the modal methods
             return BrakePlan(self._core.plan(*args))
 
         def each(values, convert):

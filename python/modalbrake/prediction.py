@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .planner import BrakePlan
+    from .robot import Robot
 
 
 @dataclass(frozen=True)
@@ -27,7 +32,7 @@ class Prediction:
     stopping_angles: np.ndarray  # (n,) [rad], signed
 
 
-def predict(robot, plan, dt: float = 1e-3) -> Prediction:
+def predict(robot: Robot, plan: BrakePlan, dt: float = 1e-3) -> Prediction:
     """Samples ``plan`` every ``dt`` [s] (and at its end) and maps it through the forward
     kinematics and translational Jacobian of ``robot`` (eq. 18)."""
     if not dt > 0:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .errors import InvalidInputError
 from .limits import Limits
@@ -66,7 +67,7 @@ def is_urdf_xml(source: UrdfSource) -> bool:
 def urdf_model(source: UrdfSource) -> pin.Model:
     """The Pinocchio model of a URDF file or URDF text, its numbers checked first
     (:func:`~modalbrake.urdf_values.check_urdf_values`)."""
-    xml = source if is_urdf_xml(source) else Path(source).read_text()
+    xml = str(source) if is_urdf_xml(source) else Path(source).read_text()
     check_urdf_values(xml)
     return pin.buildModelFromXML(xml)
 
@@ -96,8 +97,9 @@ class Robot:
 
     def __init__(self, model: pin.Model, limits: Optional[Limits] = None,
                  moving_joints: Optional[Sequence[int]] = None,
-                 locked_configuration: Optional[Sequence[float]] = None,
-                 ee_frame: Optional[str] = None, name: Optional[str] = None, payload: Optional[Payload] = None):
+                 locked_configuration: Optional[ArrayLike] = None,
+                 ee_frame: Optional[str] = None, name: Optional[str] = None,
+                 payload: Optional[Payload] = None) -> None:
         """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`."""
         joints = range(1, model.njoints)
         arm = arm_joints(model)
@@ -152,7 +154,7 @@ class Robot:
     @classmethod
     def from_urdf(cls, urdf: UrdfSource, limits: Optional[Limits] = None,
                   moving_joints: Optional[Sequence[int]] = None,
-                  locked_configuration: Optional[Sequence[float]] = None, ee_frame: Optional[str] = None,
+                  locked_configuration: Optional[ArrayLike] = None, ee_frame: Optional[str] = None,
                   name: Optional[str] = None, payload: Optional[Payload] = None) -> "Robot":
         """Loads a fixed-base robot from a URDF file or URDF text.
 
@@ -178,7 +180,7 @@ class Robot:
 
     @classmethod
     def panda(cls, moving_joints: Optional[Sequence[int]] = None,
-              locked_configuration: Optional[Sequence[float]] = None,
+              locked_configuration: Optional[ArrayLike] = None,
               payload: Optional[Payload] = None) -> "Robot":
         """The Franka Emika Panda of ``example-robot-data`` (Gaz et al. 2019 inertias), FCI limits.
 
@@ -221,13 +223,13 @@ class Robot:
         """The moving joints' part of ``q_locked`` (size dofs) [rad]."""
         return self.q_locked[self._q_index]
 
-    def full_configuration(self, q) -> np.ndarray:
+    def full_configuration(self, q: ArrayLike) -> np.ndarray:
         """``q_locked`` with the moving joints set to ``q`` (size dofs) [rad]; full-model size."""
         full = self.q_locked.copy()
         full[self._q_index] = _vector(q, "q", self.dofs)
         return full
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space mass matrix M(q) (dofs x dofs) [kg m^2], symmetric positive definite.
 
         CRBA (Pinocchio) computes the upper triangle; the lower one is mirrored from it.
@@ -235,7 +237,7 @@ class Robot:
         M = pin.crba(self.model, self.data, _vector(q, "q", self.dofs))
         return np.triu(M) + np.triu(M, 1).T
 
-    def mass_matrix_dot(self, q, dq) -> np.ndarray:
+    def mass_matrix_dot(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """Time derivative dM/dt at (q [rad], dq [rad/s]) (dofs x dofs) [kg m^2/s].
 
         Equals C + C^T for Pinocchio's Coriolis matrix C (Mdot - 2C is skew-symmetric).
@@ -244,39 +246,39 @@ class Robot:
                                       _vector(dq, "dq", self.dofs))
         return C + C.T
 
-    def nonlinear_effects(self, q, dq) -> np.ndarray:
+    def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """Coriolis, centrifugal and gravity torques n = C(q, dq) dq + g(q) (size dofs) [Nm]."""
         return np.array(pin.nonLinearEffects(self.model, self.data, _vector(q, "q", self.dofs),
                                              _vector(dq, "dq", self.dofs)))
 
-    def nonlinear_effects_rate(self, q, dq, ddq) -> np.ndarray:
+    def nonlinear_effects_rate(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """Time derivative of n(q, dq) along a motion with acceleration ddq (size dofs)
         [Nm/s]: dn/dq dq + dn/d(dq) ddq."""
         dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
         return dn_dq @ dq + dn_dv @ _vector(ddq, "ddq", self.dofs)
 
-    def nonlinear_effects_derivatives(self, q, dq) -> tuple:
+    def nonlinear_effects_derivatives(self, q: ArrayLike, dq: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         """(dn/dq [Nm/rad], dn/d(dq) [Nm s/rad]) of n(q, dq) (dofs x dofs each): Pinocchio's
         RNEA derivatives at zero acceleration."""
         q, dq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs)
         dn_dq, dn_dv, _ = pin.computeRNEADerivatives(self.model, self.data, q, dq, np.zeros(self.dofs))
         return np.array(dn_dq), np.array(dn_dv)
 
-    def gravity(self, q) -> np.ndarray:
+    def gravity(self, q: ArrayLike) -> np.ndarray:
         """Gravity torques g(q) (size dofs) [Nm]."""
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, _vector(q, "q", self.dofs)))
 
-    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """Joint torques tau = M(q) ddq + C(q, dq) dq + g(q) (size dofs) [Nm] (RNEA)."""
         return np.array(pin.rnea(self.model, self.data, _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs),
                                  _vector(ddq, "ddq", self.dofs)))
 
-    def ee_position(self, q) -> np.ndarray:
+    def ee_position(self, q: ArrayLike) -> np.ndarray:
         """World position of the end-effector frame (size 3) [m]."""
         pin.forwardKinematics(self.model, self.data, _vector(q, "q", self.dofs))
         return np.array(pin.updateFramePlacement(self.model, self.data, self._ee_id).translation)
 
-    def ee_jacobian(self, q) -> np.ndarray:
+    def ee_jacobian(self, q: ArrayLike) -> np.ndarray:
         """Translational Jacobian J_v of the end-effector frame (3 x dofs) [m/rad].
 
         Expressed in LOCAL_WORLD_ALIGNED: the frame origin's velocity in world axes is J_v dq.
@@ -288,11 +290,11 @@ class Robot:
         J = pin.computeFrameJacobian(self.model, self.data, q, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
         return np.array(J[:3]).reshape(3, self.dofs)  # Pinocchio hands a 6 x 1 Jacobian back as a vector
 
-    def ee_velocity(self, q, dq) -> np.ndarray:
+    def ee_velocity(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
         return self.ee_jacobian(q) @ _vector(dq, "dq", self.dofs)
 
-    def ee_trajectory(self, qs, dqs) -> tuple:
+    def ee_trajectory(self, qs: ArrayLike, dqs: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         """:meth:`ee_position` and :meth:`ee_velocity` along a joint trajectory: ``qs``,
         ``dqs`` of shape (k, dofs) -> positions and velocities of shape (k, 3). Checked once,
         not per sample (the prediction's hot loop)."""
@@ -312,7 +314,7 @@ class Robot:
             p[k] = self.data.oMf[self._ee_id].translation  # placed by _ee_jacobian
         return p, v
 
-    def state(self, q, dq, ddq=None):
+    def state(self, q: ArrayLike, dq: ArrayLike, ddq: Optional[ArrayLike] = None) -> BrakeState:
         """The :class:`~modalbrake.BrakeState` at (q, dq, ddq): M, Mdot and n from the model."""
         from .planner import BrakeState
 
@@ -322,7 +324,7 @@ class Robot:
         return BrakeState(q=q, dq=dq, ddq=ddq, M=self.mass_matrix(q), Mdot=self.mass_matrix_dot(q, dq),
                           n=self.nonlinear_effects(q, dq))
 
-    def plan(self, planner, state):
+    def plan(self, planner: BrakePlanner, state: BrakeState) -> BrakePlan:
         """``planner.plan(state)`` with what only the model knows. For the joint-space
         methods (``"direct"``, ``"critical"``) a second pass holds the torque and
         torque-rate limits under the mass matrices at points of the first plan (its ramp
@@ -388,7 +390,7 @@ class Robot:
         dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
         return dn_dq @ dq, dn_dv
 
-    def predict(self, plan, dt: float = 1e-3):
+    def predict(self, plan: BrakePlan, dt: float = 1e-3) -> Prediction:
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
         from .prediction import predict
 
@@ -445,7 +447,7 @@ def _early_accelerations(core) -> list:
     return [core.ddq_p]
 
 
-def _vector(value, name: str, size: int) -> np.ndarray:
+def _vector(value: ArrayLike, name: str, size: int) -> np.ndarray:
     """``value`` as a float vector of ``size`` finite entries, else InvalidInputError naming it."""
     x = np.ascontiguousarray(value, dtype=float)
     if x.shape != (size,):
