@@ -1,4 +1,4 @@
-foreach(example 01_modal_limits 02_brake_plan)
+foreach(example 00_quickstart 01_modal_limits 02_brake_plan)
   add_executable(example_${example} ${example}.cpp)
   target_link_libraries(example_${example} PRIVATE modalbrake)
   if(MODALBRAKE_BUILD_TESTS)
