@@ -4,7 +4,7 @@ On 99 % of the random states the direct stop's plateau is set by one joint's acc
 limit: the critical joint c = argmax |dq_j| / ddq_max_j. The time-optimal stop holds that
 joint at -sign(dq_c) ddq_max_c from a few ms after the trigger to a few ms before rest,
 and spends the other joints' slack on making those two ramps short (docs/lower_bounds.md,
-README "How close to the optimum"). This prototype builds exactly that structure, with M,
+docs/results.md, "Attainment against the time-optimal stop"). This prototype builds exactly that structure, with M,
 Mdot and n frozen at the trigger, in three phases of piecewise-linear acceleration:
 
 1. entry, [0, t_in]: constant jerk that brings ddq_c from ddq0_c to its limit. The jerk of
