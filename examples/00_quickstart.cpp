@@ -25,7 +25,7 @@ int main() {
   BrakeSample<3> command;
   if (InputError e = planner.plan(trigger, plan); !e) return std::printf("refused: %s\n", message(e).c_str()), 1;
   std::printf("stop in %.4f s, flags %u\n", plan.duration, plan.flags);
-  for (double t = 0.0; t <= plan.duration + 1e-3; t += 0.025) {  // every cycle: no allocation, no exception
+  for (double t = 0.0; t < plan.duration + 0.025; t += 0.025) {  // every cycle: no allocation, no exception
     plan.sample(t, command);
     std::printf("t = %.3f s  dq = [% .3f % .3f % .3f] rad/s\n", t, command.dq[0], command.dq[1], command.dq[2]);
   }
