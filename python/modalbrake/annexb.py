@@ -156,7 +156,7 @@ def stop_point(job: Job) -> dict:
                  radius=job.radius, payload_mass=robot.payload.mass, direction=direction, q0=float(q0[0]),
                  dq0=float(dq0[0]), gravity_torque=g)
     try:
-        plan = BrakePlanner(robot.limits, job.method).plan(robot.state(q0, dq0))
+        plan = robot.plan(BrakePlanner(robot.limits, job.method), robot.state(q0, dq0))
     except ModalbrakeError as error:  # e.g. gravity above the torque limit: no stop exists, say so
         nan = float("nan")
         return dict(point, stopping_time=nan, stopping_angle=nan, stopping_angle_deg=nan, ee_path_length=nan,

@@ -156,7 +156,7 @@ def run(scenario: Scenario = Scenario()) -> SsmRun:
 
     def trigger(t, q, dq, ddq) -> bool:
         d = float(np.linalg.norm(scenario.person_position(t, ee_start) - robot.ee_position(q)))
-        prediction = predict(robot, planner.plan(robot.state(q, dq, ddq)), scenario.prediction_dt)
+        prediction = predict(robot, robot.plan(planner, robot.state(q, dq, ddq)), scenario.prediction_dt)
         sep = protective_separation_distance(prediction, scenario.v_h, T_r=scenario.T_r, C=scenario.C,
                                              Z_d=scenario.Z_d, Z_r=scenario.Z_r, v_r=v_r,
                                              S_s=upper_path_length(prediction))
@@ -168,7 +168,7 @@ def run(scenario: Scenario = Scenario()) -> SsmRun:
         # The detection reaches the brake T_r later (sensing and control latency).
         return bool(detected) and t >= detected[0] + scenario.T_r + scenario.trigger_delay - 1e-9 * scenario.dt
 
-    sim = simulate(robot, reference, lambda r, state: planner.plan(state), trigger, dt=scenario.dt)
+    sim = simulate(robot, reference, lambda r, state: r.plan(planner, state), trigger, dt=scenario.dt)
     # After the run the robot stands where it ended: extend the time line until d <= C.
     t_sim, p_sim = sim.t, sim.ee_position
     t_after = t_sim[-1] + scenario.dt * np.arange(1, int(np.ceil(4.0 / scenario.dt)))

@@ -114,7 +114,7 @@ def _fastest_plan(robot, state):
     from . import METHODS  # the package's list: a new planner method joins the study by itself
     from .planner import BrakePlanner
 
-    plans = [BrakePlanner(robot.limits, m).plan(state) for m in METHODS]
+    plans = [robot.plan(BrakePlanner(robot.limits, m), state) for m in METHODS]
     return min(plans, key=lambda p: p.duration)
 
 

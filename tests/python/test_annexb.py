@@ -175,3 +175,20 @@ def test_every_named_robot_loads_plans_and_predicts(name):
         prediction = robot.predict(plan, 5e-3)
         np.testing.assert_allclose(prediction.ee_position[0], robot.ee_position(robot.neutral()), atol=1e-12)
         assert prediction.path_length > 0.01
+
+
+def test_annexb_charts_the_stop_robot_plan_gives():
+    """annexb plans through Robot.plan, as `modalbrake plan` does: the same stop for the same
+    state, not the frozen-M plan of BrakePlanner.plan."""
+    from modalbrake.annexb import jobs, stop_point
+    from modalbrake.robots import spec as robot_spec
+
+    job = next(j for j in jobs("panda", method="critical", speeds=[1.0], extensions=[1.0], payloads=[1.0], joints=[2]))
+    point = stop_point(job)
+    spec = robot_spec(job.robot)
+    robot = spec.robot(moving_joints=[job.joint], locked_configuration=job.configuration,
+                       payload=spec.rated().scaled(job.payload))
+    state = robot.state(robot.neutral(), [point["dq0"]])
+    planner = BrakePlanner(robot.limits, "critical")
+    assert point["stopping_time"] == robot.plan(planner, state).duration
+    assert point["stopping_time"] != planner.plan(state).duration

@@ -37,7 +37,7 @@ def run(args) -> int:
     stop = solver.solve(state)
     methods = []
     for method in METHODS:
-        plan = BrakePlanner(robot.limits, method).plan(state)
+        plan = robot.plan(BrakePlanner(robot.limits, method), state)
         methods.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags),
                             attainment=stop.duration / plan.duration if stop.success else None))
     result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,

@@ -328,7 +328,7 @@ class OptimalBraking:
         if getattr(self, "_planner", None) is None:
             self._planner = BrakePlanner(self.limits, self.warm_start_method)
         try:
-            plan = self._planner.plan(state)
+            plan = self.robot.plan(self._planner, state)
         except ModalbrakeError:
             return None
         return plan if np.isfinite(plan.duration) and plan.duration > 0 else None
