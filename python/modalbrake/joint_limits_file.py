@@ -56,7 +56,8 @@ def limits_from_yaml(source: YamlSource, joints: Union[Sequence[str], "Robot", N
         joint = _Joint(name, number, k)
         entry = table.get(name)
         if entry is None:
-            raise joint.error(f"has no entry under joint_limits (the file has {sorted(table)})", "joint_limits")
+            raise joint.error(f"has no entry under joint_limits (the file has {sorted(map(str, table))})",
+                              "joint_limits")
         if not isinstance(entry, dict):
             raise joint.error(f"entry under joint_limits must be a mapping of limit keys, not {entry!r}",
                               "joint_limits")
