@@ -45,6 +45,13 @@ target_link_libraries(modalbrake PUBLIC Eigen3::Eigen)
 target_compile_options(modalbrake PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
+# The robot model on Pinocchio (src/pinocchio), where its CMake config is found.
+find_package(pinocchio CONFIG QUIET)
+option(MODALBRAKE_BUILD_PINOCCHIO "Build modalbrake::pinocchio, the robot model on Pinocchio" ${pinocchio_FOUND})
+if(MODALBRAKE_BUILD_PINOCCHIO)
+  add_subdirectory(src/pinocchio)
+endif()
+
 if(MODALBRAKE_BUILD_PYTHON)
   add_subdirectory(python/bindings)
 endif()

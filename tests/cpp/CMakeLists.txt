@@ -19,6 +19,16 @@ target_compile_definitions(modalbrake_no_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MA
 target_link_options(modalbrake_no_alloc_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
 target_link_libraries(modalbrake_no_alloc_tests PRIVATE modalbrake GTest::gtest)
 
+# The Pinocchio model, where it is built (its own binary: it links libpinocchio).
+if(TARGET modalbrake_pinocchio AND MODALBRAKE_PANDA_URDF)
+  add_executable(modalbrake_pinocchio_tests test_main.cpp test_pinocchio_model.cpp)
+  target_compile_definitions(modalbrake_pinocchio_tests PRIVATE MODALBRAKE_PANDA_URDF="${MODALBRAKE_PANDA_URDF}")
+  target_link_libraries(modalbrake_pinocchio_tests PRIVATE modalbrake_pinocchio GTest::gtest)
+endif()
+
 include(GoogleTest)
 gtest_discover_tests(modalbrake_tests)
 gtest_discover_tests(modalbrake_no_alloc_tests)
+if(TARGET modalbrake_pinocchio_tests)
+  gtest_discover_tests(modalbrake_pinocchio_tests)
+endif()

@@ -1,0 +1,200 @@
+// The only translation unit that compiles Pinocchio (see pinocchio_model.hpp).
+#include "modalbrake/pinocchio/pinocchio_model.hpp"
+
+#include <algorithm>
+#include <exception>
+#include <utility>
+
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/model.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include "modalbrake/input_check.hpp"
+
+namespace modalbrake::pinocchio {
+
+namespace pin = ::pinocchio;
+
+struct PinocchioModel::Impl {
+  pin::Model model;
+  pin::Data data;
+  pin::FrameIndex ee_id = 0;
+  std::string ee_frame;
+  std::vector<std::string> joint_names;
+  std::vector<int> moving_joints;
+  Eigen::VectorXd q_locked;
+  // Pinocchio's own vector types, sized once: the state is copied in before each call.
+  Eigen::VectorXd q, v, a, zero;
+  Eigen::MatrixXd J;  // 6 x nv frame Jacobian
+
+  Impl(pin::Model reduced, pin::FrameIndex ee) : model(std::move(reduced)), data(model), ee_id(ee) {
+    q.setZero(model.nq);
+    v.setZero(model.nv);
+    a.setZero(model.nv);
+    zero.setZero(model.nv);
+    J.setZero(6, model.nv);
+  }
+
+  /// Copies (q, dq) into Pinocchio's vectors after checking them.
+  InputError load(const Vector<Dynamic>& q_in, const Vector<Dynamic>* dq_in) noexcept {
+    if (auto e = check_vector(q_in, model.nq, Field::q); !e) return e;
+    q = q_in;
+    if (dq_in == nullptr) return {};
+    if (auto e = check_vector(*dq_in, model.nv, Field::dq); !e) return e;
+    v = *dq_in;
+    return {};
+  }
+};
+
+namespace {
+
+std::string reduce(const pin::Model& full, const ModelSpec& spec, std::unique_ptr<PinocchioModel::Impl>& out) {
+  std::vector<int> arm;
+  for (pin::JointIndex j = 1; j < pin::JointIndex(full.njoints); ++j)
+    if (full.names[j].find("finger") == std::string::npos) arm.push_back(int(j));
+  const std::vector<int> moving = spec.moving_joints.empty() ? arm : spec.moving_joints;
+  if (moving.empty()) return "moving_joints is empty: at least one joint must move";
+  for (size_t k = 0; k < moving.size(); ++k) {
+    const int j = moving[k];
+    if (k > 0 && j <= moving[k - 1]) return "moving_joints must be strictly increasing";
+    if (j < 1 || j >= int(full.njoints))
+      return "moving joint " + std::to_string(j) + " does not exist: " + full.name + " has joints 1-" +
+             std::to_string(full.njoints - 1);
+    if (full.nqs[size_t(j)] != 1 || full.nvs[size_t(j)] != 1)
+      return "moving joint " + std::to_string(j) + " (" + full.names[size_t(j)] +
+             ") is not a 1-DoF revolute or prismatic joint";
+  }
+  Eigen::VectorXd q_locked;
+  if (spec.locked_configuration.empty()) {
+    q_locked = pin::neutral(full).cwiseMax(full.lowerPositionLimit).cwiseMin(full.upperPositionLimit);
+  } else {
+    if (int(spec.locked_configuration.size()) != full.nq)
+      return "locked_configuration has size " + std::to_string(spec.locked_configuration.size()) + ", expected " +
+             std::to_string(full.nq);
+    q_locked = Eigen::Map<const Eigen::VectorXd>(spec.locked_configuration.data(), full.nq);
+    if (!q_locked.allFinite()) return "locked_configuration must be finite [rad]";
+  }
+  std::vector<pin::JointIndex> locked;
+  for (pin::JointIndex j = 1; j < pin::JointIndex(full.njoints); ++j)
+    if (std::find(moving.begin(), moving.end(), int(j)) == moving.end()) locked.push_back(j);
+
+  pin::Model reduced;
+  pin::buildReducedModel(full, locked, q_locked, reduced);
+  std::string ee = spec.ee_frame;
+  if (ee.empty()) {
+    for (const auto& f : reduced.frames)
+      if (f.type == pin::FrameType::BODY) ee = f.name;
+  }
+  if (!reduced.existFrame(ee)) return "ee_frame '" + ee + "' is not a frame of " + full.name;
+  if (spec.has_payload) {
+    const Payload& p = spec.payload;
+    if (!(std::isfinite(p.mass) && p.mass >= 0.0) || !p.com.allFinite() || !p.inertia.allFinite())
+      return "payload mass, com and inertia must be finite, mass >= 0";
+    if ((p.inertia - p.inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12 * std::max(1.0, p.inertia.cwiseAbs().maxCoeff()))
+      return "payload inertia is not symmetric";
+    // Added in the full model, so locking merges it into the moving joint that carries it.
+    pin::Model loaded(full);
+    const pin::Frame& frame = loaded.frames[loaded.getFrameId(ee)];
+    loaded.appendBodyToJoint(frame.parentJoint, pin::Inertia(p.mass, p.com, pin::Symmetric3(p.inertia)),
+                             frame.placement);
+    reduced = pin::Model();
+    pin::buildReducedModel(loaded, locked, q_locked, reduced);
+  }
+  const pin::FrameIndex ee_id = reduced.getFrameId(ee);
+  out = std::make_unique<PinocchioModel::Impl>(std::move(reduced), ee_id);
+  out->ee_frame = ee;
+  out->moving_joints = moving;
+  for (int j : moving) out->joint_names.push_back(full.names[size_t(j)]);
+  out->q_locked = q_locked;
+  return {};
+}
+
+}  // namespace
+
+
+PinocchioModel::PinocchioModel(std::unique_ptr<Impl> impl) noexcept : impl_(std::move(impl)) {}
+PinocchioModel::~PinocchioModel() = default;
+
+LoadResult PinocchioModel::from_urdf_file(const std::string& path, const ModelSpec& spec) noexcept {
+  LoadResult result;
+  try {
+    pin::Model full;
+    pin::urdf::buildModel(path, full);
+    std::unique_ptr<Impl> impl;
+    result.error = reduce(full, spec, impl);
+    if (result.error.empty()) result.model.reset(new PinocchioModel(std::move(impl)));
+  } catch (const std::exception& e) {
+    result.error = "URDF file '" + path + "': " + e.what();
+  }
+  return result;
+}
+
+LoadResult PinocchioModel::from_urdf_xml(const std::string& xml, const ModelSpec& spec) noexcept {
+  LoadResult result;
+  try {
+    pin::Model full;
+    pin::urdf::buildModelFromXML(xml, full);
+    std::unique_ptr<Impl> impl;
+    result.error = reduce(full, spec, impl);
+    if (result.error.empty()) result.model.reset(new PinocchioModel(std::move(impl)));
+  } catch (const std::exception& e) {
+    result.error = std::string("URDF text: ") + e.what();
+  }
+  return result;
+}
+
+Index PinocchioModel::dofs() const noexcept { return impl_->model.nv; }
+
+InputError PinocchioModel::dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
+                                    ModelState<Dynamic>& out) noexcept {
+  Impl& m = *impl_;
+  if (auto e = m.load(q, &dq); !e) return e;
+  if (out.dofs() != m.model.nv)
+    return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(m.model.nv));
+  // CRBA fills the upper triangle; the lower one is mirrored from it.
+  pin::crba(m.model, m.data, m.q, pin::Convention::LOCAL);
+  out.M.triangularView<Eigen::Upper>() = m.data.M;
+  out.M.triangularView<Eigen::StrictlyLower>() = m.data.M.transpose();
+  // Mdot - 2 C is skew-symmetric, so Mdot = C + C^T.
+  const auto& C = pin::computeCoriolisMatrix(m.model, m.data, m.q, m.v);
+  out.Mdot = C + C.transpose();
+  out.n = pin::nonLinearEffects(m.model, m.data, m.q, m.v);
+  pin::computeRNEADerivatives(m.model, m.data, m.q, m.v, m.zero);
+  out.dn_dq_dq.noalias() = m.data.dtau_dq * m.v;
+  out.dn_dv = m.data.dtau_dv;
+  return {};
+}
+
+InputError PinocchioModel::end_effector(const Vector<Dynamic>& q, ModelState<Dynamic>& out) noexcept {
+  Impl& m = *impl_;
+  if (auto e = m.load(q, nullptr); !e) return e;
+  if (out.dofs() != m.model.nv)
+    return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(m.model.nv));
+  m.J.setZero();
+  pin::computeFrameJacobian(m.model, m.data, m.q, m.ee_id, pin::LOCAL_WORLD_ALIGNED, m.J);
+  out.ee_position = m.data.oMf[m.ee_id].translation();
+  out.ee_jacobian = m.J.topRows<3>();
+  return {};
+}
+
+InputError PinocchioModel::forward_dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
+                                            const Vector<Dynamic>& tau, Vector<Dynamic>& ddq) noexcept {
+  Impl& m = *impl_;
+  if (auto e = m.load(q, &dq); !e) return e;
+  if (auto e = check_vector(tau, m.model.nv, Field::tau); !e) return e;
+  m.a = tau;
+  ddq = pin::aba(m.model, m.data, m.q, m.v, m.a, pin::Convention::LOCAL);
+  return {};
+}
+
+const std::vector<std::string>& PinocchioModel::joint_names() const noexcept { return impl_->joint_names; }
+const std::vector<int>& PinocchioModel::moving_joints() const noexcept { return impl_->moving_joints; }
+const std::string& PinocchioModel::ee_frame() const noexcept { return impl_->ee_frame; }
+const Eigen::VectorXd& PinocchioModel::locked_configuration() const noexcept { return impl_->q_locked; }
+
+}  // namespace modalbrake::pinocchio
