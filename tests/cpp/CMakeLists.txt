@@ -10,7 +10,8 @@ add_executable(modalbrake_tests
   test_prediction.cpp
   test_direct.cpp
   test_small_lp.cpp
-  test_critical.cpp)
+  test_critical.cpp
+  test_model_pass.cpp)
 target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.

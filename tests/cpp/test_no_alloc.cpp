@@ -10,8 +10,12 @@
 
 #define MODALBRAKE_NO_EXTERN_TEMPLATES  // instantiate here, with the malloc guard
 #include "modalbrake/instantiations.hpp"
+#include "modalbrake/model_pass.hpp"
 #include "modalbrake/prediction.hpp"
 #include "test_support.hpp"
+#include "toy_model.hpp"
+
+#include <Eigen/Eigenvalues>
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -153,6 +157,38 @@ void plan_without_allocation(int dofs) {
   ADD_FAILURE() << "no random state gave a position-limit split";
 }
 
+/// The model passes of both joint-space stops, with a model whose M and n change along
+/// the stop: every planner call, sample and model evaluation inside the guard.
+template <int N>
+void model_pass_without_allocation(int dofs) {
+  std::mt19937 rng(options().seed + 2);
+  for (int trial = 0; trial < 20; ++trial) {
+    const RandomState s = random_state(rng, dofs);
+    const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(s.M).eigenvalues()[0];
+    ToyModel<N> model(Matrix<N>(s.M), lowest, rng);
+    BrakeInput<N> in(dofs);
+    in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+    const JointLimits<N> L(s.L);
+    DirectPlanner<N> direct(L);
+    CriticalPlanner<N> critical(L);
+    ModelPass<N> pass(dofs);
+    DirectPlan<N> stop(dofs);
+    KnotPlan<N> knots(dofs);
+    InputError a, b;
+    int calls = 0;
+    {
+      NoAllocation guard;
+      a = pass.plan(direct, in, model, stop);
+      b = pass.plan(critical, in, model, knots);
+      calls = pass.planner_calls();
+      EXPECT_EQ(g_allocations.load(), 0) << "allocation in a model pass";
+    }
+    ASSERT_TRUE(a.ok()) << message(a);
+    ASSERT_TRUE(b.ok()) << message(b);
+    EXPECT_GE(calls, 3);  // the critical stop's passes ran
+  }
+}
+
 TEST(NoAllocation, TheNetCatchesMalloc) {  // the counter would see an allocation
   g_allocations = 0;
   g_counting = true;
@@ -168,6 +204,8 @@ TEST(NoAllocation, Fixed7) { run_without_allocation<7>(7); }
 TEST(NoAllocation, PlanFixed7) { plan_without_allocation<7>(7); }
 TEST(NoAllocation, PlanDynamic7) { plan_without_allocation<Dynamic>(7); }
 TEST(NoAllocation, PlanDynamic3) { plan_without_allocation<Dynamic>(3); }
+TEST(NoAllocation, ModelPassFixed7) { model_pass_without_allocation<7>(7); }
+TEST(NoAllocation, ModelPassDynamic3) { model_pass_without_allocation<Dynamic>(3); }
 TEST(NoAllocation, Fixed3) { run_without_allocation<3>(3); }
 TEST(NoAllocation, Dynamic7) { run_without_allocation<Dynamic>(7); }
 TEST(NoAllocation, Dynamic3) { run_without_allocation<Dynamic>(3); }

@@ -1,0 +1,234 @@
+#pragma once
+/// The joint-space stops planned with the robot model: M frozen at the trigger breaks the
+/// limits on the real robot, whose M(q), Mdot and n change along the stop, so the stop is
+/// planned again with the model evaluated along the plan (DirectModel).
+///
+/// - Direct stop: one pass. M at the end of the first ramp, the start of the last and
+///   rest (for a position-limit split, the later first-ramp end and the start of each
+///   group's last ramp), every torque and torque-rate limit held under each; the rate of
+///   n kept free, as its largest magnitude at the trigger state with the accelerations
+///   it reaches first (ddq0 and the plateau: n's rate is linear in ddq), plus kRateMargin.
+/// - Critical-joint stop: at its first three inner knots (the entry's end and the
+///   middle's ramp ends, where the torque rate peaks at speed) and rest, M, Mdot and the
+///   rate of n, signed (dn/dq dq and dn/d(dq)), there and at the trigger; each instant's
+///   rows then hold the robot there. Those instants move with the plan (the rest position
+///   most), so it is planned again from its own plan until it has the kind, instants
+///   (within kInstantTolerance of the stop) and rest position (within kRestTolerance) of
+///   the plan it came from, at most kMaxSettlingPasses times; where two plans keep taking
+///   turns, the one whose full torque rate just inside its knots, d/dt (M(q) ddq + n), is
+///   lower is kept.
+///
+/// The modal stops keep the paper's frozen M and are not planned here.
+#include <algorithm>
+#include <cmath>
+
+#include "modalbrake/critical_stop.hpp"
+#include "modalbrake/direct_stop.hpp"
+#include "modalbrake/knot_plan.hpp"
+#include "modalbrake/model/robot_model.hpp"
+
+namespace modalbrake {
+
+/// Share of dtau_max kept free besides the rate of n, for what the plan does not model:
+/// M, Mdot and n's rate between the instants where it holds them (the direct stop: Mdot
+/// at the trigger) and the feedback's correction of tracking errors. A critical stop
+/// rides the torque-rate limit for most of its ramps; without it the study's closed loop
+/// reached 1.000002 of it.
+constexpr double kRateMargin = 1e-3;
+/// How far apart the model instants (share of the stop) and rest positions [rad] of a
+/// critical-joint stop and of the plan it was planned from may be for it to be kept.
+constexpr double kInstantTolerance = 1e-3;
+constexpr double kRestTolerance = 1e-3;
+
+template <int N>
+class ModelPass {
+ public:
+  static constexpr int kMaxInstants = DirectModel<N>::kMaxMassMatrices;
+  /// Passes of the critical-joint stop after its first model pass.
+  static constexpr int kMaxSettlingPasses = 3;
+
+  /// Allocates every workspace for `dofs` joints. Not real-time safe.
+  explicit ModelPass(Index dofs)
+      : direct_model_(checked_dofs<N>(dofs)), critical_model_(dofs), direct_{DirectPlan<N>(dofs), DirectPlan<N>(dofs)},
+        knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, trigger_(dofs), at_(dofs), sample_(dofs),
+        rate_(Vector<N>::Zero(dofs)) {}
+
+  [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
+  /// How many times the planner was called by the last plan().
+  [[nodiscard]] int planner_calls() const noexcept { return calls_; }
+
+  /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
+  /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
+  /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
+  template <class Model>
+  [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                DirectPlan<N>& out) noexcept {
+    calls_ = 0;
+    if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
+    DirectPlan<N>& frozen = direct_[0];
+    if (auto e = call(planner, in, frozen); !e) return e;
+    if (frozen.duration == 0.0) {
+      out = frozen;
+      return {};
+    }
+    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    double t[kMaxInstants];
+    const int count = instants(frozen, t);
+    for (int k = 0; k < count; ++k) {
+      frozen.sample(t[k], sample_);
+      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      direct_model_.M[k] = at_.M;
+    }
+    direct_model_.mass_matrices = count;
+    // The rate of n at ddq0 and at the plateau, largest magnitude per joint.
+    Vector<N>& reserve = direct_model_.dtau_reserve;
+    trigger_.nonlinear_effects_rate(in.ddq, rate_);
+    reserve = rate_.cwiseAbs();
+    sample_.ddq = frozen.group[0].ddq_p;
+    if (frozen.groups > 1) sample_.ddq += frozen.group[1].ddq_p;
+    trigger_.nonlinear_effects_rate(sample_.ddq, rate_);
+    reserve = reserve.cwiseMax(rate_.cwiseAbs());
+    reserve += kRateMargin * planner.limits().dtau_max;
+    if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
+    out = direct_[1];
+    return {};
+  }
+
+  /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
+  /// as the direct one, with at most 2 + kMaxSettlingPasses planner calls.
+  template <class Model>
+  [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                KnotPlan<N>& out) noexcept {
+    calls_ = 0;
+    if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
+    KnotPlan<N>* made_from = &knots_[0];
+    KnotPlan<N>* plan = &knots_[1];
+    if (auto e = call(planner, in, *made_from); !e) return e;
+    if (made_from->duration == 0.0) {
+      out = *made_from;
+      return {};
+    }
+    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
+    critical_model_.dtau_shift = trigger_.dn_dq_dq;
+    critical_model_.dn_dv = trigger_.dn_dv;
+    if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
+    for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
+      std::swap(made_from, plan);
+      if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
+      if (same_model_points(*plan, *made_from)) {
+        out = *plan;
+        return {};
+      }
+    }
+    double rate_plan = 0.0, rate_made_from = 0.0;
+    if (auto e = torque_rate_at_knots(*plan, planner.limits(), model, rate_plan); !e) return e;
+    if (auto e = torque_rate_at_knots(*made_from, planner.limits(), model, rate_made_from); !e) return e;
+    out = rate_plan < rate_made_from ? *plan : *made_from;
+    return {};
+  }
+
+  /// Where the model is evaluated along a direct stop (the top of this file), into `t`
+  /// [s]; returns how many (3, or 4 for a split).
+  static int instants(const DirectPlan<N>& p, double t[kMaxInstants]) noexcept {
+    const DirectRamps<N>& a = p.group[0];
+    if (p.groups == 1) {
+      t[0] = a.r1;
+      t[1] = a.r1 + a.h;
+      t[2] = p.duration;
+      return 3;
+    }
+    const DirectRamps<N>& b = p.group[1];
+    t[0] = std::max(a.r1, b.r1);
+    t[1] = a.r1 + a.h;
+    t[2] = b.r1 + b.h;
+    t[3] = p.duration;
+    return 4;
+  }
+
+  /// Where the model is evaluated along a knot plan: its first three inner knots and
+  /// rest, into `t` [s]; returns how many.
+  static int instants(const KnotPlan<N>& p, double t[kMaxInstants]) noexcept {
+    const int inner = std::clamp(p.knots - 2, 0, kMaxInstants - 1);
+    for (int k = 0; k < inner; ++k) t[k] = p.t[k + 1];
+    t[inner] = p.duration;
+    return inner + 1;
+  }
+
+  /// Whether two critical stops have the same kind, model instants and rest position
+  /// (within kInstantTolerance of `plan`'s duration and kRestTolerance).
+  static bool same_model_points(const KnotPlan<N>& plan, const KnotPlan<N>& other) noexcept {
+    double a[kMaxInstants], b[kMaxInstants];
+    const int na = instants(plan, a), nb = instants(other, b);
+    if (plan.critical != other.critical || na != nb) return false;
+    double apart = 0.0;
+    for (int k = 0; k < na; ++k) apart = std::max(apart, std::abs(a[k] - b[k]));
+    return apart <= kInstantTolerance * plan.duration &&
+           (plan.q_stop - other.q_stop).cwiseAbs().maxCoeff() <= kRestTolerance;
+  }
+
+  /// The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max of `p` just inside the ends of
+  /// its segments (1e-9 of the stop), into `ratio`. Real-time safe.
+  template <class Model>
+  [[nodiscard]] InputError torque_rate_at_knots(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                                double& ratio) noexcept {
+    ratio = 0.0;
+    const double eps = 1e-9 * p.duration;
+    for (int end = 0; end < 2; ++end) {
+      for (int k = 0; k + 1 < p.knots; ++k) {
+        p.sample(end == 0 ? p.t[k] + eps : p.t[k + 1] - eps, sample_);
+        if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+        at_.nonlinear_effects_rate(sample_.ddq, rate_);
+        rate_.noalias() += at_.M * sample_.dddq;
+        rate_.noalias() += at_.Mdot * sample_.ddq;
+        ratio = std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
+      }
+    }
+    return {};
+  }
+
+ private:
+  template <class Model, class Plan>
+  [[nodiscard]] InputError check_sizes(const JointLimits<N>& limits, const Model& model, const Plan& out) const noexcept {
+    const Index n = limits.dofs();
+    if (model.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(model.dofs()), double(n));
+    if (dofs() != n || out.dofs() != n)
+      return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs() != n ? out.dofs() : dofs()),
+                        double(n));
+    return {};
+  }
+
+  template <class Planner, class... Args>
+  [[nodiscard]] InputError call(Planner& planner, Args&&... args) noexcept {
+    ++calls_;
+    return planner.plan(args...);
+  }
+
+  /// `plan`: the critical stop with the model taken along `from` (the trigger's terms set).
+  template <class Model>
+  [[nodiscard]] InputError critical_pass(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                         const KnotPlan<N>& from, KnotPlan<N>& plan) noexcept {
+    DirectModel<N>& m = critical_model_;
+    const int count = instants(from, m.t);
+    for (int k = 0; k < count; ++k) {
+      from.sample(m.t[k], sample_);
+      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      m.M[k] = at_.M;
+      m.Mdot_path[k] = at_.Mdot;
+      m.dtau_shift_path[k] = at_.dn_dq_dq;
+      m.dn_dv_path[k] = at_.dn_dv;
+    }
+    m.mass_matrices = count;
+    return call(planner, in, m, plan);
+  }
+
+  DirectModel<N> direct_model_, critical_model_;
+  DirectPlan<N> direct_[2];
+  KnotPlan<N> knots_[2];
+  ModelState<N> trigger_, at_;
+  BrakeSample<N> sample_;
+  Vector<N> rate_;
+  int calls_ = 0;
+};
+
+}  // namespace modalbrake

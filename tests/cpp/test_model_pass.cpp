@@ -1,0 +1,175 @@
+// The model pass (model_pass.hpp) on an analytic robot: the direct stop is one pass of
+// the planner with the model along the frozen plan, the critical stop settles within
+// its bounded passes or takes the lower torque rate, refused inputs and model errors
+// come back as result codes, and the stop keeps the robot's real torque rate.
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+
+#include "modalbrake/instantiations.hpp"
+#include "modalbrake/model_pass.hpp"
+#include "test_support.hpp"
+#include "toy_model.hpp"
+
+namespace modalbrake::test {
+namespace {
+
+struct Case {
+  RandomState s;
+  BrakeInput<Dynamic> in{0};
+  ToyModel<Dynamic> model;
+};
+
+/// A random state whose M, Mdot and n at the trigger come from the toy model.
+Case make_case(std::mt19937& rng, int dofs) {
+  RandomState s = random_state(rng, dofs);
+  const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(s.M).eigenvalues()[0];
+  Case c{s, BrakeInput<Dynamic>(dofs), ToyModel<Dynamic>(Matrix<Dynamic>(s.M), lowest, rng)};
+  ModelState<Dynamic> at(dofs);
+  EXPECT_TRUE(c.model.dynamics(Vector<Dynamic>(s.q), Vector<Dynamic>(s.dq), at).ok());
+  c.in.q = s.q; c.in.dq = s.dq; c.in.ddq = s.ddq; c.in.M = at.M; c.in.Mdot = at.Mdot; c.in.n = at.n;
+  return c;
+}
+
+TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
+  std::mt19937 rng(options().seed);
+  for (int trial = 0; trial < 100; ++trial) {
+    Case c = make_case(rng, 3 + trial % 5);
+    const Index n = c.in.q.size();
+    DirectPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
+    ModelPass<Dynamic> pass(n);
+    DirectPlan<Dynamic> out(n), frozen(n), expected(n);
+    ASSERT_TRUE(pass.plan(planner, c.in, c.model, out).ok());
+    EXPECT_EQ(pass.planner_calls(), 2);
+    // By hand: M at the frozen plan's instants, the rate of n at the trigger (ddq0 and
+    // the plateau) kept free.
+    ASSERT_TRUE(planner.plan(c.in, frozen).ok());
+    DirectModel<Dynamic> model(n);
+    double t[4];
+    const int count = ModelPass<Dynamic>::instants(frozen, t);
+    BrakeSample<Dynamic> x(n);
+    ModelState<Dynamic> at(n), trigger(n);
+    for (int k = 0; k < count; ++k) {
+      frozen.sample(t[k], x);
+      ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
+      model.M[k] = at.M;
+    }
+    model.mass_matrices = count;
+    ASSERT_TRUE(c.model.dynamics(c.in.q, c.in.dq, trigger).ok());
+    const Eigen::MatrixXd dn_dq_dq = trigger.dn_dq_dq, dn_dv = trigger.dn_dv;
+    Eigen::VectorXd plateau = frozen.group[0].ddq_p;
+    if (frozen.groups > 1) plateau += frozen.group[1].ddq_p;
+    const Eigen::VectorXd at_ddq0 = dn_dq_dq + dn_dv * c.s.ddq, at_plateau = dn_dq_dq + dn_dv * plateau;
+    model.dtau_reserve = at_ddq0.cwiseAbs().cwiseMax(at_plateau.cwiseAbs()) + kRateMargin * c.s.L.dtau_max;
+    ASSERT_TRUE(planner.plan(c.in, model, expected).ok());
+    EXPECT_EQ(out.duration, expected.duration);
+    EXPECT_EQ(out.q_stop, expected.q_stop);
+    EXPECT_GE(out.duration, frozen.duration);  // the reserve never shortens it
+  }
+}
+
+TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueRate) {
+  std::mt19937 rng(options().seed + 1);
+  int settled = 0, fewer = 0;
+  const int trials = 200;
+  for (int trial = 0; trial < trials; ++trial) {
+    Case c = make_case(rng, trial % 2 ? 7 : 3);
+    const Index n = c.in.q.size();
+    CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
+    ModelPass<Dynamic> pass(n);
+    KnotPlan<Dynamic> out(n), frozen(n);
+    ASSERT_TRUE(pass.plan(planner, c.in, c.model, out).ok());
+    EXPECT_GE(pass.planner_calls(), 3);
+    EXPECT_LE(pass.planner_calls(), 2 + ModelPass<Dynamic>::kMaxSettlingPasses);
+    settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
+    ASSERT_TRUE(planner.plan(c.in, frozen).ok());
+    double with_model = 0.0, without = 0.0;
+    ASSERT_TRUE(pass.torque_rate_at_knots(out, planner.limits(), c.model, with_model).ok());
+    ASSERT_TRUE(pass.torque_rate_at_knots(frozen, planner.limits(), c.model, without).ok());
+    EXPECT_LE(with_model, 1.0) << "trial " << trial;
+    fewer += with_model < without;
+  }
+  EXPECT_GT(settled, trials / 2);  // most settle before the last pass
+  EXPECT_GT(fewer, trials / 2);    // the frozen plan mostly breaks the robot's torque rate where this one holds it
+}
+
+TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {
+  std::mt19937 rng(options().seed + 2);
+  Case c = make_case(rng, 7);
+  CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
+  KnotPlan<Dynamic> a(7);
+  ASSERT_TRUE(planner.plan(c.in, a).ok());
+  KnotPlan<Dynamic> b = a;
+  EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
+  b.q_stop[3] += 0.9 * kRestTolerance;
+  EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
+  b.q_stop[3] += 0.2 * kRestTolerance;
+  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+  b = a;
+  b.t[1] += 1.1 * kInstantTolerance * a.duration;
+  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+  b = a;
+  b.critical = !a.critical;
+  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+}
+
+TEST(ModelPass, InstantsAreTheFirstThreeInnerKnotsAndRest) {
+  KnotPlan<Dynamic> p(2);
+  p.knots = 6;
+  for (int k = 0; k < 6; ++k) p.t[k] = 0.1 * k;
+  p.duration = 0.5;
+  double t[4];
+  ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 4);
+  EXPECT_EQ(t[0], 0.1);
+  EXPECT_EQ(t[2], 0.3);
+  EXPECT_EQ(t[3], 0.5);
+  p.knots = 3;
+  p.duration = 0.2;
+  ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 2);
+  EXPECT_EQ(t[0], 0.1);
+  EXPECT_EQ(t[1], 0.2);
+}
+
+TEST(ModelPass, RestNeedsNoModel) {
+  std::mt19937 rng(options().seed + 3);
+  Case c = make_case(rng, 3);
+  c.in.dq.setZero();
+  c.in.ddq.setZero();
+  CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
+  ModelPass<Dynamic> pass(3);
+  KnotPlan<Dynamic> out(3);
+  ASSERT_TRUE(pass.plan(planner, c.in, c.model, out).ok());
+  EXPECT_EQ(out.duration, 0.0);
+  EXPECT_EQ(pass.planner_calls(), 1);
+}
+
+TEST(ModelPass, RefusedInputAndModelErrorsAreResultCodes) {
+  std::mt19937 rng(options().seed + 4);
+  Case c = make_case(rng, 3);
+  CriticalPlanner<Dynamic> critical(JointLimits<Dynamic>(c.s.L));
+  DirectPlanner<Dynamic> direct(JointLimits<Dynamic>(c.s.L));
+  ModelPass<Dynamic> pass(3);
+  KnotPlan<Dynamic> knots(3);
+  DirectPlan<Dynamic> stop(3);
+  BrakeInput<Dynamic> bad = c.in;
+  bad.dq[1] = std::numeric_limits<double>::quiet_NaN();
+  InputError e = pass.plan(critical, bad, c.model, knots);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  EXPECT_EQ(e.field, Field::dq);
+  EXPECT_EQ(knots.duration, 0.0);  // untouched
+  e = pass.plan(direct, bad, c.model, stop);
+  EXPECT_EQ(e.code, Result::ErrorNotFinite);
+  // A model of another size.
+  std::mt19937 other(1);
+  ToyModel<Dynamic> four(Matrix<Dynamic>::Identity(4, 4), 1.0, other);
+  e = pass.plan(critical, c.in, four, knots);
+  EXPECT_EQ(e.code, Result::ErrorWrongSize);
+  // A pass sized for other plans.
+  ModelPass<Dynamic> wrong(4);
+  EXPECT_EQ(wrong.plan(direct, c.in, c.model, stop).code, Result::ErrorWrongSize);
+}
+
+}  // namespace
+}  // namespace modalbrake::test
