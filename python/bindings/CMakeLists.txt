@@ -10,7 +10,20 @@ nanobind_add_module(_core NB_STATIC
   bind_modal_limits.cpp
   bind_planner.cpp
   bind_direct.cpp
-  bind_critical.cpp)
-target_link_libraries(_core PRIVATE modalbrake)
+  bind_critical.cpp
+  bind_robot_model.cpp)
+# Robot.plan plans through the model pass on the C++ Pinocchio model: no extension without it.
+if(NOT TARGET modalbrake_pinocchio)
+  message(FATAL_ERROR "The Python extension needs modalbrake::pinocchio: Pinocchio's CMake config "
+                      "(pip install libpinocchio) was not found")
+endif()
+target_link_libraries(_core PRIVATE modalbrake modalbrake_pinocchio)
+# Installed in site-packages/modalbrake, next to site-packages/cmeel.prefix/lib, where
+# libpinocchio and its dependencies live; outside a wheel also where they were found.
+set(_rpath "$ORIGIN/../cmeel.prefix/lib")
+if(NOT SKBUILD)
+  list(APPEND _rpath "${MODALBRAKE_PINOCCHIO_LIBDIR}")
+endif()
+set_target_properties(_core PROPERTIES INSTALL_RPATH "${_rpath}")
 target_compile_definitions(_core PRIVATE MODALBRAKE_VERSION_INFO="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION modalbrake)

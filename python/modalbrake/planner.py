@@ -154,6 +154,20 @@ class BrakePlanner:
         else:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
+    def core_state(self, state: BrakeState) -> tuple:
+        """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
+        zero where not given."""
+        dofs = self.limits.dofs
+        Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
+        n = np.zeros(dofs) if state.n is None else _optional_vector(state.n)
+        return (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq),
+                _matrix(state.M, "M"), Mdot, n)
+
+    @property
+    def core(self):
+        """The core planner (_core.CoreBrakePlanner, CoreDirectPlanner or CoreCriticalPlanner)."""
+        return self._core
+
     def plan(self, state: BrakeState, M_path=None, dtau_reserve=None, M_path_times=None,
              dtau_reserve_path=None, dtau_shift=None, dtau_shift_path=None, dn_dv=None, dn_dv_path=None,
              Mdot_path=None) -> BrakePlan:
@@ -183,12 +197,7 @@ class BrakePlanner:
         if any(x is not None for x in model.values()) and self.method not in JOINT_SPACE_METHODS:
             raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
-        dofs = self.limits.dofs
-        M = _matrix(state.M, "M")
-        zeros = np.zeros(dofs)
-        Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = zeros if state.n is None else _optional_vector(state.n)
-        args = (_optional_vector(state.q), _optional_vector(state.dq), _optional_vector(state.ddq), M, Mdot, n)
+        args = self.core_state(state)
         if self.method not in JOINT_SPACE_METHODS:
             return BrakePlan(self._core.plan(*args))
 

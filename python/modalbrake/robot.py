@@ -19,6 +19,7 @@ from typing import Optional, Sequence
 import numpy as np
 import pinocchio as pin
 
+from . import _core
 from .errors import InvalidInputError
 from .limits import Limits
 from .payload import Payload
@@ -64,8 +65,10 @@ class Robot:
     def __init__(self, model: pin.Model, limits: Optional[Limits] = None,
                  moving_joints: Optional[Sequence[int]] = None,
                  locked_configuration: Optional[Sequence[float]] = None,
-                 ee_frame: Optional[str] = None, name: Optional[str] = None, payload: Optional[Payload] = None):
-        """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`."""
+                 ee_frame: Optional[str] = None, name: Optional[str] = None, payload: Optional[Payload] = None,
+                 urdf: Optional[str] = None):
+        """Reduces the full Pinocchio ``model`` to ``moving_joints``; see :meth:`from_urdf`.
+        ``urdf``: the URDF text ``model`` was built from, for the C++ model of :meth:`plan`."""
         joints = range(1, model.njoints)
         arm = [j for j in joints if "finger" not in model.names[j]]
         moving = tuple(int(j) for j in (arm if moving_joints is None else moving_joints))
@@ -96,6 +99,11 @@ class Robot:
             self.model = pin.buildReducedModel(_with_payload(model, self.ee_frame, payload), locked, q_locked)
         self.data = self.model.createData()
         self._ee_id = self.model.getFrameId(self.ee_frame)
+        self._urdf = urdf
+        self._core_model = None if urdf is None else _core.CorePinocchioModel.from_urdf_xml(
+            urdf, list(moving), q_locked.tolist(), self.ee_frame,
+            *(() if payload is None else (payload.mass, payload.com, payload.inertia)))
+        self._model_pass = _core.CoreModelPass(self.dofs)
 
     @classmethod
     def from_urdf(cls, path, limits: Optional[Limits] = None, moving_joints: Optional[Sequence[int]] = None,
@@ -119,7 +127,7 @@ class Robot:
             payload: a :class:`~modalbrake.Payload` held rigidly at ``ee_frame``; default none.
         """
         return cls(pin.buildModelFromUrdf(str(path)), limits, moving_joints, locked_configuration, ee_frame, name,
-                   payload)
+                   payload, Path(path).read_text())
 
     @classmethod
     def panda(cls, moving_joints: Optional[Sequence[int]] = None,
@@ -136,7 +144,8 @@ class Robot:
             payload: a :class:`~modalbrake.Payload` at the TCP frame ``panda_hand_tcp``
                 (rated payload of the Panda: 3 kg); default none.
         """
-        model = pin.buildModelFromUrdf(str(example_robot_data_file("panda_description/urdf/panda.urdf")))
+        urdf = example_robot_data_file("panda_description/urdf/panda.urdf")
+        model = pin.buildModelFromUrdf(str(urdf))
         if moving_joints is not None and not all(1 <= int(j) <= 7 for j in moving_joints):
             raise ValueError(f"Robot.panda moves arm joints 1-7 only (the fingers are locked), "
                              f"got moving_joints={list(moving_joints)}")
@@ -144,13 +153,13 @@ class Robot:
         q_locked[:7] = PANDA_READY if locked_configuration is None else _vector(
             locked_configuration, "locked_configuration", 7)
         ee_frame = "panda_hand_tcp" if model.existFrame("panda_hand_tcp") else "panda_link8"
-        return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda", payload)
+        return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda", payload, urdf.read_text())
 
     def with_payload(self, payload: Optional[Payload]) -> "Robot":
         """The same robot (joints, locked configuration, limits, end effector) holding
         ``payload`` instead of its current one (``None``: no payload)."""
         return Robot(self._source_model, self._limits, self.moving_joints, self.q_locked, self.ee_frame, self.name,
-                     payload)
+                     payload, self._urdf)
 
     @property
     def limits(self) -> Limits:
@@ -268,70 +277,29 @@ class Robot:
                           n=self.nonlinear_effects(q, dq))
 
     def plan(self, planner, state):
-        """``planner.plan(state)`` with what only the model knows. For the joint-space
-        methods (``"direct"``, ``"critical"``) a second pass holds the torque and
-        torque-rate limits under the mass matrices at points of the first plan (its ramp
-        ends or knots, and its rest position) as well, and keeps the rate of n free
-        (``M_path``, ``dtau_reserve`` of :meth:`BrakePlanner.plan`; for "critical" with
-        the instants, ``M_path_times``, Mdot there, ``Mdot_path``, and the rate of n,
-        signed, dn/dq dq and dn/d(dq) at the trigger and at each, ``dtau_shift``,
-        ``dn_dv``, ``dtau_shift_path``, ``dn_dv_path``), so the real robot, whose M changes
-        along the stop, keeps them too. The modal methods keep the paper's frozen M."""
-        from .planner import JOINT_SPACE_METHODS
+        """``planner.plan(state)`` with what only the model knows. The joint-space methods
+        (``"direct"``, ``"critical"``) are planned by the core's model pass
+        (include/modalbrake/model_pass.hpp) on the C++ Pinocchio model of this robot: the
+        torque and torque-rate limits held under M, Mdot and the rate of n at points of
+        the plan (the critical stop planned again until those points settle), so the real
+        robot, whose M changes along the stop, keeps them too. The modal methods keep the
+        paper's frozen M."""
+        from .planner import JOINT_SPACE_METHODS, BrakePlan
 
-        plan = planner.plan(state)
-        if planner.method not in JOINT_SPACE_METHODS or plan.duration == 0:
-            return plan
-        plan = self._model_pass(planner, state, plan)
-        if planner.method != "critical":
-            return plan
-        # It rides its limits under M at the instants of the plan it was given, and the
-        # model pass moves them (the rest position most): again, from its own plan, until
-        # the plan has the instants and the rest position of the one it came from (a
-        # critical-joint stop planned at a direct stop's instants, or with its middle's
-        # ramps 9 ms away, or its rest 0.01 rad away, holds its limits at the wrong points:
-        # up to 1.005 of the torque rate). Where two plans keep taking turns, the one whose
-        # full torque rate at its knots is lower is kept.
-        for _ in range(3):
-            made_from, plan = plan, self._model_pass(planner, state, plan)
-            if _same_model_points(plan, made_from):
-                return plan
-        return min((made_from, plan), key=lambda p: self._torque_rate_at_knots(p, planner.limits.dtau_max))
+        if planner.method not in JOINT_SPACE_METHODS:
+            return planner.plan(state)
+        if self._core_model is None:
+            raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "
+                             "Robot.from_urdf, Robot.panda or modalbrake.robots.load")
+        if planner.limits.dofs != self.dofs:
+            raise ValueError(f"the planner has {planner.limits.dofs} joints, the robot {self.dofs}")
+        return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model))
 
-    def _torque_rate_at_knots(self, plan, dtau_max) -> float:
-        """The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max of a knot plan just inside
-        the ends of its segments."""
-        t, eps = np.asarray(plan.core.knot_times), 1e-9 * plan.duration
-        s = plan.sample_many(np.concatenate([t[:-1] + eps, t[1:] - eps]))
-        rates = [self.mass_matrix(q) @ dddq + self.mass_matrix_dot(q, dq) @ ddq
-                 + self.nonlinear_effects_rate(q, dq, ddq) for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
-        return float(np.max(np.abs(rates) / dtau_max))
-
-    def _model_pass(self, planner, state, plan):
-        """``planner.plan(state)`` with the model taken along ``plan`` (see :meth:`plan`)."""
-        core = plan.core
-        instants = _model_instants(core, plan.duration)
-        path = plan.sample_many(instants)
-        M_path = [self.mass_matrix(q) for q in path.q]
-        margin = RATE_MARGIN * planner.limits.dtau_max
-        if planner.method == "direct":
-            # The rate of n is largest while the robot is fast: near the trigger, with ddq
-            # moving from ddq0 to the plateau (n's rate is linear in ddq).
-            early = np.array([self.nonlinear_effects_rate(state.q, state.dq, ddq)
-                              for ddq in [state.ddq] + _early_accelerations(core)])
-            return planner.plan(state, M_path=M_path, dtau_reserve=np.abs(early).max(axis=0) + margin)
-        # The critical stop takes n's rate at the trigger and at each instant as it is,
-        # dn/dq dq + dn/d(dq) ddq, with Mdot there: each instant's rows hold the robot there.
-        rates = [self._rate_terms(q, dq) for q, dq in zip(path.q, path.dq)]
-        shift, dn_dv = self._rate_terms(state.q, state.dq)
-        return planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve=margin, dtau_shift=shift,
-                            dn_dv=dn_dv, dtau_shift_path=[a for a, _ in rates], dn_dv_path=[b for _, b in rates],
-                            Mdot_path=[self.mass_matrix_dot(q, dq) for q, dq in zip(path.q, path.dq)])
-
-    def _rate_terms(self, q, dq) -> tuple:
-        """(dn/dq dq, dn/d(dq)) at (q, dq): the rate of n is their sum with the second times ddq."""
-        dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
-        return dn_dq @ dq, dn_dv
+    @property
+    def core_model(self):
+        """The C++ Pinocchio model of this robot (``_core.CorePinocchioModel``), built from
+        the same URDF, joints, locked configuration and payload; None without a URDF."""
+        return self._core_model
 
     def predict(self, plan, dt: float = 1e-3):
         """The end-effector stopping trajectory and distance of ``plan`` (eq. 18)."""
@@ -344,50 +312,11 @@ class Robot:
         return f"Robot(name={self.name!r}, dofs={self.dofs}, moving_joints={list(self.moving_joints)}{payload})"
 
 
-#: How far apart the model instants (share of the stop) and rest positions [rad] of a
-#: critical-joint stop and of the plan it was planned from may be for robot.plan to take it.
-INSTANT_TOLERANCE = 1e-3
-REST_TOLERANCE = 1e-3
-
-#: Share of dtau_max that robot.plan keeps free besides the rate of n, for what the plan
-#: does not model: M, Mdot and n's rate between the instants where it holds them (the
-#: direct stop: Mdot at the trigger) and the feedback's correction of tracking errors. A critical stop rides the torque-rate
-#: limit for most of its ramps; without it the study's closed loop reached 1.000002 of it.
-RATE_MARGIN = 1e-3
-
-
-def _model_instants(core, duration: float) -> list:
-    """Where robot.plan evaluates M along a joint-space stop (at most the core's 4 M_path
-    slots): for a direct stop the end of the first ramp, the start of the last and rest
-    (for a position-limit split, the later first-ramp end and the start of each group's
-    last ramp); for a knot plan its first three inner knots (the entry's end and the
-    middle's ramp ends, where the torque rate peaks at speed) and rest."""
-    if hasattr(core, "knot_times"):
-        inner = list(core.knot_times[1:-1])
-        if len(inner) > 3:
-            inner = inner[:3]
-        return inner + [duration]
-    if core.groups == 1:
-        return [core.r1, core.r1 + core.h, duration]
-    r1, h, _ = core.split_ramps
-    return [max(core.r1, r1), core.r1 + core.h, r1 + h, duration]
-
-
-def _same_model_points(plan, other) -> bool:
-    """Whether two stops of a critical planner have the same kind, the same model instants
-    (within INSTANT_TOLERANCE of the stop) and the same rest position (within REST_TOLERANCE)."""
-    a, b = _model_instants(plan.core, plan.duration), _model_instants(other.core, other.duration)
-    return (plan.core.critical == other.core.critical and len(a) == len(b)
-            and np.max(np.abs(np.subtract(a, b))) <= INSTANT_TOLERANCE * plan.duration
-            and np.max(np.abs(plan.core.q_stop - other.core.q_stop)) <= REST_TOLERANCE)
-
-
-def _early_accelerations(core) -> list:
-    """The accelerations a joint-space stop reaches first after the trigger (the plateau
-    of a direct stop, the entry's end and the middle's plateau of a knot plan)."""
-    if hasattr(core, "knot_accelerations"):
-        return list(core.knot_accelerations[1:3])
-    return [core.ddq_p]
+def model_instants(plan) -> list:
+    """Where the model pass evaluates the model along a joint-space stop [s] (the core's
+    ModelPass::instants): for a direct stop its ramp ends and rest, for a knot plan its
+    first three inner knots and rest."""
+    return list(_core.CoreModelPass.instants(plan.core))
 
 
 def _vector(value, name: str, size: int) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake.robot import PANDA_READY, _model_instants
+from modalbrake.robot import PANDA_READY, model_instants
 from test_direct import GRID, LIMIT_TOL, REFERENCE, ratios
 
 ATTAINMENT = 0.98
@@ -183,7 +183,7 @@ def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
         state = panda3.state(q0, speed * L.dq_max * signs, accel * L.ddq_max * signs)
         timed = panda3.plan(planner, state)
         first = planner.plan(state)
-        instants = _model_instants(first.core, first.duration)  # where robot.plan evaluates M
+        instants = model_instants(first)  # where robot.plan evaluates M
         M_path = [panda3.mass_matrix(q) for q in first.sample_many(instants).q]
         everywhere = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max)
         around = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max, M_path_times=instants)
@@ -204,7 +204,7 @@ def test_the_reserve_along_the_stop_is_kept_free_in_its_phase(panda3):
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
     planner = mb.BrakePlanner(L, "critical")
     first = planner.plan(state)
-    instants = _model_instants(first.core, first.duration)
+    instants = model_instants(first)
     M_path = [state.M] * 4
     zero = [np.zeros(3)] * 4
     free = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=zero)
@@ -254,7 +254,8 @@ def test_the_rate_of_n_growing_with_the_acceleration_is_held(panda3):
     refused naming the field."""
     L = panda3.limits
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max, 0.2 * L.ddq_max)
-    shift, dn_dv = panda3._rate_terms(state.q, state.dq)
+    dn_dq, dn_dv = panda3.nonlinear_effects_derivatives(state.q, state.dq)
+    shift = dn_dq @ state.dq
     planner = mb.BrakePlanner(L, "critical")
 
     def worst_rate(plan):
