@@ -100,10 +100,25 @@ class Robot:
         self.data = self.model.createData()
         self._ee_id = self.model.getFrameId(self.ee_frame)
         self._urdf = urdf
-        self._core_model = None if urdf is None else _core.CorePinocchioModel.from_urdf_xml(
-            urdf, list(moving), q_locked.tolist(), self.ee_frame,
+        self._build_core()
+
+    def _build_core(self) -> None:
+        """The C++ model of :meth:`plan` (from the URDF text, if given) and its model pass."""
+        payload = self.payload
+        self._core_model = None if self._urdf is None else _core.CorePinocchioModel.from_urdf_xml(
+            self._urdf, list(self.moving_joints), self.q_locked.tolist(), self.ee_frame,
             *(() if payload is None else (payload.mass, payload.com, payload.inertia)))
         self._model_pass = _core.CoreModelPass(self.dofs)
+
+    def __getstate__(self) -> dict:
+        # The core's objects do not pickle (sweeps send robots to worker processes): rebuilt.
+        state = self.__dict__.copy()
+        del state["_core_model"], state["_model_pass"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build_core()
 
     @classmethod
     def from_urdf(cls, path, limits: Optional[Limits] = None, moving_joints: Optional[Sequence[int]] = None,

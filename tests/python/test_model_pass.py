@@ -75,3 +75,15 @@ def test_the_model_pass_refuses_a_nan_state_and_another_robots_planner():
     assert error.value.field == "dq" and error.value.index == 1
     with pytest.raises(ValueError, match="3 joints, the robot 7"):
         mb.Robot.panda().plan(planner, state)
+
+
+def test_a_pickled_robot_plans_the_same_stop(rng):
+    """Sweeps send robots to worker processes: the C++ model is rebuilt there."""
+    import pickle
+
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4], payload=mb.Payload.point(2.0, (0.0, 0.0, 0.05)))
+    copy = pickle.loads(pickle.dumps(robot))
+    planner = mb.BrakePlanner(robot.limits, "critical")
+    state = random_state(robot, rng)
+    assert copy.plan(planner, state).duration == robot.plan(planner, state).duration
+    assert copy.core_model.dynamics(state.q, state.dq)[0][0, 0] == robot.core_model.dynamics(state.q, state.dq)[0][0, 0]
