@@ -41,7 +41,8 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     DirectPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
     ModelPass<Dynamic> pass(n);
     DirectPlan<Dynamic> out(n), frozen(n), expected(n);
-    ASSERT_TRUE(pass.plan(planner, c.in, c.model, out).ok());
+    const InputError e = pass.plan(planner, c.in, c.model, out);
+    ASSERT_TRUE(e.ok()) << message(e);
     EXPECT_EQ(pass.planner_calls(), 2);
     // By hand: M at the frozen plan's instants, the rate of n at the trigger (ddq0 and
     // the plateau) kept free.
@@ -80,7 +81,8 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueRate) {
     CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
     ModelPass<Dynamic> pass(n);
     KnotPlan<Dynamic> out(n), frozen(n);
-    ASSERT_TRUE(pass.plan(planner, c.in, c.model, out).ok());
+    const InputError e = pass.plan(planner, c.in, c.model, out);
+    ASSERT_TRUE(e.ok()) << message(e);
     EXPECT_GE(pass.planner_calls(), 3);
     EXPECT_LE(pass.planner_calls(), 2 + ModelPass<Dynamic>::kMaxSettlingPasses);
     settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
@@ -122,14 +124,14 @@ TEST(ModelPass, InstantsAreTheFirstThreeInnerKnotsAndRest) {
   p.duration = 0.5;
   double t[4];
   ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 4);
-  EXPECT_EQ(t[0], 0.1);
-  EXPECT_EQ(t[2], 0.3);
-  EXPECT_EQ(t[3], 0.5);
+  EXPECT_EQ(t[0], p.t[1]);
+  EXPECT_EQ(t[2], p.t[3]);
+  EXPECT_EQ(t[3], p.duration);
   p.knots = 3;
-  p.duration = 0.2;
+  p.duration = p.t[2];
   ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 2);
-  EXPECT_EQ(t[0], 0.1);
-  EXPECT_EQ(t[1], 0.2);
+  EXPECT_EQ(t[0], p.t[1]);
+  EXPECT_EQ(t[1], p.duration);
 }
 
 TEST(ModelPass, RestNeedsNoModel) {

@@ -1,6 +1,7 @@
 #pragma once
 // An analytic robot model for the core's tests (Eigen only): M(q) = M0 + sum_j cos(q_j) S_j
-// with small rank-one S_j (SPD for every q), n = g sin(q) + c dq^2 per joint. Its
+// with small rank-one S_j (SPD for every q), n = g sin(q) + c dq^2 per joint (a few Nm, so
+// the torque bounds of test_support.hpp's random limits keep room around it). Its
 // derivatives are exact, so the model pass sees a robot whose M and n change along the stop.
 #include <cmath>
 #include <random>
@@ -22,8 +23,8 @@ class ToyModel final : public RobotModel<N> {
       for (Index i = 0; i < n; ++i) e[i] = u(rng);
       e.normalize();
       S_[j] = (lowest / (2.0 * double(n))) * e * e.transpose();
-      g_[j] = 20.0 * u(rng);
-      c_[j] = 0.5 * u(rng);
+      g_[j] = 2.0 * u(rng);
+      c_[j] = 0.2 * u(rng);
     }
   }
 
