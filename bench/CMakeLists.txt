@@ -9,3 +9,10 @@ target_compile_options(bench_modal_limits PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>
 add_executable(bench_planner bench_planner.cpp)
 target_link_libraries(bench_planner PRIVATE modalbrake)
 target_compile_options(bench_planner PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+# C++ benchmark of the model-checked critical stop (Pinocchio at every instant of every
+# pass). Run it through bench/model_stop.py, which adds the Python path and Ruckig.
+if(TARGET modalbrake_pinocchio)
+  add_executable(bench_model_stop bench_model_stop.cpp)
+  target_link_libraries(bench_model_stop PRIVATE modalbrake modalbrake_pinocchio)
+endif()

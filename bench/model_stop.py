@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Benchmark of the model-checked critical-joint stop: C++ ModelPass beside robot.plan from
+Python, the former Python model pass and Ruckig's stop, in one run.
+
+One command (see bench/README.md)::
+
+    python bench/model_stop.py [--states 1000] [--repeats 20] [--python-repeats 3]
+
+Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with joints 1,
+2, 4 moving; bench/common.py), write them to a text file, build and run
+``bench_model_stop`` (ModelPass<Dynamic>::plan of the critical stop with the C++
+Pinocchio model at every instant of every pass, timed per call in C++). Then, in the
+same process and on the same states: ``robot.plan(planner, state)`` (the same C++ call
+through the binding, argument conversion included), the model pass written in Python on
+pin (tests/python/reference_model_pass.py: how robot.plan planned before), and Ruckig's
+velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
+times on different machines are divided by. Nothing asserts on time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from common import ROOT, add_build_args, draw_blocks, executable, machine_context, phase_timer, print_header, write_states
+from planner import ruckig_input, ruckig_version
+
+
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--states", type=int, default=1000, help="random states per robot")
+    p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
+    p.add_argument("--python-repeats", type=int, default=3, help="timed robot.plan and Ruckig calls per state")
+    p.add_argument("--reference-states", type=int, default=200,
+                   help="states on which the former Python model pass is timed (it takes ~10 ms a call)")
+    add_build_args(p, "bench_model_stop")
+    args = p.parse_args()
+    if min(args.states, args.repeats, args.python_repeats, args.reference_states) < 1:
+        p.error("counts must be positive")
+    return args
+
+
+def pin_dynamics(robot):
+    """(M, Mdot, n, dn/dq dq, dn/d(dq)) from the Python model on pin, as robot.plan took them before."""
+    def dynamics(q, dq):
+        dn_dq, dn_dv = robot.nonlinear_effects_derivatives(q, dq)
+        return robot.mass_matrix(q), robot.mass_matrix_dot(q, dq), None, dn_dq @ dq, dn_dv  # n: not needed
+    return dynamics
+
+
+def stats(seconds: np.ndarray) -> dict:
+    """median and worst state (its median over the repeats) [us] of calls[state, repeat]."""
+    us = 1e6 * seconds
+    return dict(median=float(np.median(us)), worst=float(np.max(np.median(us, axis=1))))
+
+
+def time_calls(call, items, repeats: int) -> np.ndarray:
+    for item in items:  # warm-up
+        call(item)
+    times = np.empty((len(items), repeats))
+    for r in range(repeats):
+        for i, item in enumerate(items):
+            t0 = time.perf_counter()
+            call(item)
+            times[i, r] = time.perf_counter() - t0
+    return times
+
+
+def main() -> None:
+    args = parse_args()
+    import modalbrake as mb
+    from modalbrake.robot import example_robot_data_file
+    sys.path.insert(0, str(ROOT / "tests" / "python"))
+    import reference_model_pass
+    import ruckig
+
+    print("== modalbrake model-checked stop benchmark ==")
+    print(machine_context(f"Ruckig {ruckig_version()}"))
+    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
+          f"{args.python_repeats} Python repeats per state, the former Python path on {args.reference_states} states")
+    phase = phase_timer()
+    phase("drawing states")
+    blocks = draw_blocks(args.states, args.seed, 0.0, lambda robot: (lambda s: None))
+    args.build_dir.mkdir(parents=True, exist_ok=True)
+    states_file = args.build_dir / "model_stop_states.txt"
+    write_states(states_file, blocks)
+    phase("building bench_model_stop (a clean build compiles the core and the Pinocchio model: minutes)")
+    exe = executable(args, "bench_model_stop")
+    phase("running bench_model_stop")
+    urdf = example_robot_data_file("panda_description/urdf/panda.urdf")
+    done = subprocess.run([str(exe), str(states_file), str(urdf), "--repeats", str(args.repeats)],
+                          capture_output=True, text=True)
+    sys.stderr.write(done.stderr)
+    if done.returncode != 0:
+        sys.exit(f"bench_model_stop failed ({done.returncode})")
+    cpp = {int(r["dofs"]): r for r in csv.DictReader(io.StringIO(done.stdout))}
+
+    rows = {}
+    for robot, states in blocks:
+        n = robot.dofs
+        planner = mb.BrakePlanner(robot.limits, "critical")
+        brake_states = [mb.BrakeState(**s) for s in states]
+        phase(f"robot.plan from Python, {n}-DoF")
+        binding = stats(time_calls(lambda s: robot.plan(planner, s), brake_states, args.python_repeats))
+        phase(f"former Python model pass, {n}-DoF")
+        python = stats(time_calls(lambda s: reference_model_pass.plan(pin_dynamics(robot), planner, s),
+                                  brake_states[:args.reference_states], 1))
+        phase(f"Ruckig calculate, {n}-DoF")
+        otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
+        inputs = [ruckig_input(robot.limits, s) for s in states]
+        ruck = stats(time_calls(lambda inp: otg.calculate(inp, trajectory), inputs, args.python_repeats))
+        rows[n] = dict(binding=binding, python=python, ruckig=ruck)
+    phase("done")
+
+    print("\n-- Model-checked critical stop (times in us; x = ratio to Ruckig's calculate in the same run) --")
+    header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'robot.plan':>10} "
+              f"{'worst':>8} {'former Py':>9} {'worst':>8} {'Py/C++':>6} {'Ruckig':>7} {'worst':>7}")
+    print_header(header)
+    for n in sorted(rows, reverse=True):
+        c, r = cpp[n], rows[n]
+        med, worst = float(c["median_us"]), float(c["worst_state_us"])
+        R = r["ruckig"]
+        print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['worst']:7.1f} "
+              f"{float(c['calls_mean']):5.2f} {r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
+              f"{r['python']['median']:9.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
+              f"{R['median']:7.2f} {R['worst']:7.2f}")
+    print("C++ = ModelPass::plan in bench_model_stop (median over calls, worst = slowest state's median); "
+          "calls = planner calls per stop (mean);\nrobot.plan = the same from Python through the binding; "
+          "former Py = the model pass in Python on pin (reference_model_pass.py), median over its states;\n"
+          "Py/C++ = its median over the C++ median; Ruckig = otg.calculate from Python (velocity interface).")
+    c7 = cpp.get(7)
+    if c7:
+        R = rows[7]["ruckig"]
+        print(f"Target (issue), n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
+              f"slowest state <= 75x (measured {float(c7['worst_state_us']) / R['worst']:.1f}x), >= 20x faster "
+              f"than the Python path (measured {rows[7]['python']['median'] / float(c7['median_us']):.0f}x)")
+
+
+if __name__ == "__main__":
+    main()
