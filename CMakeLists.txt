@@ -45,8 +45,12 @@ target_link_libraries(modalbrake PUBLIC Eigen3::Eigen)
 target_compile_options(modalbrake PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
-# The robot model on Pinocchio (src/pinocchio), where its CMake config is found.
-find_package(pinocchio CONFIG QUIET)
+# The robot model on Pinocchio (src/pinocchio), where its CMake config is found. That
+# config requires urdfdom_headers (PyPI: cmeel-urdfdom-headers), or fails the configure.
+find_package(urdfdom_headers CONFIG QUIET)
+if(urdfdom_headers_FOUND)
+  find_package(pinocchio CONFIG QUIET)
+endif()
 option(MODALBRAKE_BUILD_PINOCCHIO "Build modalbrake::pinocchio, the robot model on Pinocchio" ${pinocchio_FOUND})
 if(MODALBRAKE_BUILD_PINOCCHIO)
   add_subdirectory(src/pinocchio)
