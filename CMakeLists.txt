@@ -45,6 +45,17 @@ target_link_libraries(modalbrake PUBLIC Eigen3::Eigen)
 target_compile_options(modalbrake PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
+# The robot model on Pinocchio (src/pinocchio), where its CMake config is found. That
+# config requires urdfdom_headers (PyPI: cmeel-urdfdom-headers), or fails the configure.
+find_package(urdfdom_headers CONFIG QUIET)
+if(urdfdom_headers_FOUND)
+  find_package(pinocchio CONFIG QUIET)
+endif()
+option(MODALBRAKE_BUILD_PINOCCHIO "Build modalbrake::pinocchio, the robot model on Pinocchio" ${pinocchio_FOUND})
+if(MODALBRAKE_BUILD_PINOCCHIO)
+  add_subdirectory(src/pinocchio)
+endif()
+
 if(MODALBRAKE_BUILD_PYTHON)
   add_subdirectory(python/bindings)
 endif()
@@ -71,6 +82,11 @@ if(NOT SKBUILD)
   install(DIRECTORY include/modalbrake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/modalbrake/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/modalbrake)
   install(EXPORT modalbrakeTargets NAMESPACE modalbrake:: DESTINATION ${MODALBRAKE_CMAKE_DIR})
+  if(TARGET modalbrake_pinocchio)
+    set_target_properties(modalbrake_pinocchio PROPERTIES EXPORT_NAME pinocchio)
+    install(TARGETS modalbrake_pinocchio EXPORT modalbrakePinocchioTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+    install(EXPORT modalbrakePinocchioTargets NAMESPACE modalbrake:: DESTINATION ${MODALBRAKE_CMAKE_DIR})
+  endif()
   configure_package_config_file(cmake/modalbrakeConfig.cmake.in
     ${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfig.cmake INSTALL_DESTINATION ${MODALBRAKE_CMAKE_DIR})
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/modalbrakeConfigVersion.cmake

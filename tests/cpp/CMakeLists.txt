@@ -10,7 +10,8 @@ add_executable(modalbrake_tests
   test_prediction.cpp
   test_direct.cpp
   test_small_lp.cpp
-  test_critical.cpp)
+  test_critical.cpp
+  test_model_pass.cpp)
 target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.
@@ -19,13 +20,24 @@ target_compile_definitions(modalbrake_no_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MA
 target_link_options(modalbrake_no_alloc_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
 target_link_libraries(modalbrake_no_alloc_tests PRIVATE modalbrake GTest::gtest)
 
+# The Pinocchio model, where it is built (its own binary: it links libpinocchio).
+if(TARGET modalbrake_pinocchio AND MODALBRAKE_PANDA_URDF)
+  add_executable(modalbrake_pinocchio_tests test_main.cpp test_pinocchio_model.cpp)
+  target_compile_definitions(modalbrake_pinocchio_tests PRIVATE MODALBRAKE_PANDA_URDF="${MODALBRAKE_PANDA_URDF}")
+  target_link_libraries(modalbrake_pinocchio_tests PRIVATE modalbrake_pinocchio GTest::gtest)
+endif()
+
 include(GoogleTest)
 gtest_discover_tests(modalbrake_tests)
 gtest_discover_tests(modalbrake_no_alloc_tests)
+if(TARGET modalbrake_pinocchio_tests)
+  gtest_discover_tests(modalbrake_pinocchio_tests)
+endif()
 
 # The installed package as an outside C++ project uses it (find_package, link, run).
 string(REPLACE ";" "|" _prefix_path "${CMAKE_PREFIX_PATH}")
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer "-DPREFIX_PATH=${_prefix_path}"
-          "-DGENERATOR=${CMAKE_GENERATOR}" -P ${PROJECT_SOURCE_DIR}/tests/consumer/check.cmake)
+          "-DGENERATOR=${CMAKE_GENERATOR}"
+          "-DEXPECT_PINOCCHIO=$<TARGET_EXISTS:modalbrake_pinocchio>" -P ${PROJECT_SOURCE_DIR}/tests/consumer/check.cmake)
