@@ -175,7 +175,7 @@ def test_valid_inputs_give_valid_plans(method, count, seed):
         if method in mb.planner.JOINT_SPACE_METHODS or "modal_box_exceeded" not in plan.flags:
             assert_frozen_limits(plan, case.state, case.limits, what)
 
-    run(check, count, seed, 60)
+    run(check, count, seed, 200)
 
 
 @pytest.mark.parametrize("method", mb.METHODS)
@@ -223,21 +223,31 @@ def test_modal_decomposition_of_valid_mass_matrices(count, seed):
     run(check, count, seed, 40)
 
 
+def image_range(Q: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple:
+    """The joint range of y = Q x over the modal box low <= x <= high, per row."""
+    return np.minimum(Q * low, Q * high).sum(axis=1), np.maximum(Q * low, Q * high).sum(axis=1)
+
+
 @pytest.mark.parametrize("method", mb.LIMITS_METHODS)
 def test_modal_limits_of_valid_inputs_map_inside_the_joint_limits(method, count, seed):
-    """Finite positive boxes; |Q| b <= the joint limit for velocity, acceleration and jerk (1e-12)."""
+    """Finite boxes of positive width whose images lie inside the joint velocity,
+    acceleration, jerk and compensated torque limits (1e-12 relative)."""
     @given(cases())
     def check(case):
         s, L = case.state, case.limits
         ml = mb.modal_limits(s.M, L, method, Mdot=s.Mdot, dq=s.dq, ddq=s.ddq, n=s.n)
-        for name in ("dq_max", "ddq_max", "dddq_max", "tau_max"):
-            box = getattr(ml, name)
-            assert np.all(np.isfinite(box)) and np.all(box > 0), f"{name} = {box}"
-        assert np.all(np.isfinite(ml.ddq_min)) and np.all(ml.ddq_min < ml.ddq_max)
-        A = np.abs(ml.Q)
-        acc = np.maximum(ml.ddq_max, -ml.ddq_min)
-        for box, bound in ((ml.dq_max, L.dq_max), (acc, L.ddq_max), (ml.dddq_max, L.dddq_max)):
-            assert np.all(A @ box <= bound * (1 + 1e-12)), (A @ box, bound)
+        for name in ("dq_max", "ddq_min", "ddq_max", "dddq_max", "tau_min", "tau_max"):
+            assert np.all(np.isfinite(getattr(ml, name))), f"{name} = {getattr(ml, name)}"
+        assert np.all(ml.dq_max > 0) and np.all(ml.dddq_max > 0), (ml.dq_max, ml.dddq_max)
+        assert np.all(ml.ddq_min <= 0) and np.all(ml.ddq_max >= 0) and np.all(ml.ddq_min < ml.ddq_max)
+        tol = 1 + 1e-12
+        for low, high, bound in ((-ml.dq_max, ml.dq_max, L.dq_max), (ml.ddq_min, ml.ddq_max, L.ddq_max),
+                                 (-ml.dddq_max, ml.dddq_max, L.dddq_max)):
+            lo, hi = image_range(ml.Q, low, high)
+            assert np.all(hi <= bound * tol) and np.all(lo >= -bound * tol), (lo, hi, bound)
+        lo, hi = image_range(ml.Q * ml.m, ml.ddq_min, ml.ddq_max)
+        assert np.all(hi <= (L.tau_max - s.n) + 1e-12 * L.tau_max), (hi, L.tau_max - s.n)
+        assert np.all(lo >= (L.tau_min - s.n) - 1e-12 * L.tau_max), (lo, L.tau_min - s.n)
 
     run(check, count, seed, 30)
 
@@ -270,7 +280,58 @@ def test_robot_plan_and_predict(panda3, method, count, seed):
         for name in ("q", "dq", "ee_position", "ee_velocity", "t"):
             assert np.all(np.isfinite(getattr(pred, name))), f"{what}: {name} not finite"
 
-    run(check, count, seed, 12)
+    run(check, count, seed, 40)
+
+
+#: The largest full torque rate d/dt (M(q) ddq + n(q, dq)) / dtau_max along a critical
+#: stop of robot.plan that docs/methods/critical.md reports (900 random states).
+CRITICAL_MODEL_RATE = 1.0004
+
+
+def model_torque_rate(robot: mb.Robot, plan: mb.BrakePlan) -> float:
+    """The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max on a grid and just inside every knot."""
+    T = plan.duration
+    t = np.asarray(plan.core.knot_times, dtype=float)
+    eps = 1e-9 * T
+    ts = np.clip(np.concatenate([np.linspace(0.0, T, 201), t[:-1] + eps, t[1:] - eps]), 0.0, T)
+    s = plan.sample_many(ts)
+    rates = [robot.mass_matrix(q) @ dddq + robot.mass_matrix_dot(q, dq) @ ddq + robot.nonlinear_effects_rate(q, dq, ddq)
+             for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
+    return float(np.max(np.abs(rates) / robot.limits.dtau_max))
+
+
+def test_robot_plan_critical_keeps_the_torque_rate_with_the_model(panda3, count, seed):
+    """An unflagged critical stop of robot.plan keeps the full torque rate with the model
+    within the documented 1.0004 of dtau_max (what it cannot keep it must flag)."""
+    planner = mb.BrakePlanner(panda3.limits, "critical")
+
+    @given(robot_states(panda3))
+    def check(state):
+        assume(torque_box_holds_zero(panda3, state))
+        plan = panda3.plan(planner, state)
+        assume(plan.duration > 0.0 and not plan.flags)
+        rate = model_torque_rate(panda3, plan)
+        assert rate <= CRITICAL_MODEL_RATE, \
+            f"q={state.q.tolist()} dq={state.dq.tolist()} ddq={state.ddq.tolist()}: torque rate {rate} of dtau_max"
+
+    run(check, count, seed, 20)
+
+
+@pytest.mark.parametrize("name", ("q", "dq", "ddq"))
+def test_robot_refuses_non_finite_and_huge_states_naming_the_entry(panda3, name, count, seed):
+    """robot.state and robot.plan: NaN, inf or 1e300 in q, dq or ddq raise a ModalbrakeError
+    naming the vector and joint."""
+    planner = mb.BrakePlanner(panda3.limits, "critical")
+
+    @given(st.data(), robot_states(panda3), st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300]))
+    def check(data, state, value):
+        j = data.draw(st.integers(0, panda3.dofs - 1))
+        values = {k: np.array(getattr(state, k), dtype=float) for k in ("q", "dq", "ddq")}
+        values[name][j] = value
+        e = refusal(lambda: panda3.plan(planner, panda3.state(**values)))
+        assert_names(e, name, {(j, -1)})
+
+    run(check, count, seed, 20)
 
 
 # --- refused inputs ------------------------------------------------------------------------------
@@ -339,7 +400,7 @@ def test_non_finite_entries_are_refused_naming_the_entry(method, count, seed):
         e = refusal(lambda: plan_or_refuse_limits(lv, sv, method))
         assert_names(e, name, allowed(name, entry))
 
-    run(check, count, seed, 25)
+    run(check, count, seed, 60)
 
 
 @pytest.mark.parametrize("method", mb.METHODS)
@@ -356,7 +417,7 @@ def test_huge_finite_entries_are_refused_naming_the_entry(method, count, seed):
         e = refusal(lambda: plan_or_refuse_limits(lv, sv, method))
         assert_names(e, name, allowed(name, entry) if name != "M" else None)
 
-    run(check, count, seed, 25)
+    run(check, count, seed, 60)
 
 
 @pytest.mark.parametrize("method", mb.METHODS)
@@ -504,7 +565,7 @@ def test_a_tiny_velocity_on_one_joint_is_rest(method, count, seed):
         if method in mb.planner.JOINT_SPACE_METHODS or "modal_box_exceeded" not in plan.flags:
             assert_frozen_limits(plan, tiny_state, case.limits, what)
 
-    run(check, count, seed, 25)
+    run(check, count, seed, 60)
 
 
 @pytest.mark.parametrize("method", mb.planner.JOINT_SPACE_METHODS)
