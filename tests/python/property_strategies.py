@@ -88,12 +88,11 @@ def bounded_mdot(shape_draw: np.ndarray, M: np.ndarray, L: mb.Limits, share: flo
     """A symmetric Mdot [kg m^2/s] whose term |Mdot ddq| stays below ``share`` x MDOT_SHARE
     of the smallest dtau_max for any ddq within sqrt(dofs) ddq_max in every modal coordinate."""
     A = 0.5 * (shape_draw + shape_draw.T)
-    dofs = M.shape[0]
     largest = np.max(np.abs(A))
     if largest == 0.0:
         return A
-    scale = MDOT_SHARE * np.min(L.dtau_max) / (dofs ** 1.5 * np.max(L.ddq_max) * largest)
-    return share * scale * A
+    scale = MDOT_SHARE * np.min(L.dtau_max) / (M.shape[0] ** 1.5 * np.max(L.ddq_max))
+    return share * scale * (A / largest)  # A / largest first: a subnormal largest would overflow the scale
 
 
 @dataclass(frozen=True)

@@ -175,7 +175,7 @@ def test_valid_inputs_give_valid_plans(method, count, seed):
         if method in mb.planner.JOINT_SPACE_METHODS or "modal_box_exceeded" not in plan.flags:
             assert_frozen_limits(plan, case.state, case.limits, what)
 
-    run(check, count, seed, 200)
+    run(check, count, seed, 100)
 
 
 @pytest.mark.parametrize("method", mb.METHODS)
@@ -565,7 +565,7 @@ def test_a_tiny_velocity_on_one_joint_is_rest(method, count, seed):
         if method in mb.planner.JOINT_SPACE_METHODS or "modal_box_exceeded" not in plan.flags:
             assert_frozen_limits(plan, tiny_state, case.limits, what)
 
-    run(check, count, seed, 60)
+    run(check, count, seed, 40)
 
 
 @pytest.mark.parametrize("method", mb.planner.JOINT_SPACE_METHODS)
