@@ -10,10 +10,15 @@ the acceleration, jerk and compensated torque limits hold on the grid, and the t
 rate d(M ddq)/dt = M dddq + Mdot ddq within dtau_max (docs/methods/*.md: every method,
 the modal ones unless flagged "modal_box_exceeded").
 
+Robot.plan (the model pass of direct and critical) gives valid plans too, Robot.predict
+finite distances, and an unflagged critical stop keeps the full torque rate
+d/dt (M(q) ddq + n) within the 1.0004 of dtau_max docs/methods/critical.md reports.
+
 Invalid inputs: NaN or inf anywhere, wrong sizes, non-positive limits, inverted bounds,
 asymmetric, indefinite or singular-to-working-precision M, huge finite values (1e300)
 raise a ModalbrakeError (never another type, never a plan) whose ``field`` names the input
-and ``index`` its joint; a velocity below the rest threshold on one joint is rest.
+and ``index`` its joint, through the planners and through Robot.plan; a velocity below the
+rest threshold on one joint is rest: the plan of that joint at rest.
 
 Examples per test scale with ``--count`` (conftest.py; 300 by default gives the counts
 below), seeded by ``--seed``. Tolerances: limits 1e-9 relative; rest |dq|, |ddq| <= 1e-9
@@ -471,11 +476,12 @@ def test_inverted_bounds_are_refused_naming_the_joint(count, seed):
     run(check, count, seed, 30)
 
 
-def call_with_mass_matrix(M: np.ndarray, case: Case, method: str):
+def call_with_mass_matrix(M: np.ndarray, case: Case, call: str):
+    """``call`` ("modal_decomposition" or a planner method) of M, as a function of nothing."""
     s = case.state
-    if method == "modal_decomposition":
+    if call == "modal_decomposition":
         return lambda: mb.modal_decomposition(M)
-    return lambda: mb.BrakePlanner(case.limits, method).plan(
+    return lambda: mb.BrakePlanner(case.limits, call).plan(
         mb.BrakeState(q=s.q, dq=s.dq, ddq=s.ddq, M=M, Mdot=s.Mdot, n=s.n))
 
 
