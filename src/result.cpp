@@ -1,5 +1,6 @@
 #include "modalbrake/result.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 namespace modalbrake {
@@ -14,6 +15,7 @@ const char* to_string(Result code) noexcept {
     case Result::ErrorNonPositiveLimit: return "ErrorNonPositiveLimit";
     case Result::ErrorInvertedBounds: return "ErrorInvertedBounds";
     case Result::ErrorTorqueBoundsExcludeZero: return "ErrorTorqueBoundsExcludeZero";
+    case Result::ErrorOutOfRange: return "ErrorOutOfRange";
     case Result::ErrorInfeasibleLimits: return "ErrorInfeasibleLimits";
     case Result::ErrorNumerical: return "ErrorNumerical";
   }
@@ -43,6 +45,7 @@ const char* to_string(Field field) noexcept {
     case Field::dtau_shift: return "dtau_shift";
     case Field::dn_dv: return "dn_dv";
     case Field::Mdot_path: return "Mdot_path";
+    case Field::M_path_times: return "M_path_times";
   }
   return "unknown";
 }
@@ -58,6 +61,7 @@ const char* unit(Field field) noexcept {
     case Field::M: case Field::M_path: return "kg m^2";
     case Field::Mdot: case Field::Mdot_path: return "kg m^2/s";
     case Field::dn_dv: return "Nm s/rad";
+    case Field::M_path_times: return "s";
     case Field::None: return "";
   }
   return "";
@@ -101,6 +105,9 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
                            "torque bound %s (less the nonlinear torque n, where given) = %g must be "
                            "%s 0, else no braking torque is left [%s]",
                            where, e.value, e.field == Field::tau_min ? "<" : ">", u);
+    case Result::ErrorOutOfRange:  // above the largest magnitude, or a limit below the smallest
+      return std::snprintf(buffer, size, "%s = %g is out of range: its magnitude must be %s %g [%s]", where,
+                           e.value, std::abs(e.value) > e.bound ? "<=" : ">=", e.bound, u);
     case Result::ErrorInfeasibleLimits:
       if (e.field == Field::dtau_reserve)  // a joint-space stop's model (DirectModel)
         return std::snprintf(buffer, size,

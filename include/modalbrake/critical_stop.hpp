@@ -72,7 +72,8 @@ class CriticalPlanner {
 
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit CriticalPlanner(const JointLimits<N>& limits)
-      : limits_(limits), direct_(limits), frozen_(limits.dofs()), fallback_model_(limits.dofs()),
+      : limits_(limits), limits_check_(validate(limits)), direct_(limits), frozen_(limits.dofs()),
+        fallback_model_(limits.dofs()), mass_check_(limits.dofs()), trigger_(limits.dofs()),
         direct_plan_(limits.dofs()), candidate_(limits.dofs()), best_(limits.dofs()),
         lp_(max_lp_rows(limits.dofs()), limits.dofs()), sample_(limits.dofs()) {
     for (Vector<N>* v : {&lo_, &hi_, &target_, &md_target_, &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_,
@@ -92,31 +93,27 @@ class CriticalPlanner {
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
-  /// Plans the stop from `in` into `out`, M frozen at the trigger. Real-time safe: no
-  /// allocation, no exception. A refused input leaves `out` untouched.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, KnotPlan<N>& out) noexcept { return plan(in, frozen_, out); }
+  /// Plans the stop from `raw` into `out`, M frozen at the trigger. Real-time safe: no
+  /// allocation, no exception. The limits, the state (admit_trigger) and the model
+  /// (validate) are checked before anything is planned, and the plan before it is
+  /// returned (finite, at rest at its end: else ErrorNumerical). A refused input leaves
+  /// `out` untouched; after an ErrorNumerical it is unspecified.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, KnotPlan<N>& out) noexcept { return plan(raw, frozen_, out); }
 
   /// The same, every torque and torque-rate limit held under the mass matrices of
   /// `model` as well (with their times, each phase under those around it, each with
   /// its own Mdot, rate of n and reserve), and `model.dtau_reserve` kept free.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
-    // The reserves along the stop (only this planner reads them): NaN, or in [0, dtau_max).
-    // The direct fallback keeps the largest of them and dtau_reserve everywhere.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
+    if (!limits_check_) return limits_check_;
+    if (auto e = admit_trigger(raw, limits_.dofs(), mass_check_, trigger_); !e) return e;
+    if (auto e = validate(model, limits_, mass_check_); !e) return e;
+    if (out.dofs() != limits_.dofs())
+      return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
+    // The direct fallback keeps the largest of the reserves along the stop (only this
+    // planner reads them) and dtau_reserve everywhere.
     bool larger = false;
-    for (int k = 0; k < std::clamp(model.mass_matrices, 0, DirectModel<N>::kMaxMassMatrices); ++k) {
-      if (model.dtau_reserve_path[k].size() != limits_.dofs())
-        return make_error(Result::ErrorWrongSize, Field::dtau_reserve, -1, k, double(model.dtau_reserve_path[k].size()),
-                          double(limits_.dofs()));
-      for (Index j = 0; j < limits_.dofs() && j < model.dtau_reserve.size(); ++j) {
-        const double r = model.dtau_reserve_path[k][j];
-        if (std::isnan(r)) continue;
-        if (!(r >= 0.0 && std::isfinite(r)))
-          return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
-        if (!(r < limits_.dtau_max[j]))
-          return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), k, limits_.dtau_max[j] - r, 0.0);
-        larger |= r > model.dtau_reserve[j];
-      }
-    }
+    for (int k = 0; k < model.mass_matrices; ++k)
+      for (Index j = 0; j < limits_.dofs(); ++j) larger |= model.dtau_reserve_path[k][j] > model.dtau_reserve[j];
     const DirectModel<N>* fallback = &model;
     if (larger) {
       fallback_model_ = model;
@@ -126,12 +123,11 @@ class CriticalPlanner {
             fallback_model_.dtau_reserve[j] = model.dtau_reserve_path[k][j];
       fallback = &fallback_model_;
     }
-    // The direct planner checks the input, and its plan is the fallback.
+    const BrakeInput<N>& in = trigger_;
     if (auto e = direct_.plan(in, *fallback, direct_plan_); !e) return e;
-    if (out.dofs() != limits_.dofs())
-      return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
     out.assign(direct_plan_, in.dq, sample_);
     if (plan_critical(in, model) && better(candidate_, out)) out = candidate_;
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
     return {};
   }
 
@@ -747,9 +743,12 @@ class CriticalPlanner {
   }
 
   JointLimits<N> limits_;
+  InputError limits_check_;  // validate(limits_), once: the limits never change
   DirectPlanner<N> direct_;
   DirectModel<N> frozen_;
   DirectModel<N> fallback_model_;  // the model with every reserve along the stop, for the direct stop
+  MassMatrixCheck<N> mass_check_;
+  BrakeInput<N> trigger_;  // the admitted trigger state (admit_trigger)
   DirectPlan<N> direct_plan_;
   KnotPlan<N> candidate_, best_;
   unsigned best_speeding_ = 0u;

@@ -47,13 +47,12 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Cholesky>
-
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
-#include "modalbrake/modal.hpp"
+#include "modalbrake/mass_matrix_check.hpp"
 #include "modalbrake/plan_checks.hpp"
+#include "modalbrake/trigger_check.hpp"
 
 namespace modalbrake {
 
@@ -181,6 +180,24 @@ class DirectPlan {
     for (int g = 0; g < groups; ++g) group[g].add_displacement_range(lo, hi);
   }
 
+  /// Whether the plan is finite throughout and every group comes to rest at its end
+  /// with a continuous velocity (what DirectPlanner checks before it returns a plan).
+  /// Real-time safe.
+  [[nodiscard]] bool finite_and_at_rest() const noexcept {
+    if (!(std::isfinite(duration) && duration >= 0.0 && q_stop.allFinite())) return false;
+    for (int g = 0; g < groups; ++g) {
+      const DirectRamps<N>& r = group[g];
+      if (!(r.r1 >= 0.0 && r.h >= 0.0 && r.r2 >= 0.0 && std::isfinite(r.duration()))) return false;
+      for (const Vector<N>* v : {&r.ddq_p, &r.p1, &r.dq1, &r.p2, &r.dq2, &r.p_stop})
+        if (!v->allFinite()) return false;
+      const double scale = r.dq0.cwiseAbs().maxCoeff() +
+                           std::max(r.ddq0.cwiseAbs().maxCoeff(), r.ddq_p.cwiseAbs().maxCoeff()) * r.duration();
+      for (Index j = 0; j < dofs(); ++j)  // the velocity at the end of the last ramp
+        if (!is_rounding(r.dq2[j] + 0.5 * r.ddq_p[j] * r.r2, scale)) return false;
+    }
+    return true;
+  }
+
   /// The planned state t after the trigger (t <= 0: the trigger state, with the first
   /// ramp's jerk; t >= duration: rest at q_stop). Real-time safe.
   void sample(double t, BrakeSample<N>& out) const noexcept {
@@ -250,13 +267,86 @@ struct DirectModel {
   }
 };
 
+/// The largest |rate of n| of joint j the model gives, at the trigger and at its
+/// instants (NaN there: the trigger's) [Nm/s].
+template <int N>
+[[nodiscard]] double largest_rate_of_n(const DirectModel<N>& model, Index j) noexcept {
+  double largest = std::abs(model.dtau_shift[j]);
+  for (int k = 0; k < model.mass_matrices; ++k)
+    if (!std::isnan(model.dtau_shift_path[k][j])) largest = std::max(largest, std::abs(model.dtau_shift_path[k][j]));
+  return largest;
+}
+
+/// Checks every input of `model` for planners with limits `L`, before anything of it is
+/// read past its count: mass_matrices within [0, kMaxMassMatrices]; then for each used
+/// instant its mass matrix (MassMatrixCheck, field M_path), its time (NaN, or within
+/// [0, kMaxDuration]), and its path entries (sizes; NaN or finite; Mdot_path and
+/// dn_dv_path NaN throughout or finite throughout, within kMaxInertiaRate; reserves NaN
+/// or in [0, dtau_max)); dtau_reserve >= 0 and dtau_shift, dn_dv finite; and the reserve
+/// plus the largest |shift| below dtau_max. Real-time safe.
+template <int N>
+[[nodiscard]] InputError validate(const DirectModel<N>& model, const JointLimits<N>& L,
+                                  MassMatrixCheck<N>& mass) noexcept {
+  const Index n = L.dofs();
+  const int count = model.mass_matrices;
+  if (count < 0 || count > DirectModel<N>::kMaxMassMatrices)
+    return make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, count, DirectModel<N>::kMaxMassMatrices);
+  for (int k = 0; k < count; ++k) {
+    if (auto e = mass.check(model.M[k], Field::M_path); !e) return e;
+    const double t = model.t[k];
+    if (std::isinf(t)) return make_error(Result::ErrorNotFinite, Field::M_path_times, k, -1, t, 0.0);
+    if (!std::isnan(t) && !(t >= 0.0 && t <= kMaxDuration))
+      return make_error(Result::ErrorOutOfRange, Field::M_path_times, k, -1, t, kMaxDuration);
+  }
+  if (auto e = check_vector(model.dtau_reserve, n, kMaxTorqueRate, Field::dtau_reserve); !e) return e;
+  if (auto e = check_vector(model.dtau_shift, n, kMaxTorqueRate, Field::dtau_shift); !e) return e;
+  for (Index j = 0; j < n; ++j)
+    if (!(model.dtau_reserve[j] >= 0.0))
+      return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), -1, model.dtau_reserve[j], 0.0);
+  // The rate of n along the stop, NaN (the trigger's) or finite: its largest magnitude
+  // with the reserve must leave some of the torque rate.
+  for (int k = 0; k < count; ++k) {
+    const Vector<N>& path = model.dtau_shift_path[k];
+    if (path.size() != n)
+      return make_error(Result::ErrorWrongSize, Field::dtau_shift, -1, k, double(path.size()), double(n));
+    for (Index j = 0; j < n; ++j)
+      if (std::isinf(path[j])) return make_error(Result::ErrorNotFinite, Field::dtau_shift, int(j), k, path[j], 0.0);
+  }
+  for (Index j = 0; j < n; ++j) {
+    const double left = L.dtau_max[j] - model.dtau_reserve[j] - largest_rate_of_n(model, j);
+    if (!(left > 0.0)) return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), -1, left, 0.0);
+  }
+  // The reserves at the instants (read by the critical-joint stop): NaN, or in [0, dtau_max).
+  for (int k = 0; k < count; ++k) {
+    const Vector<N>& path = model.dtau_reserve_path[k];
+    if (path.size() != n)
+      return make_error(Result::ErrorWrongSize, Field::dtau_reserve, -1, k, double(path.size()), double(n));
+    for (Index j = 0; j < n; ++j) {
+      const double r = path[j];
+      if (std::isnan(r)) continue;
+      if (!(r >= 0.0 && std::isfinite(r))) return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
+      if (!(r < L.dtau_max[j]))
+        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), k, L.dtau_max[j] - r, 0.0);
+    }
+  }
+  if (auto e = check_matrix(model.dn_dv, n, kMaxInertiaRate, Field::dn_dv); !e) return e;
+  for (int k = 0; k < count; ++k) {
+    if (auto e = check_optional_matrix(model.dn_dv_path[k], n, Field::dn_dv); !e) return e;
+    if (auto e = check_range(model.dn_dv_path[k], kMaxInertiaRate, Field::dn_dv); !e) return e;
+    if (auto e = check_optional_matrix(model.Mdot_path[k], n, Field::Mdot_path); !e) return e;
+    if (auto e = check_range(model.Mdot_path[k], kMaxInertiaRate, Field::Mdot_path); !e) return e;
+  }
+  return {};
+}
+
 /// Plans direct stops for fixed joint limits (see the top of this file).
 template <int N>
 class DirectPlanner {
  public:
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit DirectPlanner(const JointLimits<N>& limits)
-      : limits_(limits), frozen_(limits.dofs()), llt_(limits.dofs()), modal_(limits.dofs()),
+      : limits_(limits), limits_check_(validate(limits)), frozen_(limits.dofs()), mass_check_(limits.dofs()),
+        trigger_(limits.dofs()),
         Mdot_(Matrix<N>::Zero(limits.dofs(), limits.dofs())), lo_(limits.dofs()),
         hi_(limits.dofs()), R_(limits.dofs()), c_(limits.dofs()), Mdc_(limits.dofs()),
         delta_(limits.dofs()), Mdelta_(limits.dofs()), Md_e0_(limits.dofs()), Md_e1_(limits.dofs()),
@@ -272,58 +362,26 @@ class DirectPlanner {
   /// secant step, on 1000 Panda states and 20000 random ones).
   static constexpr int kMaxIterations = 30;
 
-  /// Plans the direct stop from `in` into `out`, M frozen at the trigger. Real-time
-  /// safe: no allocation, no exception. A refused input leaves `out` untouched (an
-  /// ErrorNumerical of the r1 root search leaves it unspecified).
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, DirectPlan<N>& out) noexcept { return plan(in, frozen_, out); }
+  /// Plans the direct stop from `raw` into `out`, M frozen at the trigger. Real-time
+  /// safe: no allocation, no exception. The limits, the state (admit_trigger) and the
+  /// model (validate) are checked before anything is planned, and the plan before it is
+  /// returned (finite, at rest at its end: else ErrorNumerical). A refused input leaves
+  /// `out` untouched; after an ErrorNumerical it is unspecified.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, DirectPlan<N>& out) noexcept { return plan(raw, frozen_, out); }
 
   /// The same, with every torque and torque-rate limit held under the mass matrices of
   /// `model` as well as M, and `model.dtau_reserve` (and the largest |dtau_shift|) kept
   /// free of the torque rate.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, const DirectModel<N>& model, DirectPlan<N>& out) noexcept {
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const DirectModel<N>& model, DirectPlan<N>& out) noexcept {
     const Index n = limits_.dofs();
-    if (auto e = check_vector(in.q, n, Field::q); !e) return e;
-    if (auto e = check_vector(in.dq, n, Field::dq); !e) return e;
-    if (auto e = check_vector(in.ddq, n, Field::ddq); !e) return e;
-    if (auto e = check_mass_matrix(in.M, Field::M); !e) return e;
-    if (model.mass_matrices < 0 || model.mass_matrices > DirectModel<N>::kMaxMassMatrices)
-      return make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, model.mass_matrices,
-                        DirectModel<N>::kMaxMassMatrices);
-    for (int k = 0; k < model.mass_matrices; ++k)
-      if (auto e = check_mass_matrix(model.M[k], Field::M_path); !e) return e;
-    if (auto e = check_vector(model.dtau_reserve, n, Field::dtau_reserve); !e) return e;
-    if (auto e = check_vector(model.dtau_shift, n, Field::dtau_shift); !e) return e;
-    // The rate of n along the stop, NaN (the trigger's) or finite; its largest magnitude
-    // is kept free on both sides.
-    R_base_ = model.dtau_shift.cwiseAbs();
-    for (int k = 0; k < model.mass_matrices; ++k) {
-      const Vector<N>& shift = model.dtau_shift_path[k];
-      if (shift.size() != n)
-        return make_error(Result::ErrorWrongSize, Field::dtau_shift, -1, k, double(shift.size()), double(n));
-      for (Index j = 0; j < n; ++j) {
-        if (std::isnan(shift[j])) continue;
-        if (!std::isfinite(shift[j])) return make_error(Result::ErrorNotFinite, Field::dtau_shift, int(j), k, shift[j], 0.0);
-        R_base_[j] = std::max(R_base_[j], std::abs(shift[j]));
-      }
-    }
-    for (Index j = 0; j < n; ++j) {
-      if (!(model.dtau_reserve[j] >= 0.0))
-        return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), -1, model.dtau_reserve[j], 0.0);
-      if (!(model.dtau_reserve[j] + R_base_[j] < limits_.dtau_max[j]))
-        return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), -1,
-                          limits_.dtau_max[j] - model.dtau_reserve[j] - R_base_[j], 0.0);
-    }
-    R_base_ = limits_.dtau_max - model.dtau_reserve - R_base_;
-    mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
-    if (auto e = check_matrix(in.Mdot, n, Field::Mdot); !e) return e;
-    if (auto e = check_matrix(model.dn_dv, n, Field::dn_dv); !e) return e;
-    for (int k = 0; k < model.mass_matrices; ++k) {
-      if (auto e = check_optional_matrix(model.dn_dv_path[k], n, Field::dn_dv); !e) return e;
-      if (auto e = check_optional_matrix(model.Mdot_path[k], n, Field::Mdot_path); !e) return e;
-    }
-    Mdot_ = in.Mdot + model.dn_dv;
-    if (auto e = check_vector(in.n, n, Field::n); !e) return e;
+    if (!limits_check_) return limits_check_;
+    if (auto e = admit_trigger(raw, n, mass_check_, trigger_); !e) return e;
+    if (auto e = validate(model, limits_, mass_check_); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
+    const BrakeInput<N>& in = trigger_;
+    for (Index j = 0; j < n; ++j) R_base_[j] = limits_.dtau_max[j] - model.dtau_reserve[j] - largest_rate_of_n(model, j);
+    mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
+    Mdot_ = in.Mdot + model.dn_dv;
     lo_base_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
     hi_base_ = limits_.tau_max - in.n;
     for (Index k = 0; k < n; ++k) {
@@ -335,6 +393,7 @@ class DirectPlanner {
     if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
     finish(in, 1, 1.0, out);
     if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
     return {};
   }
 
@@ -537,19 +596,6 @@ class DirectPlanner {
     return q_lo_[j] >= limits_.q_min[j] && q_hi_[j] <= limits_.q_max[j];
   }
 
-  /// Size, finiteness, symmetry and positive definiteness (Cholesky; on failure the
-  /// eigen-decomposition names the offending eigenvalue, as the modal planner does).
-  [[nodiscard]] InputError check_mass_matrix(const Matrix<N>& M, Field field) noexcept {
-    if (auto e = check_matrix(M, limits_.dofs(), field); !e) return e;
-    if (auto e = check_symmetric(M, field); !e) return e;
-    llt_.compute(M);
-    if (llt_.info() == Eigen::Success) return {};
-    InputError e = modal_.compute(M);
-    if (e.ok()) e = make_error(Result::ErrorNotPositiveDefinite, field, 0, -1, modal_.m()[0], 0.0);
-    e.field = field;
-    return e;
-  }
-
   /// The mass matrices the limits are held under: M at the trigger, then the model's.
   struct MassMatrices {
     const Matrix<N>* trigger = nullptr;
@@ -673,9 +719,10 @@ class DirectPlanner {
   }
 
   JointLimits<N> limits_;
+  InputError limits_check_;  // validate(limits_), once: the limits never change
   DirectModel<N> frozen_;  // no model: M frozen at the trigger, no reserve
-  Eigen::LLT<Matrix<N>> llt_;
-  ModalDecomposition<N> modal_;  // only to report a mass matrix that is not positive definite
+  MassMatrixCheck<N> mass_check_;
+  BrakeInput<N> trigger_;  // the admitted trigger state (admit_trigger)
   MassMatrices mass_;
   Matrix<N> Mdot_;  // what the torque rate's ddq term is multiplied with: Mdot + dn_dv at the trigger
   Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;

@@ -15,6 +15,22 @@ namespace modalbrake {
 /// Relative tolerance of the symmetry check: |M_ij - M_ji| <= tol * max(1, max|M|).
 constexpr double kSymmetryTolerance = 1e-9;
 
+/// The finite range the core plans in, per quantity (ErrorOutOfRange beyond it). Far
+/// beyond any arm, and small enough that no product or quotient of a plan overflows: with
+/// every limit at least kMinLimit, a stop lasts at most about 1e20 s.
+constexpr double kMaxPosition = 1e3;       ///< |q|, |q_min|, |q_max| [rad]: 160 turns of a joint
+constexpr double kMaxVelocity = 1e3;       ///< |dq|, dq_max [rad/s]: 10^4 rpm, a spindle's speed
+constexpr double kMaxAcceleration = 1e5;   ///< |ddq|, ddq_max [rad/s^2]: kMaxVelocity in 10 ms
+constexpr double kMaxJerk = 1e8;           ///< dddq_max [rad/s^3]: kMaxAcceleration in 1 ms
+constexpr double kMaxTorque = 1e6;         ///< |n|, |tau_min|, tau_max [Nm]: a hundred tonnes at 1 m
+constexpr double kMaxTorqueRate = 1e9;     ///< dtau_max [Nm/s]: kMaxTorque in 1 ms
+constexpr double kMaxInertia = 1e6;        ///< |M_ij| [kg m^2]: a hundred tonnes at 1 m
+constexpr double kMaxInertiaRate = 1e8;    ///< |Mdot_ij|, |dn_dv_ij| [kg m^2/s]: kMaxInertia in 10 ms
+constexpr double kMaxDuration = 1e6;       ///< model instants along a stop [s]: eleven days
+/// Smallest velocity, acceleration, jerk, torque and torque-rate limit [SI]: a millionth
+/// of the unit brakes nothing an arm does, and below it the stop's duration overflows.
+constexpr double kMinLimit = 1e-6;
+
 template <class Derived>
 [[nodiscard]] InputError check_size(const Eigen::DenseBase<Derived>& x, Eigen::Index n,
                                     Field field) noexcept {
@@ -60,6 +76,25 @@ template <class Derived>
   return {};
 }
 
+/// Every |x_i| <= largest (ErrorOutOfRange); NaN passes (check_finite reports it).
+template <class Derived>
+[[nodiscard]] InputError check_range(const Eigen::DenseBase<Derived>& x, double largest, Field field) noexcept {
+  const bool matrix = x.cols() > 1;
+  for (Eigen::Index r = 0; r < x.rows(); ++r)
+    for (Eigen::Index c = 0; c < x.cols(); ++c)
+      if (std::abs(x(r, c)) > largest)
+        return make_error(Result::ErrorOutOfRange, field, int(r), matrix ? int(c) : -1, x(r, c), largest);
+  return {};
+}
+
+/// Every limit x_i (> 0, check_positive) within [kMinLimit, largest].
+template <class Derived>
+[[nodiscard]] InputError check_limit_range(const Eigen::DenseBase<Derived>& x, double largest, Field field) noexcept {
+  for (Eigen::Index i = 0; i < x.size(); ++i)
+    if (x[i] < kMinLimit) return make_error(Result::ErrorOutOfRange, field, int(i), -1, x[i], kMinLimit);
+  return check_range(x, largest, field);
+}
+
 /// Size and finiteness of a square matrix in one call.
 template <class Derived>
 [[nodiscard]] InputError check_matrix(const Eigen::DenseBase<Derived>& A, Eigen::Index n, Field field) noexcept {
@@ -81,6 +116,22 @@ template <class Derived>
 [[nodiscard]] InputError check_vector(const Eigen::DenseBase<Derived>& x, Eigen::Index n, Field field) noexcept {
   if (auto e = check_size(x, n, field); !e) return e;
   return check_finite(x, field);
+}
+
+/// Size, finiteness and range of a vector in one call.
+template <class Derived>
+[[nodiscard]] InputError check_vector(const Eigen::DenseBase<Derived>& x, Eigen::Index n, double largest,
+                                      Field field) noexcept {
+  if (auto e = check_vector(x, n, field); !e) return e;
+  return check_range(x, largest, field);
+}
+
+/// Size, finiteness and range of a square matrix in one call.
+template <class Derived>
+[[nodiscard]] InputError check_matrix(const Eigen::DenseBase<Derived>& A, Eigen::Index n, double largest,
+                                      Field field) noexcept {
+  if (auto e = check_matrix(A, n, field); !e) return e;
+  return check_range(A, largest, field);
 }
 
 }  // namespace modalbrake

@@ -129,28 +129,66 @@ class KnotPlan {
     return mask;
   }
 
+  /// Whether the plan is finite throughout and comes to rest at its last knot with a
+  /// continuous velocity (what CriticalPlanner checks before it returns a plan).
+  /// Real-time safe.
+  [[nodiscard]] bool finite_and_at_rest() const noexcept {
+    if (!(knots >= 1 && knots <= kMaxKnots && t[0] == 0.0 && duration == t[knots - 1] && std::isfinite(duration)))
+      return false;
+    if (!(q0.allFinite() && q_stop.allFinite())) return false;
+    double largest = 0.0;  // acceleration
+    for (int k = 0; k < knots; ++k) {
+      if (k > 0 && !(t[k] >= t[k - 1])) return false;
+      if (!(ddq[k].allFinite() && dq[k].allFinite() && p[k].allFinite())) return false;
+      largest = std::max(largest, ddq[k].cwiseAbs().maxCoeff());
+    }
+    if (!(ddq[knots - 1].array() == 0.0).all()) return false;
+    const double scale = dq[0].cwiseAbs().maxCoeff() + largest * duration;
+    for (Index j = 0; j < dofs(); ++j)
+      if (!is_rounding(dq[knots - 1][j], scale)) return false;
+    return true;
+  }
+
   /// The direct stop `direct` as knots: its ramp ends (both groups' for a split), with
-  /// the summed acceleration there. Real-time safe.
+  /// the summed acceleration there. Where a last ramp is too short to move its end off
+  /// its start in floating point (below one ulp of it), the acceleration steps to zero
+  /// there: two knots at that instant, the plateau's and zero, keep the plateau's area.
+  /// Real-time safe.
   void assign(const DirectPlan<N>& direct, const Vector<N>& dq0, BrakeSample<N>& work) noexcept {
     critical = false;
     critical_joint = -1;
     flags = direct.flags;
     q0 = direct.q0;
     M = direct.M;
-    knots = 0;
-    t[knots++] = 0.0;
+    double times[1 + 3 * DirectPlan<N>::kMaxGroups];
+    int count = 0;
+    times[count++] = 0.0;
     for (int g = 0; g < direct.groups; ++g) {
       const DirectRamps<N>& r = direct.group[g];
-      for (double x : {r.r1, r.r1 + r.h, r.duration()}) t[knots++] = x;
+      for (double x : {r.r1, r.r1 + r.h, r.duration()}) times[count++] = x;
     }
-    std::sort(t, t + knots);
-    knots = int(std::unique(t, t + knots) - t);
-    for (int k = 0; k < knots; ++k) {
-      direct.sample(t[k], work);
-      ddq[k] = work.ddq;
-    }
+    std::sort(times, times + count);
+    count = int(std::unique(times, times + count) - times);
+    t[0] = 0.0;
     ddq[0] = direct.group[0].ddq0;
     if (direct.groups > 1) ddq[0] += direct.group[1].ddq0;
+    knots = 1;
+    for (int i = 1; i < count; ++i) {
+      direct.sample(times[i], work);
+      t[knots] = times[i];
+      ddq[knots] = work.ddq;  // just after times[i]
+      for (int g = 0; g < direct.groups; ++g) {
+        const DirectRamps<N>& r = direct.group[g];
+        const bool step = r.duration() > 0.0 && times[i] == r.duration() && r.r1 + r.h == r.duration();
+        if (step) ddq[knots] += r.ddq_p;  // just before: the plateau, still held
+      }
+      if (ddq[knots] != work.ddq && knots + 1 < kMaxKnots) {  // (a step merges two ramp ends: room)
+        t[knots + 1] = times[i];
+        ddq[knots + 1] = work.ddq;
+        ++knots;
+      }
+      ++knots;
+    }
     ddq[knots - 1].setZero();
     dq[0] = dq0;
     integrate();

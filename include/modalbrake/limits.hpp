@@ -1,5 +1,8 @@
 #pragma once
 /// Joint limits of paper eq. (5), one entry per (moving) joint, SI units.
+#include <tuple>
+#include <utility>
+
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/result.hpp"
 #include "modalbrake/types.hpp"
@@ -33,8 +36,10 @@ struct JointLimits {
   [[nodiscard]] Index dofs() const noexcept { return dq_max.size(); }
 };
 
-/// Checks sizes, finiteness, positivity of the symmetric limits, q_min < q_max and
-/// tau_min < 0 < tau_max. Real-time safe. First problem found is reported.
+/// Checks sizes, finiteness, positivity of the symmetric limits, the range of every
+/// limit (input_check.hpp: positions within kMaxPosition, the symmetric limits and
+/// -tau_min within [kMinLimit, their largest]), q_min < q_max and tau_min < 0 < tau_max.
+/// Real-time safe. First problem found is reported.
 template <int N>
 [[nodiscard]] InputError validate(const JointLimits<N>& L) noexcept {
   const Index n = L.dofs();
@@ -49,12 +54,23 @@ template <int N>
                       {&L.dtau_max, Field::dtau_max}}) {
     if (auto e = check_positive(*v, f); !e) return e;
   }
+  for (auto [v, f] : {std::pair{&L.q_min, Field::q_min}, {&L.q_max, Field::q_max}})
+    if (auto e = check_range(*v, kMaxPosition, f); !e) return e;
+  for (auto [v, f, largest] : {std::tuple{&L.dq_max, Field::dq_max, kMaxVelocity},
+                               {&L.ddq_max, Field::ddq_max, kMaxAcceleration},
+                               {&L.dddq_max, Field::dddq_max, kMaxJerk}, {&L.tau_max, Field::tau_max, kMaxTorque},
+                               {&L.dtau_max, Field::dtau_max, kMaxTorqueRate}}) {
+    if (auto e = check_limit_range(*v, largest, f); !e) return e;
+  }
   for (Index j = 0; j < n; ++j) {
     if (!(L.q_min[j] < L.q_max[j]))
       return make_error(Result::ErrorInvertedBounds, Field::q_min, int(j), -1, L.q_min[j], L.q_max[j]);
     if (!(L.tau_min[j] < 0.0))
       return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(j), -1,
                         L.tau_min[j], 0.0);
+    if (!(-L.tau_min[j] >= kMinLimit && -L.tau_min[j] <= kMaxTorque))
+      return make_error(Result::ErrorOutOfRange, Field::tau_min, int(j), -1, L.tau_min[j],
+                        -L.tau_min[j] < kMinLimit ? kMinLimit : kMaxTorque);
   }
   return {};
 }

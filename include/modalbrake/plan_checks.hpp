@@ -17,6 +17,17 @@ constexpr int kPlanChecks = 16;
 /// Relative slack before a speed counts as above its limit (rounding of the profiles).
 constexpr double kSpeedTolerance = 1e-9;
 
+/// The rounding a planned velocity may carry where a stop comes to rest (or where two
+/// pieces of a profile join), relative to the stop's velocity scale: its start speed
+/// plus its largest acceleration times its duration. A plan beyond it is refused
+/// (ErrorNumerical): its velocity would jump at the end.
+constexpr double kRestTolerance = 1e-9;
+
+/// Whether velocity v is rounding at velocity scale `scale` (kRestTolerance; false for NaN).
+[[nodiscard]] inline bool is_rounding(double v, double scale) noexcept {
+  return std::abs(v) <= kRestTolerance * scale;
+}
+
 /// kStartAboveVelocityLimit / kStartAboveAccelerationLimit of the trigger state.
 template <int N>
 [[nodiscard]] unsigned start_flags(const BrakeInput<N>& in, const JointLimits<N>& L) noexcept {

@@ -12,6 +12,7 @@
 #include "modalbrake/modal_limits.hpp"
 #include "modalbrake/plan_checks.hpp"
 #include "modalbrake/profile.hpp"
+#include "modalbrake/trigger_check.hpp"
 
 namespace modalbrake {
 
@@ -40,6 +41,27 @@ class BrakePlan {
 
   [[nodiscard]] Index dofs() const noexcept { return q0.size(); }
   [[nodiscard]] bool has(PlanFlag flag) const noexcept { return (flags & flag) != 0u; }
+
+  /// Whether the plan is finite throughout and every modal coordinate comes to rest by
+  /// its end with a continuous velocity (what BrakePlanner checks before it returns a
+  /// plan). Real-time safe.
+  [[nodiscard]] bool finite_and_at_rest() const noexcept {
+    if (!(std::isfinite(duration) && duration >= 0.0 && q_stop.allFinite() && Q.allFinite())) return false;
+    for (Index i = 0; i < dofs(); ++i) {
+      const ModalProfile& p = profiles[size_t(i)];
+      for (double x : {p.v0, p.a0, p.a_b, p.t1, p.t2, p.t_f, p.p_f, p.v1, p.p1, p.p2, p.first.h, p.first.v_start,
+                       p.first.a_in, p.first.a_out, p.last.t_start, p.last.h, p.last.v_start, p.last.a_in,
+                       p.last.a_out})
+        if (!std::isfinite(x)) return false;
+      if (!(p.t_f <= duration * (1.0 + kRestTolerance))) return false;
+      const double scale = std::abs(p.v0) + std::max(std::abs(p.a0), std::abs(p.a_b)) * p.t_f;
+      // Where the braking line meets the final blend (the only join the profile rounds),
+      // and the blend's end at rest.
+      if (!is_rounding(p.v1 + p.a_b * (p.t2 - p.t1) - p.last.v_start, scale)) return false;
+      if (!is_rounding(p.last.v_end(), scale)) return false;
+    }
+    return true;
+  }
 
   /// The planned state at time t after the trigger (t <= 0: the trigger state exactly;
   /// t >= duration: rest at q_stop). Real-time safe; `out` must be sized for dofs().
@@ -70,21 +92,24 @@ class BrakePlanner {
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
   explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
                         MaxVolumeSettings settings = planning_settings())
-      : limits_(limits), method_(method), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
+      : limits_(limits), limits_check_(validate(limits)), method_(method), mass_check_(limits.dofs()),
+        trigger_(limits.dofs()), modal_(limits.dofs()), calculator_(limits.dofs(), settings),
         state_(limits.dofs()), limits_Q_(limits.dofs()), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
   [[nodiscard]] LimitsMethod method() const noexcept { return method_; }
 
-  /// Plans the synchronised modal stop from `in` into `out`. Real-time safe: no
-  /// allocation, no exception. A refused input leaves `out` untouched; only an
-  /// ErrorNumerical from the profiles (not seen in testing) leaves it unspecified.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& in, BrakePlan<N>& out) noexcept {
+  /// Plans the synchronised modal stop from `raw` into `out`. Real-time safe: no
+  /// allocation, no exception. The limits and the state (admit_trigger) are checked
+  /// before anything is planned, and the plan before it is returned (finite, at rest at
+  /// its end: else ErrorNumerical). A refused input leaves `out` untouched; after an
+  /// ErrorNumerical it is unspecified.
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, BrakePlan<N>& out) noexcept {
     const Index n = limits_.dofs();
-    if (auto e = check_vector(in.q, n, Field::q); !e) return e;
-    if (auto e = check_vector(in.dq, n, Field::dq); !e) return e;
-    if (auto e = check_vector(in.ddq, n, Field::ddq); !e) return e;
+    if (!limits_check_) return limits_check_;
+    if (auto e = admit_trigger(raw, n, mass_check_, trigger_); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
+    const BrakeInput<N>& in = trigger_;
     if (auto e = modal_.compute(in.M); !e) return e;
     state_.Mdot = in.Mdot;
     state_.dq = in.dq;
@@ -139,6 +164,7 @@ class BrakePlanner {
     flags |= start_flags(in, limits_);
     flags |= stop_flags(out, in.dq, limits_, sample_);
     out.flags = flags;
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
     return {};
   }
 
@@ -151,7 +177,10 @@ class BrakePlanner {
   }
 
   JointLimits<N> limits_;
+  InputError limits_check_;  // validate(limits_), once: the limits never change
   LimitsMethod method_;
+  MassMatrixCheck<N> mass_check_;
+  BrakeInput<N> trigger_;  // the admitted trigger state (admit_trigger)
   ModalDecomposition<N> modal_;
   ModalLimitsCalculator<N> calculator_;
   LimitsState<N> state_;

@@ -21,6 +21,7 @@ enum class Result : int {
   ErrorNonPositiveLimit = -104,         ///< a limit that must be > 0 is not
   ErrorInvertedBounds = -105,           ///< a lower bound not below its upper bound
   ErrorTorqueBoundsExcludeZero = -106,  ///< compensated torque box [tau_min-n, tau_max-n] excludes 0
+  ErrorOutOfRange = -107,               ///< finite, but beyond the range the core plans in (input_check.hpp)
   ErrorInfeasibleLimits = -110,         ///< no admissible modal box (field dtau_reserve: no torque rate left)
   ErrorNumerical = -120,                ///< a decomposition or solver failed numerically
 };
@@ -35,6 +36,7 @@ enum class Field : int {
   dtau_shift,    ///< the rate of n, signed (DirectModel)
   dn_dv,         ///< how the rate of n grows with the acceleration (DirectModel)
   Mdot_path,     ///< Mdot along the stop (DirectModel)
+  M_path_times,  ///< when along the stop each mass matrix holds (DirectModel)
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

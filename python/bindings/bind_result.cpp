@@ -17,6 +17,7 @@ void bind_result(nb::module_& m) {
       .value("ErrorNonPositiveLimit", Result::ErrorNonPositiveLimit)
       .value("ErrorInvertedBounds", Result::ErrorInvertedBounds)
       .value("ErrorTorqueBoundsExcludeZero", Result::ErrorTorqueBoundsExcludeZero)
+      .value("ErrorOutOfRange", Result::ErrorOutOfRange)
       .value("ErrorInfeasibleLimits", Result::ErrorInfeasibleLimits)
       .value("ErrorNumerical", Result::ErrorNumerical);
 

@@ -23,7 +23,7 @@ class ModalbrakeError(Exception):
 
 
 class InvalidInputError(ModalbrakeError, ValueError):
-    """An input was refused: NaN/inf, wrong size, non-positive limit, inverted bounds."""
+    """An input was refused: NaN/inf, wrong size, non-positive limit, inverted bounds, out of range."""
 
 
 class NotSymmetricError(InvalidInputError):
@@ -55,6 +55,7 @@ _BY_CODE = {
     -104: InvalidInputError,
     -105: InvalidInputError,
     -106: TorqueBoundsError,
+    -107: InvalidInputError,
     -110: InfeasibleLimitsError,
     -120: NumericalError,
 }
