@@ -127,7 +127,7 @@ class CriticalPlanner {
     if (auto e = direct_.plan(in, *fallback, direct_plan_); !e) return e;
     out.assign(direct_plan_, in.dq, sample_);
     if (plan_critical(in, model) && better(candidate_, out)) out = candidate_;
-    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, 0.0, 0.0);
     return {};
   }
 

@@ -393,7 +393,7 @@ class DirectPlanner {
     if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
     finish(in, 1, 1.0, out);
     if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
-    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, 0.0, 0.0);
     return {};
   }
 

@@ -164,7 +164,7 @@ class BrakePlanner {
     flags |= start_flags(in, limits_);
     flags |= stop_flags(out, in.dq, limits_, sample_);
     out.flags = flags;
-    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, out.duration, 0.0);
+    if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, 0.0, 0.0);
     return {};
   }
 
