@@ -10,8 +10,10 @@ add_executable(modalbrake_tests
   test_prediction.cpp
   test_direct.cpp
   test_small_lp.cpp
-  test_critical.cpp)
-target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
+  test_critical.cpp
+  test_gate.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest Threads::Threads)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.
 add_executable(modalbrake_no_alloc_tests test_main.cpp test_no_alloc.cpp)

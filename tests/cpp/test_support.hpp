@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/QR>
 
+#include "modalbrake/brake_io.hpp"
 #include "modalbrake/limits.hpp"
 
 namespace modalbrake::test {
@@ -86,6 +87,13 @@ inline RandomState random_state(std::mt19937& rng, int dofs) {
   }
   c.ddq *= k;
   return c;
+}
+
+/// The trigger state of a random state, as the planners take it.
+inline BrakeInput<Eigen::Dynamic> trigger_input(const RandomState& s) {
+  BrakeInput<Eigen::Dynamic> in(s.M.rows());
+  in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+  return in;
 }
 
 }  // namespace modalbrake::test
