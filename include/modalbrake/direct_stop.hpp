@@ -324,7 +324,8 @@ template <int N>
     for (Index j = 0; j < n; ++j) {
       const double r = path[j];
       if (std::isnan(r)) continue;
-      if (!(r >= 0.0 && std::isfinite(r))) return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
+      if (std::isinf(r)) return make_error(Result::ErrorNotFinite, Field::dtau_reserve, int(j), k, r, 0.0);
+      if (!(r >= 0.0)) return make_error(Result::ErrorNonPositiveLimit, Field::dtau_reserve, int(j), k, r, 0.0);
       if (!(r < L.dtau_max[j]))
         return make_error(Result::ErrorInfeasibleLimits, Field::dtau_reserve, int(j), k, L.dtau_max[j] - r, 0.0);
     }
