@@ -16,6 +16,7 @@ cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DMODALBRAKE_BUILD_TESTS=ON -DMODALBRAKE_BUILD_EXAMPLES=ON >/dev/null
 cmake --build "$build" --parallel
 ctest --test-dir "$build" --output-on-failure
+bash "$root/tests/sanitize.sh"
 
 echo "== Python tests =="
 cd "$root"

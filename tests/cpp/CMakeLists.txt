@@ -21,6 +21,10 @@ target_compile_definitions(modalbrake_no_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MA
 target_link_options(modalbrake_no_alloc_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
 target_link_libraries(modalbrake_no_alloc_tests PRIVATE modalbrake GTest::gtest)
 
+# The planners' fuzz driver, built by tests/sanitize.sh (not part of the default build).
+add_executable(modalbrake_fuzz EXCLUDE_FROM_ALL fuzz_planners.cpp)
+target_link_libraries(modalbrake_fuzz PRIVATE modalbrake)
+
 include(GoogleTest)
 gtest_discover_tests(modalbrake_tests)
 gtest_discover_tests(modalbrake_no_alloc_tests)
