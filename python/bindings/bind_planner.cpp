@@ -13,7 +13,7 @@ namespace modalbrake::python {
 
 using VectorX = Vector<Dynamic>;
 using MatrixX = Matrix<Dynamic>;
-using Planner = BrakePlanner<Dynamic>;
+using Planner = SharedPlanner<BrakePlanner<Dynamic>>;
 using Plan = BrakePlan<Dynamic>;
 
 void bind_planner(nb::module_& m) {
@@ -41,18 +41,18 @@ void bind_planner(nb::module_& m) {
             new (self) Planner(limits, parsed);
           },
           "limits"_a, "method"_a = "conservative")
-      .def_prop_ro("method", [](const Planner& p) { return std::string(to_string(p.method())); })
+      .def_prop_ro("method", [](const Planner& p) { return std::string(to_string(p.planner().method())); })
       .def(
           "plan",
           [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
              const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n) {
-            const Index dofs = planner.limits().dofs();
+            const Index dofs = planner.planner().limits().dofs();
             const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
             Plan plan(dofs);
             raise_if_error(planner.plan(in, plan));
             return plan;
           },
-          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "Plans the stop from the state at the trigger.");
+          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "Plans the stop from the state at the trigger (without the GIL).");
 }
 
 }  // namespace modalbrake::python

@@ -118,10 +118,11 @@ void def_stop_protocol(Class& cls) {
 /// the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
 /// M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path, dn_dv, dn_dv_path,
 /// Mdot_path) -> Plan, the model arguments as in DirectModel.
-template <class Planner, class Plan>
+template <class Core, class Plan>
 void def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc, const char* method) {
   namespace nb = nanobind;
   using namespace nanobind::literals;
+  using Planner = SharedPlanner<Core>;
   nb::class_<Planner>(m, name, doc)
       .def(nb::init<const JointLimits<Eigen::Dynamic>&>(), "limits"_a)
       .def_prop_ro("method", [method](const Planner&) { return std::string(method); })
@@ -134,7 +135,7 @@ void def_joint_space_planner(nanobind::module_& m, const char* name, const char*
              std::optional<Eigen::VectorXd> dtau_shift, std::vector<Eigen::VectorXd> dtau_shift_path,
              std::optional<Eigen::MatrixXd> dn_dv, std::vector<Eigen::MatrixXd> dn_dv_path,
              std::vector<Eigen::MatrixXd> Mdot_path) {
-            const Index dofs = planner.limits().dofs();
+            const Index dofs = planner.planner().limits().dofs();
             const BrakeInput<Eigen::Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
             const DirectModel<Eigen::Dynamic> model = make_model(
                 dofs, ModelArguments{std::move(M_path), std::move(dtau_reserve), std::move(M_path_times),
@@ -153,7 +154,8 @@ void def_joint_space_planner(nanobind::module_& m, const char* name, const char*
           "dtau_reserve [Nm/s], M_path_times [s] (when along the stop each holds), dtau_reserve_path [Nm/s] "
           "(the torque rate to keep free at each of those instants), dtau_shift and dtau_shift_path [Nm/s] "
           "(the rate of n, signed, at the trigger and at each instant), dn_dv and dn_dv_path [Nm s/rad] (how "
-          "it grows with ddq there) and Mdot_path [kg m^2/s] (Mdot at each instant) as in DirectModel.");
+          "it grows with ddq there) and Mdot_path [kg m^2/s] (Mdot at each instant) as in DirectModel. Runs "
+          "without the GIL.");
 }
 
 }  // namespace modalbrake::python

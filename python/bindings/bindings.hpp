@@ -2,7 +2,9 @@
 // Shared pieces of the nanobind module: the exception that carries a core report to
 // Python, and one registration function per header family.
 #include <exception>
+#include <mutex>
 #include <string>
+#include <utility>
 
 #include <nanobind/nanobind.h>
 
@@ -35,6 +37,32 @@ inline Matrix<Eigen::Dynamic> to_core(const Eigen::MatrixXd& A, Index n, Field f
   raise_if_error(check_square(A, checked_dofs<Eigen::Dynamic>(n), field));
   return Matrix<Eigen::Dynamic>(A);
 }
+
+/// A planner as Python holds it: a planner is a workspace, so each runs one plan at a
+/// time, and plan() runs without the GIL (its inputs already copied into core types), so
+/// planners held by different Python threads plan in parallel.
+template <class Planner>
+class SharedPlanner {
+ public:
+  template <class... Args>
+  explicit SharedPlanner(Args&&... args) : planner_(std::forward<Args>(args)...) {}
+  SharedPlanner(const SharedPlanner&) = delete;  // (also keeps the constructor above from copying)
+  SharedPlanner(SharedPlanner&&) = delete;
+
+  [[nodiscard]] const Planner& planner() const noexcept { return planner_; }  ///< its limits, method
+
+  /// planner.plan(args..., out) without the GIL, one thread at a time.
+  template <class... Args>
+  [[nodiscard]] InputError plan(Args&&... args) {
+    nanobind::gil_scoped_release release;  // first, so that a thread waiting below holds no GIL
+    std::lock_guard<std::mutex> lock(mutex_);
+    return planner_.plan(std::forward<Args>(args)...);
+  }
+
+ private:
+  Planner planner_;
+  std::mutex mutex_;
+};
 
 void bind_result(nanobind::module_& m);
 void bind_modal_limits(nanobind::module_& m);
