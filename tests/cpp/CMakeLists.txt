@@ -11,8 +11,10 @@ add_executable(modalbrake_tests
   test_direct.cpp
   test_small_lp.cpp
   test_critical.cpp
-  test_model_pass.cpp)
-target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest)
+  test_model_pass.cpp
+  test_gate.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest Threads::Threads)
 
 # The no-allocation test needs Eigen's malloc guard compiled in, so it is its own binary.
 add_executable(modalbrake_no_alloc_tests test_main.cpp test_no_alloc.cpp)
@@ -26,6 +28,10 @@ if(TARGET modalbrake_pinocchio AND MODALBRAKE_PANDA_URDF)
   target_compile_definitions(modalbrake_pinocchio_tests PRIVATE MODALBRAKE_PANDA_URDF="${MODALBRAKE_PANDA_URDF}")
   target_link_libraries(modalbrake_pinocchio_tests PRIVATE modalbrake_pinocchio GTest::gtest)
 endif()
+
+# The planners' fuzz driver, built by tests/sanitize.sh (not part of the default build).
+add_executable(modalbrake_fuzz EXCLUDE_FROM_ALL fuzz_planners.cpp)
+target_link_libraries(modalbrake_fuzz PRIVATE modalbrake)
 
 include(GoogleTest)
 gtest_discover_tests(modalbrake_tests)
