@@ -40,12 +40,7 @@ def add_parser(sub) -> None:
 def _methods(text: str) -> tuple:
     from ..study import study_methods
 
-    chosen, known = names(text), study_methods()
-    unknown = [m for m in chosen if m not in known]
-    if unknown or not chosen:
-        raise argparse.ArgumentTypeError(f"unknown method(s) {', '.join(unknown) or '(none given)'}; "
-                                         f"known: {', '.join(known)}")
-    return chosen
+    return _known(text, study_methods(), "method")
 
 
 def _settings(text: str) -> tuple:
@@ -53,11 +48,15 @@ def _settings(text: str) -> tuple:
     from ..robot import Robot
     from ..study import settings
 
+    return _known(text, [s.name for s in settings(paper_motions(Robot.panda(moving_joints=[1, 2, 4])))], "setting")
+
+
+def _known(text: str, known, what: str) -> tuple:
+    """The names listed in ``text``, each one of ``known``, else an argparse error naming the others."""
     chosen = names(text)
-    known = [s.name for s in settings(paper_motions(Robot.panda(moving_joints=[1, 2, 4])))]
-    unknown = [s for s in chosen if s not in known]
+    unknown = [name for name in chosen if name not in known]
     if unknown or not chosen:
-        raise argparse.ArgumentTypeError(f"unknown setting(s) {', '.join(unknown) or '(none given)'}; "
+        raise argparse.ArgumentTypeError(f"unknown {what}(s) {', '.join(unknown) or '(none given)'}; "
                                          f"known: {', '.join(known)}")
     return chosen
 
