@@ -53,3 +53,18 @@ def test_cli_plan_prints_every_method():
     for r in rows:
         assert r["stopping_time"] >= 0.1450 - 1e-9  # the kinematic bound of state S1 (docs/reference_states.md)
         assert r["path_length"] >= r["displacement"] > 0
+
+
+def test_cli_plan_takes_any_robot_one_method_and_a_payload():
+    import json
+
+    def plan(*options):
+        result = subprocess.run([sys.executable, "-m", "modalbrake.cli", "plan", "--json", *options],
+                                capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)
+
+    bare = plan("--robot", "ur5", "--method", "critical")
+    loaded = plan("--robot", "ur5", "--method", "critical", "--payload", "5")
+    assert [r["requested"] for r in bare] == ["critical"] and len(bare[0]["stopping_angles"]) == 6  # every UR5 joint
+    assert loaded[0]["stopping_time"] != bare[0]["stopping_time"]  # the payload changes M and n, so the stop

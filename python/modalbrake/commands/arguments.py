@@ -205,10 +205,24 @@ def announce(args, text: str) -> None:
         print(f"modalbrake {args.command}: {text}", file=sys.stderr, flush=True)
 
 
-def add_state_arguments(p) -> None:
-    """The robot-state options: which joints move and the state at the trigger."""
-    p.add_argument("--moving-joints", type=ints, default=[1, 2, 4],
-                   help="1-based joints that move, e.g. '1,2,4' (default) or '1,2,3,4,5,6,7'")
+def add_state_arguments(p, method: bool = False) -> None:
+    """The robot options (like annexb's and map's), the state at the trigger and, with
+    ``method``, ``--method`` (default: every planner method)."""
+    p.add_argument("--robot", default="panda",
+                   help="catalogue robot (panda, ur5, ur10, xarm7) or a JSON robot spec file (default panda)")
+    p.add_argument("--urdf", type=urdf_file, help="a URDF file instead of --robot (needs --limits)")
+    p.add_argument("--limits", type=limits_file,
+                   help="limits JSON (q_min, q_max, dq_max, ddq_max, dddq_max, tau_max, dtau_max) for the arm or "
+                        "the moving joints of --urdf (see docs/limits.md)")
+    p.add_argument("--ee-frame", help="end-effector frame of --urdf (default: its last body)")
+    p.add_argument("--payload", type=nonnegative_float, help="point-mass payload at the end effector [kg]")
+    p.add_argument("--moving-joints", type=ints,
+                   help="1-based joints that move, e.g. '1,2,4' (the Panda's default) or '1,2,3,4,5,6,7' "
+                        "(other robots: every arm joint)")
+    if method:
+        from ..planner import METHODS
+
+        p.add_argument("--method", choices=METHODS, help="one planner method (default: every method)")
     p.add_argument("--q", type=floats, help="joint positions of the moving joints [rad] (default: ready pose)")
     p.add_argument("--dq", type=floats, help="joint velocities [rad/s] (default: --speed x dq_max)")
     p.add_argument("--ddq", type=floats, help="joint accelerations [rad/s^2] (default: 0)")
@@ -216,12 +230,33 @@ def add_state_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
 
 
-def robot_and_state(args):
-    """The embedded Panda and (q, dq, ddq) from the state options."""
-    from ..robot import Robot
+def methods(args) -> tuple:
+    """The planner methods ``--method`` names: one, or every method."""
+    from ..planner import METHODS
 
-    with user_input("--moving-joints"):
-        robot = Robot.panda(moving_joints=args.moving_joints)
+    return tuple(METHODS) if getattr(args, "method", None) is None else (args.method,)
+
+
+def robot_and_state(args):
+    """The robot of the robot options and (q, dq, ddq) from the state options."""
+    from ..payload import Payload
+    from ..robot import Robot
+    from ..robots import spec
+
+    payload = None if args.payload is None else Payload.point(args.payload)
+    if args.urdf is None:
+        if args.limits is not None or args.ee_frame is not None:
+            raise InvalidInputError("--limits and --ee-frame apply to --urdf only", field="urdf")
+        moving = args.moving_joints if args.moving_joints is not None or args.robot != "panda" else [1, 2, 4]
+        with user_input(f"--robot {args.robot} --moving-joints"):
+            robot = spec(args.robot).robot(moving_joints=moving, payload=payload)
+    else:
+        if args.limits is None:
+            raise InvalidInputError("--urdf needs --limits FILE.json: a URDF has no acceleration, jerk and "
+                                    "torque-rate limits", field="limits")
+        with user_input(f"--urdf {args.urdf}"):
+            robot = Robot.from_urdf(args.urdf, args.limits, args.moving_joints, ee_frame=args.ee_frame,
+                                    payload=payload)
     q = np.array(args.q) if args.q is not None else robot.neutral()
     dq = np.array(args.dq) if args.dq is not None else args.speed * robot.limits.dq_max
     ddq = np.array(args.ddq) if args.ddq is not None else np.zeros(robot.dofs)

@@ -10,9 +10,9 @@ from .arguments import add_state_arguments, robot_and_state
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "limits",
-        help="modal decomposition and modal limits of the embedded Panda at a state",
+        help="modal decomposition and modal limits of a robot at a state",
         description="Prints M = Q diag(m) Q^T and the modal limits of every method at a state of "
-                    "the Panda (example-robot-data, Franka FCI limits), with the braking time each "
+                    "the Panda (example-robot-data, Franka FCI limits; or --robot, --urdf), with the braking time each "
                     "implies (paper eq. 13). Default: the paper's robot (joints 1, 2, 4 moving, the "
                     "others locked at the ready pose) at 50 %% of the velocity limit (S1, docs/reference_states.md).")
     add_state_arguments(p)

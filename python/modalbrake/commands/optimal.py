@@ -6,16 +6,16 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, announce, grid_intervals, nonnegative_float, robot_and_state
+from .arguments import add_state_arguments, announce, methods, grid_intervals, nonnegative_float, robot_and_state
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("optimal", help="solve the time-optimal braking NLP for a state",
                        description="Solves the minimum-time braking NLP (paper eqs. 5-7, CasADi + IPOPT) from a "
-                                   "state of the embedded Panda, verifies the solution on a fine grid and prints "
+                                   "state of the embedded Panda, a catalogue robot or your URDF, verifies the solution on a fine grid and prints "
                                    "T_optimal, the verified limit ratios and the minimum-time attainment "
-                                   "T_optimal / T_method of every real-time method.")
-    add_state_arguments(p)
+                                   "T_optimal / T_method of every real-time method (or --method).")
+    add_state_arguments(p, method=True)
     p.add_argument("--intervals", type=grid_intervals, default=100, help="grid intervals N >= 2 (100)")
     p.add_argument("--tie-break", type=nonnegative_float, default=1e-3,
                    help="weight of the integrated squared torque that makes the stop unique (1e-3)")
@@ -28,22 +28,22 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..optimal import OptimalBraking
-    from ..planner import METHODS, BrakePlanner
+    from ..planner import BrakePlanner
 
     robot, q, dq, ddq = robot_and_state(args)
     state = robot.state(q, dq, ddq)
     announce(args, f"building the NLP ({args.intervals} intervals, {robot.dofs} joints; CasADi takes seconds)")
     solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
     stop = solver.solve(state)
-    methods = []
-    for method in METHODS:
+    rows = []
+    for method in methods(args):
         plan = robot.plan(BrakePlanner(robot.limits, method), state)
-        methods.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags),
+        rows.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags),
                             attainment=stop.duration / plan.duration if stop.success else None))
     result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,
                   torque_bounds=args.torque_bounds,
                   build_time=solver.build_time, solve_time=stop.solve_time, flags=sorted(stop.flags),
-                  methods=methods)
+                  methods=rows)
     if stop.success:
         result.update(T_optimal=stop.duration, stopping_angles=stop.stopping_angles.tolist(),
                       stop_positions=stop.stop_positions.tolist(),
@@ -68,6 +68,6 @@ def run(args) -> int:
     print(f"  at rest: |dq(T)| = {v.final_dq:.1e} rad/s, |ddq(T)| = {v.final_ddq:.1e} rad/s^2; "
           f"flags: {', '.join(sorted(stop.flags)) or 'none'}")
     print(f"  {'method':<13}{'T [s]':>9}{'T_opt/T':>9}  flags")
-    for m in methods:
+    for m in rows:
         print(f"  {m['method']:<13}{m['duration']:9.4f}{m['attainment']:9.3f}  {', '.join(m['flags']) or '-'}")
     return 0

@@ -6,27 +6,27 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, positive_float, robot_and_state
+from .arguments import add_state_arguments, methods, positive_float, robot_and_state
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("plan", help="plan the stop from a state and predict it",
-                       description="Plans the synchronised modal stop of every method from a state of the "
-                                   "embedded Panda and prints its prediction: stopping time, stopping "
-                                   "angles, end-effector path length and displacement.")
-    add_state_arguments(p)
+                       description="Plans the stop of every method (or --method) from a state of the embedded "
+                                   "Panda, a catalogue robot or your URDF, each through Robot.plan, and prints "
+                                   "its prediction: stopping time, stopping angles, end-effector path length "
+                                   "and displacement.")
+    add_state_arguments(p, method=True)
     p.add_argument("--dt", type=positive_float, default=1e-3, help="prediction grid [s] (1e-3)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    from ..planner import METHODS
     from ..planner import BrakePlanner
 
     robot, q, dq, ddq = robot_and_state(args)
     state = robot.state(q, dq, ddq)
     rows = []
-    for method in METHODS:
+    for method in methods(args):
         plan = robot.plan(BrakePlanner(robot.limits, method), state)
         pred = robot.predict(plan, args.dt)
         rows.append(dict(method=plan.method, requested=method, stopping_time=pred.stopping_time,
