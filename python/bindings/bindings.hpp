@@ -51,12 +51,18 @@ class SharedPlanner {
 
   [[nodiscard]] const Planner& planner() const noexcept { return planner_; }  ///< its limits, method
 
+  /// use(planner) without the GIL, one thread at a time (e.g. a model pass planning with it).
+  template <class Use>
+  [[nodiscard]] InputError with_planner(Use&& use) {
+    nanobind::gil_scoped_release release;  // first, so that a thread waiting below holds no GIL
+    std::lock_guard<std::mutex> lock(mutex_);
+    return use(planner_);
+  }
+
   /// planner.plan(args..., out) without the GIL, one thread at a time.
   template <class... Args>
   [[nodiscard]] InputError plan(Args&&... args) {
-    nanobind::gil_scoped_release release;  // first, so that a thread waiting below holds no GIL
-    std::lock_guard<std::mutex> lock(mutex_);
-    return planner_.plan(std::forward<Args>(args)...);
+    return with_planner([&](Planner& p) { return p.plan(std::forward<Args>(args)...); });
   }
 
  private:
