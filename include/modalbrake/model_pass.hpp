@@ -13,7 +13,7 @@
 ///   rate of n, signed (dn/dq dq and dn/d(dq)), there and at the trigger; each instant's
 ///   rows then hold the robot there. Those instants move with the plan (the rest position
 ///   most), so it is planned again from its own plan until it has the kind, instants
-///   (within kInstantTolerance of the stop) and rest position (within kRestTolerance) of
+///   (within kInstantTolerance of the stop) and rest position (within kRestPositionTolerance) of
 ///   the plan it came from, at most kMaxSettlingPasses times; where two plans keep taking
 ///   turns, the one whose full torque rate just inside its knots, d/dt (M(q) ddq + n), is
 ///   lower is kept.
@@ -38,7 +38,7 @@ constexpr double kRateMargin = 1e-3;
 /// How far apart the model instants (share of the stop) and rest positions [rad] of a
 /// critical-joint stop and of the plan it was planned from may be for it to be kept.
 constexpr double kInstantTolerance = 1e-3;
-constexpr double kRestTolerance = 1e-3;
+constexpr double kRestPositionTolerance = 1e-3;
 
 template <int N>
 class ModelPass {
@@ -156,7 +156,7 @@ class ModelPass {
   }
 
   /// Whether two critical stops have the same kind, model instants and rest position
-  /// (within kInstantTolerance of `plan`'s duration and kRestTolerance).
+  /// (within kInstantTolerance of `plan`'s duration and kRestPositionTolerance).
   static bool same_model_points(const KnotPlan<N>& plan, const KnotPlan<N>& other) noexcept {
     double a[kMaxInstants], b[kMaxInstants];
     const int na = instants(plan, a), nb = instants(other, b);
@@ -164,7 +164,7 @@ class ModelPass {
     double apart = 0.0;
     for (int k = 0; k < na; ++k) apart = std::max(apart, std::abs(a[k] - b[k]));
     return apart <= kInstantTolerance * plan.duration &&
-           (plan.q_stop - other.q_stop).cwiseAbs().maxCoeff() <= kRestTolerance;
+           (plan.q_stop - other.q_stop).cwiseAbs().maxCoeff() <= kRestPositionTolerance;
   }
 
   /// The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max of `p` just inside the ends of

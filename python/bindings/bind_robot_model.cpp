@@ -35,13 +35,14 @@ template <class Planner, class Plan>
 void def_pass_plan(nb::class_<Pass>& cls) {
   cls.def(
       "plan",
-      [](Pass& pass, Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq,
+      [](Pass& pass, SharedPlanner<Planner>& shared, const Eigen::VectorXd& q, const Eigen::VectorXd& dq,
          const Eigen::VectorXd& ddq, const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot,
          const Eigen::VectorXd& n, Model& model) {
-        const Index dofs = planner.limits().dofs();
+        const Index dofs = shared.planner().limits().dofs();
         const BrakeInput<Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
         Plan plan(dofs);
-        raise_if_error(pass.plan(planner, in, model, plan));
+        // Without the GIL: the caller (Robot.plan) holds its own lock on the pass and the model.
+        raise_if_error(shared.with_planner([&](Planner& planner) { return pass.plan(planner, in, model, plan); }));
         return plan;
       },
       "planner"_a, "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "model"_a,
@@ -53,7 +54,7 @@ void def_pass_plan(nb::class_<Pass>& cls) {
 void bind_robot_model(nb::module_& m) {
   m.attr("RATE_MARGIN") = kRateMargin;
   m.attr("INSTANT_TOLERANCE") = kInstantTolerance;
-  m.attr("REST_TOLERANCE") = kRestTolerance;
+  m.attr("REST_TOLERANCE") = kRestPositionTolerance;
   nb::class_<Model>(m, "CorePinocchioModel",
                     "A URDF reduced to its moving joints on Pinocchio, in the C++ core (pinocchio_model.hpp).")
       .def_static(

@@ -6,7 +6,7 @@ The work is done by the real-time C++ core; this module gives it a Pythonic face
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import FrozenSet, NamedTuple, Optional, Sequence, Union
+from typing import FrozenSet, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -135,6 +135,10 @@ class BrakePlan:
         return f"BrakePlan(method={self.method!r}, duration={self.duration:.4f} s, flags: {flags})"
 
 
+#: A state as the core's planners take it: (q, dq, ddq, M, Mdot, n).
+CoreState = Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
 class BrakePlanner:
     """Plans synchronised modal stops for fixed joint limits.
 
@@ -160,7 +164,7 @@ class BrakePlanner:
         else:
             self._core = _core.CoreBrakePlanner(limits.core, method)
 
-    def core_state(self, state: BrakeState) -> tuple:
+    def core_state(self, state: BrakeState) -> CoreState:
         """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
         zero where not given."""
         dofs = self.limits.dofs

@@ -148,6 +148,7 @@ class Robot:
             self._urdf, list(self.moving_joints), self.q_locked.tolist(), self.ee_frame,
             *(() if payload is None else (payload.mass, payload.com, payload.inertia)))
         self._model_pass = _core.CoreModelPass(self.dofs)
+        self._plan_lock = threading.Lock()
 
 
     @property
@@ -163,7 +164,7 @@ class Robot:
         # Neither thread-local data nor the core's objects pickle (sweeps send robots to
         # worker processes): the copy makes its own.
         state = self.__dict__.copy()
-        del state["_per_thread"], state["_core_model"], state["_model_pass"]
+        del state["_per_thread"], state["_core_model"], state["_model_pass"], state["_plan_lock"]
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -364,7 +365,8 @@ class Robot:
                              "Robot.from_urdf, Robot.panda or modalbrake.robots.load")
         if planner.limits.dofs != self.dofs:
             raise ValueError(f"the planner has {planner.limits.dofs} joints, the robot {self.dofs}")
-        return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model))
+        with self._plan_lock:  # the model pass and the C++ model are one workspace; the call runs without the GIL
+            return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model))
 
     @property
     def core_model(self):

@@ -105,9 +105,9 @@ TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {
   ASSERT_TRUE(planner.plan(c.in, a).ok());
   KnotPlan<Dynamic> b = a;
   EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
-  b.q_stop[3] += 0.9 * kRestTolerance;
+  b.q_stop[3] += 0.9 * kRestPositionTolerance;
   EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
-  b.q_stop[3] += 0.2 * kRestTolerance;
+  b.q_stop[3] += 0.2 * kRestPositionTolerance;
   EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
   b = a;
   b.t[1] += 1.1 * kInstantTolerance * a.duration;
