@@ -1,4 +1,4 @@
-"""Minimum-time attainment T_optimal / T_method on seeded random Panda states (issue 6).
+"""Minimum-time attainment T_optimal / T_method on seeded random Panda states.
 
     PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
                                                  [--torque-bounds trigger|along] [--frozen-lp 40]
@@ -149,7 +149,7 @@ def main() -> int:
               f"{np.mean(a >= TARGET):8.1%}  {extra}")
     print("attainment = T_optimal / T_method over the solved states; above 1 means shorter than the optimum "
           "(possible only by breaking a limit the NLP keeps).")
-    print(f"Target (issue 6): >= {TARGET:.0%} on >= 95 % of the states (the 5th percentile >= {TARGET:.2f}).")
+    print(f"Target: >= {TARGET:.0%} on >= 95 % of the states (the 5th percentile >= {TARGET:.2f}).")
     return 0
 
 

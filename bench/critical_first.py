@@ -1,4 +1,4 @@
-"""A prototype stop that reaches the frozen-M optimum: the critical joint first (issue 6, bench only).
+"""A prototype stop that reaches the frozen-M optimum: the critical joint first (bench only).
 
 On 99 % of the random states the direct stop's plateau is set by one joint's acceleration
 limit: the critical joint c = argmax |dq_j| / ddq_max_j. The time-optimal stop holds that

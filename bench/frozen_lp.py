@@ -1,4 +1,4 @@
-"""The shortest stop any frozen-M method can plan: a linear program (issue 6, bench only).
+"""The shortest stop any frozen-M method can plan: a linear program (bench only).
 
 With M and Mdot frozen at the trigger (the paper's Assumption 1, which every real-time
 method here uses), the joint accelerations are linear in the jerk, and so are the torque

@@ -16,7 +16,7 @@ run:
 - the choices behind the fast formulation (not with --quick): IPOPT's limited-memory
   Hessian instead of the exact one, and a cold start instead of the real-time plan.
 
-Nothing asserts on time; the targets of the issue are printed with the measured values.
+Nothing asserts on time; the targets are printed with the measured values.
 """
 
 from __future__ import annotations
@@ -221,7 +221,7 @@ def main(argv=None) -> int:
 
     batch = random_batch(mb, args) if args.random else []
 
-    print("Targets (issue 4):")
+    print("Targets:")
     solved = sum(t[2].success for t in targets) + sum(s.success for s in batch)
     total = len(targets) + len(batch)
     print(f"  every solve succeeds: {'yes' if solved == total else 'NO'} ({solved}/{total}: the reference "

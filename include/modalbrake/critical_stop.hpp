@@ -1,6 +1,6 @@
 #pragma once
 /// The critical-joint stop: the structure of the frozen-M time-optimal stop, planned in
-/// real time (issue 6; bench/critical_first.py is its prototype).
+/// real time (bench/critical_first.py is its prototype).
 ///
 /// With M frozen at the trigger, the time-optimal stop holds one joint at its
 /// acceleration limit from a few ms after the trigger to a few ms before rest: the

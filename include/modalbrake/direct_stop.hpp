@@ -32,7 +32,7 @@
 /// points of the stop, under every one of which the torque and torque-rate limits are
 /// then held, and a torque-rate reserve for the rate of n.
 ///
-/// Position limits (issue 6). A direct stop that carries joints past a position limit
+/// Position limits. A direct stop that carries joints past a position limit
 /// is split in two groups: the crossing joints get their own trapezoid, which is no
 /// longer tied to the slowest joint of the whole arm, and the others keep one. The two
 /// share the torque and torque-rate limits: the crossing group gets the share `phi`,

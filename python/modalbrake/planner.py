@@ -16,7 +16,7 @@ from .limits import Limits
 from .modal_limits import LIMITS_METHODS, _float_vector, _matrix, _optional_matrix, _optional_vector
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
-#: direct joint-space stop and the critical-joint stop (near time-optimal, issue 6).
+#: direct joint-space stop and the critical-joint stop (near time-optimal).
 METHODS = LIMITS_METHODS + ("direct", "critical")
 
 #: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of a brake on the full nonlinear rigid-body dynamics (issue 5).
+"""Closed-loop simulation of a brake on the full nonlinear rigid-body dynamics.
 
 Plant: ``M(q) ddq + C(q, dq) dq + g(q) = tau_J`` of ``robot.model`` — the reduced
 Pinocchio model, so the locked joints are truly locked (they are not coordinates) —
