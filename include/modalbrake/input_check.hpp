@@ -48,7 +48,7 @@ template <class Derived>
 
 template <class Derived>
 [[nodiscard]] InputError check_finite(const Eigen::DenseBase<Derived>& x, Field field) noexcept {
-  const bool matrix = x.cols() > 1;
+  constexpr bool matrix = Derived::ColsAtCompileTime != 1;  // a 1 x 1 mass matrix is still a matrix
   for (Eigen::Index r = 0; r < x.rows(); ++r)  // row-major: report the upper triangle first
     for (Eigen::Index c = 0; c < x.cols(); ++c)
       if (!std::isfinite(x(r, c)))
@@ -79,7 +79,7 @@ template <class Derived>
 /// Every |x_i| <= largest (ErrorOutOfRange); NaN passes (check_finite reports it).
 template <class Derived>
 [[nodiscard]] InputError check_range(const Eigen::DenseBase<Derived>& x, double largest, Field field) noexcept {
-  const bool matrix = x.cols() > 1;
+  constexpr bool matrix = Derived::ColsAtCompileTime != 1;  // a 1 x 1 mass matrix is still a matrix
   for (Eigen::Index r = 0; r < x.rows(); ++r)
     for (Eigen::Index c = 0; c < x.cols(); ++c)
       if (std::abs(x(r, c)) > largest)
