@@ -5,6 +5,7 @@
 
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/result.hpp"
+#include "modalbrake/torque_interface.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake {
@@ -21,6 +22,8 @@ struct JointLimits {
   VectorN tau_min;   ///< lower motor torque [Nm], < tau_max (often -tau_max)
   VectorN tau_max;   ///< upper motor torque [Nm]
   VectorN dtau_max;  ///< torque-rate limit [Nm/s], > 0 (symmetric)
+  /// Which torque tau_min/tau_max bound and whose rate dtau_max bounds (torque_interface.hpp).
+  TorqueInterface torque_interface = TorqueInterface::Actuator;
 
   /// Allocates for `dofs` joints (for fixed N, `dofs` must equal N). Not real-time safe.
   explicit JointLimits(Index dofs = (N == Dynamic ? 0 : N))
@@ -31,7 +34,8 @@ struct JointLimits {
   template <int M>
   explicit JointLimits(const JointLimits<M>& other)
       : q_min(other.q_min), q_max(other.q_max), dq_max(other.dq_max), ddq_max(other.ddq_max),
-        dddq_max(other.dddq_max), tau_min(other.tau_min), tau_max(other.tau_max), dtau_max(other.dtau_max) {}
+        dddq_max(other.dddq_max), tau_min(other.tau_min), tau_max(other.tau_max), dtau_max(other.dtau_max),
+        torque_interface(other.torque_interface) {}
 
   [[nodiscard]] Index dofs() const noexcept { return dq_max.size(); }
 };
