@@ -86,9 +86,10 @@ void bind_robot_model(nb::module_& m) {
             ModelState<Dynamic> at(model.dofs());
             raise_if_error(model.dynamics(state_vector(model, q, Field::q), state_vector(model, dq, Field::dq), at));
             return std::make_tuple(Eigen::MatrixXd(at.M), Eigen::MatrixXd(at.Mdot), Eigen::VectorXd(at.n),
-                                   Eigen::VectorXd(at.dn_dq_dq), Eigen::MatrixXd(at.dn_dv));
+                                   Eigen::VectorXd(at.dn_dq_dq), Eigen::MatrixXd(at.dn_dv),
+                                   Eigen::VectorXd(at.dg_dq_dq));
           },
-          "q"_a, "dq"_a, "(M, Mdot, n, dn/dq dq, dn/d(dq)) at (q [rad], dq [rad/s]).")
+          "q"_a, "dq"_a, "(M, Mdot, n, dn/dq dq, dn/d(dq), dg/dq dq) at (q [rad], dq [rad/s]).")
       .def(
           "end_effector",
           [](Model& model, const Eigen::VectorXd& q) {

@@ -6,7 +6,6 @@
 #include <utility>
 
 #include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/model.hpp>
@@ -31,6 +30,7 @@ struct PinocchioModel::Impl {
   // Pinocchio's own vector types, sized once: the state is copied in before each call.
   Eigen::VectorXd q, v, a, zero;
   Eigen::MatrixXd J;  // 6 x nv frame Jacobian
+  Eigen::MatrixXd dg_dq;  // nv x nv gravity derivative
 
   Impl(pin::Model reduced, pin::FrameIndex ee) : model(std::move(reduced)), data(model), ee_id(ee) {
     q.setZero(model.nq);
@@ -38,6 +38,7 @@ struct PinocchioModel::Impl {
     a.setZero(model.nv);
     zero.setZero(model.nv);
     J.setZero(6, model.nv);
+    dg_dq.setZero(model.nv, model.nv);
   }
 
   /// Copies (q, dq) into Pinocchio's vectors after checking them.
@@ -156,17 +157,20 @@ InputError PinocchioModel::dynamics(const Vector<Dynamic>& q, const Vector<Dynam
   if (auto e = m.load(q, &dq); !e) return e;
   if (out.dofs() != m.model.nv)
     return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(m.model.nv));
-  // CRBA fills the upper triangle; the lower one is mirrored from it.
-  pin::crba(m.model, m.data, m.q, pin::Convention::LOCAL);
+  // One RNEA-derivative pass at zero acceleration gives M (its upper triangle), n (the
+  // torque it computes) and n's partial derivatives. n's velocity part is the quadratic
+  // form dq' Gamma_i dq of the Christoffel symbols, so dn/d(dq) = 2 C and
+  // Mdot = C + C^T is its symmetric part: no CRBA, Coriolis-matrix or NLE pass.
+  pin::computeRNEADerivatives(m.model, m.data, m.q, m.v, m.zero);
   out.M.triangularView<Eigen::Upper>() = m.data.M;
   out.M.triangularView<Eigen::StrictlyLower>() = m.data.M.transpose();
-  // Mdot - 2 C is skew-symmetric, so Mdot = C + C^T.
-  const auto& C = pin::computeCoriolisMatrix(m.model, m.data, m.q, m.v);
-  out.Mdot = C + C.transpose();
-  out.n = pin::nonLinearEffects(m.model, m.data, m.q, m.v);
-  pin::computeRNEADerivatives(m.model, m.data, m.q, m.v, m.zero);
+  out.n = m.data.tau;
   out.dn_dq_dq.noalias() = m.data.dtau_dq * m.v;
   out.dn_dv = m.data.dtau_dv;
+  out.Mdot = 0.5 * (out.dn_dv + out.dn_dv.transpose());
+  m.dg_dq.setZero();  // Pinocchio accumulates into it
+  pin::computeGeneralizedGravityDerivatives(m.model, m.data, m.q, m.dg_dq);
+  out.dg_dq_dq.noalias() = m.dg_dq * m.v;
   return {};
 }
 

@@ -62,6 +62,12 @@ TEST(PinocchioModel, DerivativesAreThoseOfItsOwnMassMatrixAndN) {
       at.nonlinear_effects_rate(ddq, rate);
       EXPECT_LT((dM - at.Mdot).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + at.Mdot.cwiseAbs().maxCoeff()));
       EXPECT_LT((dn - rate).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + rate.cwiseAbs().maxCoeff()));
+      // Gravity is n at rest: dg/dt along q + dq t is dg/dq dq.
+      const Vec zero = Vec::Zero(n);
+      ASSERT_TRUE(model->dynamics(Vec(q + h * dq), zero, ahead).ok());
+      ASSERT_TRUE(model->dynamics(Vec(q - h * dq), zero, behind).ok());
+      const Eigen::VectorXd dg = (ahead.n - behind.n) / (2 * h);
+      EXPECT_LT((dg - at.dg_dq_dq).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + dg.cwiseAbs().maxCoeff()));
       // ABA inverts the dynamics M ddq + n.
       const Vec tau = at.M * ddq + at.n;
       Vec back(n);

@@ -30,12 +30,13 @@ def test_the_core_model_is_pin_to_1e_12(name, robot, rng):
     for _ in range(20):
         q = rng.uniform(lo, hi)
         dq = rng.uniform(-1, 1, robot.dofs) * L.dq_max
-        M, Mdot, n, dn_dq_dq, dn_dv = model.dynamics(q, dq)
+        M, Mdot, n, dn_dq_dq, dn_dv, dg_dq_dq = model.dynamics(q, dq)
         dn_dq, dn_dv_pin = robot.nonlinear_effects_derivatives(q, dq)
         p, J = model.end_effector(q)
         expected = {"M": (M, robot.mass_matrix(q)), "Mdot": (Mdot, robot.mass_matrix_dot(q, dq)),
                     "n": (n, robot.nonlinear_effects(q, dq)), "dn/dq dq": (dn_dq_dq, dn_dq @ dq),
-                    "dn/d(dq)": (dn_dv, dn_dv_pin), "ee position": (p, robot.ee_position(q)),
+                    "dn/d(dq)": (dn_dv, dn_dv_pin), "dg/dq dq": (dg_dq_dq, robot.gravity_derivative(q) @ dq),
+                    "ee position": (p, robot.ee_position(q)),
                     "ee Jacobian": (J, robot.ee_jacobian(q))}
         for what, (core, python) in expected.items():
             scale = max(1.0, float(np.abs(python).max()))

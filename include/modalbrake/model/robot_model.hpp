@@ -20,6 +20,7 @@ struct ModelState {
   Vector<N> n;         ///< C(q, dq) dq + g(q) [Nm]
   Vector<N> dn_dq_dq;  ///< dn/dq dq [Nm/s]: the rate of n along the motion at zero acceleration
   Matrix<N> dn_dv;     ///< dn/d(dq) [Nm s/rad]: the rate of n is dn_dq_dq + dn_dv ddq
+  Vector<N> dg_dq_dq;  ///< dg/dq dq [Nm/s]: the rate of gravity's share of n along the motion
   Eigen::Vector3d ee_position = Eigen::Vector3d::Zero();  ///< end-effector origin, world frame [m]
   Jacobian ee_jacobian;  ///< its translational Jacobian, world axes (LOCAL_WORLD_ALIGNED) [m/rad]
 
@@ -27,6 +28,7 @@ struct ModelState {
   explicit ModelState(Index dofs = (N == Dynamic ? 0 : N))
       : M(Matrix<N>::Identity(checked_dofs<N>(dofs), dofs)), Mdot(Matrix<N>::Zero(dofs, dofs)),
         n(Vector<N>::Zero(dofs)), dn_dq_dq(Vector<N>::Zero(dofs)), dn_dv(Matrix<N>::Zero(dofs, dofs)),
+        dg_dq_dq(Vector<N>::Zero(dofs)),
         ee_jacobian(Jacobian::Zero(3, dofs)) {}
 
   [[nodiscard]] Index dofs() const noexcept { return M.rows(); }
@@ -49,7 +51,7 @@ class RobotModel {
   /// Number of moving joints.
   [[nodiscard]] virtual Index dofs() const noexcept = 0;
 
-  /// M, Mdot, n, dn_dq_dq and dn_dv of `out` at (q [rad], dq [rad/s]). Real-time safe.
+  /// M, Mdot, n, dn_dq_dq, dn_dv and dg_dq_dq of `out` at (q [rad], dq [rad/s]). Real-time safe.
   [[nodiscard]] virtual InputError dynamics(const Vector<N>& q, const Vector<N>& dq, ModelState<N>& out) noexcept = 0;
 
   /// ee_position and ee_jacobian of `out` at q [rad]. Real-time safe.
