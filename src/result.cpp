@@ -46,6 +46,7 @@ const char* to_string(Field field) noexcept {
     case Field::dn_dv: return "dn_dv";
     case Field::Mdot_path: return "Mdot_path";
     case Field::M_path_times: return "M_path_times";
+    case Field::n_path: return "n_path";
   }
   return "unknown";
 }
@@ -56,7 +57,7 @@ const char* unit(Field field) noexcept {
     case Field::dq: case Field::dq_max: return "rad/s";
     case Field::ddq: case Field::ddq_max: return "rad/s^2";
     case Field::dddq_max: return "rad/s^3";
-    case Field::tau: case Field::n: case Field::tau_min: case Field::tau_max: return "Nm";
+    case Field::tau: case Field::n: case Field::n_path: case Field::tau_min: case Field::tau_max: return "Nm";
     case Field::dtau_max: case Field::dtau_reserve: case Field::dtau_shift: return "Nm/s";
     case Field::M: case Field::M_path: return "kg m^2";
     case Field::Mdot: case Field::Mdot_path: return "kg m^2/s";

@@ -76,7 +76,7 @@ class CriticalPlanner {
         fallback_model_(limits.dofs()), mass_check_(limits.dofs()), trigger_(limits.dofs()),
         direct_plan_(limits.dofs()), candidate_(limits.dofs()), best_(limits.dofs()),
         lp_(max_lp_rows(limits.dofs()), limits.dofs()), sample_(limits.dofs()) {
-    for (Vector<N>* v : {&lo_, &hi_, &target_, &md_target_, &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_,
+    for (Vector<N>* v : {&target_, &md_target_, &lower_, &upper_, &origin_, &sign_, &g_, &md_, &a_in_,
                          &a_pre_, &short_in_, &short_pre_, &b_, &Mddq0_, &area_, &change_, &row_, &q_lo_, &q_hi_})
       v->setZero(limits.dofs());
     Mdot_t_.setZero(limits.dofs(), limits.dofs());
@@ -85,6 +85,8 @@ class CriticalPlanner {
       Dt_[k].setZero(limits.dofs(), limits.dofs());
       R_up_[k].setZero(limits.dofs());
       R_down_[k].setZero(limits.dofs());
+      lo_[k].setZero(limits.dofs());
+      hi_[k].setZero(limits.dofs());
     }
     for (auto& v : at_b_) v = Vector<N>::Zero(limits.dofs());
     for (auto& p : products_)
@@ -147,6 +149,8 @@ class CriticalPlanner {
     const Matrix<N>* Dt = nullptr;
     const Vector<N>* up = nullptr;
     const Vector<N>* down = nullptr;
+    const Vector<N>* lo = nullptr;  // bounds on M ddq under M
+    const Vector<N>* hi = nullptr;
   };
 
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
@@ -167,8 +171,6 @@ class CriticalPlanner {
     in_ = &in;
     model_ = &model;
     set_rates();
-    lo_ = L.tau_min - in.n;
-    hi_ = L.tau_max - in.n;
     t_ref_ = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
     for (Index j = 0; j < n; ++j) t_ref_ = std::max(t_ref_, L.ddq_max[j] / L.dddq_max[j]);
     Index c = 0;
@@ -351,6 +353,8 @@ class CriticalPlanner {
         R_up_[k][j] = free - shift;
         R_down_[k][j] = free + shift;
       }
+      const bool own_n = k > 0 && !std::isnan(model.n_path[k - 1][0]);
+      bounds_on_Mddq(limits_, own_n ? model.n_path[k - 1] : in.n, lo_[k], hi_[k]);
     }
   }
 
@@ -376,8 +380,8 @@ class CriticalPlanner {
                         (phase == Phase::Entry ? rank <= 1 : rank >= mass_count() - 2);
       used_[k] = !timed_ || near || k == 0;
       const bool promise = timed_ && k == 0 && (phase == Phase::Middle || phase == Phase::Exit);
-      rows_[k] = promise ? RateRows{&in_->M, &in_->Mdot, &Mdot_t_, &limits_.dtau_max, &limits_.dtau_max}
-                         : RateRows{&mass(k), &D_[k], &Dt_[k], &R_up_[k], &R_down_[k]};
+      rows_[k] = promise ? RateRows{&in_->M, &in_->Mdot, &Mdot_t_, &limits_.dtau_max, &limits_.dtau_max, &lo_[0], &hi_[0]}
+                         : RateRows{&mass(k), &D_[k], &Dt_[k], &R_up_[k], &R_down_[k], &lo_[k], &hi_[k]};
     }
   }
 
@@ -441,10 +445,12 @@ class CriticalPlanner {
           }
         }
         // Torque at a (the entry's end, the exit's start): lo <= M_i a <= hi.
+        const Vector<N>& lo = *rows_[k].lo;
+        const Vector<N>& hi = *rows_[k].hi;
         g_ = M.col(i);
-        row(g_, 0.0, hi_[i], hi_[i]);
+        row(g_, 0.0, hi[i], hi[i]);
         g_ = -g_;
-        row(g_, 0.0, -lo_[i], -lo_[i]);
+        row(g_, 0.0, -lo[i], -lo[i]);
       }
     }
     if (exact) return;  // the jerk is then a bound on each a_j (set_box)
@@ -716,7 +722,8 @@ class CriticalPlanner {
         for (int m = 0; m < mass_count(); ++m) {
           if (!used_[m]) continue;
           row_.noalias() = mass(m) * a;
-          if ((row_.array() > kSlack * hi_.array()).any() || (row_.array() < kSlack * lo_.array()).any()) return false;
+          if ((row_.array() > kSlack * hi_[m].array()).any() || (row_.array() < kSlack * lo_[m].array()).any())
+            return false;
         }
       }
       if (k + 1 == p.knots || !(p.t[k + 1] > p.t[k])) continue;
@@ -758,7 +765,7 @@ class CriticalPlanner {
   Index c_ = 0;
   unsigned speeding_ = 0u, held_back_ = 0u;  // bit masks of joints
   double a_c_ = 0.0, t_ref_ = 1.0;
-  Vector<N> lo_, hi_, target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_,
+  Vector<N> target_, md_target_, lower_, upper_, origin_, sign_, g_, md_, a_in_, a_pre_, short_in_,
       short_pre_, b_, area_, Mddq0_, change_, row_, q_lo_, q_hi_;
   // Per mass matrix (set_rates): D = Mdot + dn_dv and the torque-rate limits above and
   // below; and those the current phase holds it under (use_masses).
@@ -767,6 +774,7 @@ class CriticalPlanner {
   bool used_[kSlots] = {};  // mass matrices a row is held under
   Matrix<N> D_[kSlots], Dt_[kSlots], Mdot_t_;
   Vector<N> R_up_[kSlots], R_down_[kSlots];
+  Vector<N> lo_[kSlots], hi_[kSlots];  // bounds on M ddq, with each instant's n (set_rates)
   RateRows rows_[kSlots];
   // The middle's rows: the lead's and the rest's (the trigger's differ with the times).
   struct Pair {

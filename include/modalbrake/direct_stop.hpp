@@ -252,6 +252,11 @@ struct DirectModel {
   /// With the times: Mdot at each instant [kg m^2/s], or NaN throughout: Mdot at the
   /// trigger. Read by the critical-joint stop only.
   Matrix<N> Mdot_path[kMaxMassMatrices];
+  /// n = C dq + g at each instant [Nm], or NaN throughout: n at the trigger. Where the
+  /// limits bound a torque that carries n, the torque bounds hold with the n of each
+  /// instant: the critical-joint stop under that instant's matrix, the direct stop under
+  /// every matrix (the n that leaves the least room, per joint and side).
+  Vector<N> n_path[kMaxMassMatrices];
 
   /// Allocates for `dofs` joints. Not real-time safe.
   explicit DirectModel(Index dofs = (N == Dynamic ? 0 : N))
@@ -264,6 +269,7 @@ struct DirectModel {
     for (auto& r : dtau_shift_path) r = Vector<N>::Constant(dofs, kNaN);
     for (auto& m : dn_dv_path) m = Matrix<N>::Constant(dofs, dofs, kNaN);
     for (auto& m : Mdot_path) m = Matrix<N>::Constant(dofs, dofs, kNaN);
+    for (auto& v : n_path) v = Vector<N>::Constant(dofs, kNaN);
   }
 };
 
@@ -336,8 +342,29 @@ template <int N>
     if (auto e = check_range(model.dn_dv_path[k], kMaxInertiaRate, Field::dn_dv); !e) return e;
     if (auto e = check_optional_matrix(model.Mdot_path[k], n, Field::Mdot_path); !e) return e;
     if (auto e = check_range(model.Mdot_path[k], kMaxInertiaRate, Field::Mdot_path); !e) return e;
+    if (auto e = check_size(model.n_path[k], n, Field::n_path); !e) return e;
+    if (!model.n_path[k].array().isNaN().all())
+      if (auto e = check_vector(model.n_path[k], n, kMaxTorque, Field::n_path); !e) return e;
   }
   return {};
+}
+
+/// Narrows the bounds [lo, hi] on M ddq (bounds_on_Mddq at the trigger) so that they hold
+/// with the n of every instant of `model` too, per joint and side, where the limits bound
+/// a torque that carries n; a side that would then exclude zero (the robot could not
+/// hold itself there) keeps the trigger's bound. Real-time safe.
+template <int N>
+void narrow_to_n_path(const JointLimits<N>& L, const DirectModel<N>& model, Vector<N>& lo, Vector<N>& hi) noexcept {
+  if (!bound_carries_n(L.torque_interface)) return;
+  for (int k = 0; k < model.mass_matrices; ++k) {
+    const Vector<N>& n_k = model.n_path[k];
+    if (std::isnan(n_k[0])) continue;
+    for (Index j = 0; j < L.dofs(); ++j) {
+      const double up = L.tau_max[j] - n_k[j], down = L.tau_min[j] - n_k[j];
+      if (up > 0.0) hi[j] = std::min(hi[j], up);
+      if (down < 0.0) lo[j] = std::max(lo[j], down);
+    }
+  }
 }
 
 /// Plans direct stops for fixed joint limits (see the top of this file).
@@ -383,14 +410,14 @@ class DirectPlanner {
     for (Index j = 0; j < n; ++j) R_base_[j] = limits_.dtau_max[j] - model.dtau_reserve[j] - largest_rate_of_n(model, j);
     mass_ = MassMatrices{&in.M, model.M, model.mass_matrices};
     Mdot_ = in.Mdot + model.dn_dv;
-    lo_base_ = limits_.tau_min - in.n;  // compensated torque bounds, n frozen at the trigger
-    hi_base_ = limits_.tau_max - in.n;
+    bounds_on_Mddq(limits_, in.n, lo_base_, hi_base_);
     for (Index k = 0; k < n; ++k) {
       if (!(hi_base_[k] > 0.0))
         return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_max, int(k), -1, hi_base_[k], 0.0);
       if (!(lo_base_[k] < 0.0))
         return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(k), -1, lo_base_[k], 0.0);
     }
+    narrow_to_n_path(limits_, model, lo_base_, hi_base_);
     if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
     finish(in, 1, 1.0, out);
     if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
@@ -727,7 +754,7 @@ class DirectPlanner {
   MassMatrices mass_;
   Matrix<N> Mdot_;  // what the torque rate's ddq term is multiplied with: Mdot + dn_dv at the trigger
   Vector<N> lo_, hi_, R_, c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
-  Vector<N> lo_base_, hi_base_, R_base_;  // compensated torque bounds and torque rate, whole share
+  Vector<N> lo_base_, hi_base_, R_base_;  // bounds on M ddq and torque rate, whole share
   Vector<N> Mc_all_[1 + DirectModel<N>::kMaxMassMatrices];
   Vector<N> q_lo_, q_hi_;                // a plan's or a group's position range
   Vector<N> crossing_;                   // split: 1 for a joint that crossed a position limit, else 0

@@ -40,6 +40,20 @@ struct JointLimits {
   [[nodiscard]] Index dofs() const noexcept { return dq_max.size(); }
 };
 
+/// The bounds [lo, hi] on M ddq that keep the bounded torque of L's interface within
+/// [tau_min, tau_max] when the rest of the motor torque is n: tau - n, or tau itself
+/// where the limits bound M ddq alone. Real-time safe.
+template <int N>
+void bounds_on_Mddq(const JointLimits<N>& L, const Vector<N>& n, Vector<N>& lo, Vector<N>& hi) noexcept {
+  if (bound_carries_n(L.torque_interface)) {
+    lo = L.tau_min - n;
+    hi = L.tau_max - n;
+  } else {
+    lo = L.tau_min;
+    hi = L.tau_max;
+  }
+}
+
 /// Checks sizes, finiteness, positivity of the symmetric limits, the range of every
 /// limit (input_check.hpp: positions within kMaxPosition, the symmetric limits and
 /// -tau_min within [kMinLimit, their largest]), q_min < q_max and tau_min < 0 < tau_max.

@@ -112,8 +112,7 @@ class ModalLimitsCalculator {
     if (auto e = check_vector(state.ddq, n, Field::ddq); !e) return e;
     if (auto e = check_vector(state.n, n, Field::n); !e) return e;
     // Compensated torque bounds (eq. 3): what is left for braking after n is paid.
-    hi_ = limits.tau_max - state.n;
-    lo_ = limits.tau_min - state.n;
+    bounds_on_Mddq(limits, state.n, lo_, hi_);
     for (Index j = 0; j < n; ++j) {
       if (!(hi_[j] > 0.0)) return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_max, int(j), -1, hi_[j], 0.0);
       if (!(lo_[j] < 0.0)) return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(j), -1, lo_[j], 0.0);

@@ -1,22 +1,26 @@
 #pragma once
 /// The joint-space stops planned with the robot model: M frozen at the trigger breaks the
 /// limits on the real robot, whose M(q), Mdot and n change along the stop, so the stop is
-/// planned again with the model evaluated along the plan (DirectModel).
+/// planned again with the model evaluated along the plan (DirectModel). The limits'
+/// torque interface (torque_interface.hpp) says which torque is bounded and whose rate:
+/// "the rate of n" below is the rate beyond M ddq's of that torque (rate_beyond_Mddq),
+/// and the torque bounds carry n at each instant where the bounded torque carries n.
 ///
-/// - Direct stop: one pass. M at the end of the first ramp, the start of the last and
-///   rest (for a position-limit split, the later first-ramp end and the start of each
-///   group's last ramp), every torque and torque-rate limit held under each; the rate of
-///   n kept free, as its largest magnitude at the trigger state with the accelerations
-///   it reaches first (ddq0 and the plateau: n's rate is linear in ddq), plus kRateMargin.
+/// - Direct stop: one pass. M and n at the end of the first ramp, the start of the last
+///   and rest (for a position-limit split, the later first-ramp end and the start of
+///   each group's last ramp), every torque and torque-rate limit held under each; the
+///   rate of n kept free, as its largest magnitude at the trigger state with the
+///   accelerations it reaches first (ddq0 and the plateau: n's rate is linear in ddq),
+///   plus kRateMargin.
 /// - Critical-joint stop: at its first three inner knots (the entry's end and the
-///   middle's ramp ends, where the torque rate peaks at speed) and rest, M, Mdot and the
-///   rate of n, signed (dn/dq dq and dn/d(dq)), there and at the trigger; each instant's
-///   rows then hold the robot there. Those instants move with the plan (the rest position
-///   most), so it is planned again from its own plan until it has the kind, instants
-///   (within kInstantTolerance of the stop) and rest position (within kRestPositionTolerance) of
-///   the plan it came from, at most kMaxSettlingPasses times; where two plans keep taking
-///   turns, the one whose full torque rate just inside its knots, d/dt (M(q) ddq + n), is
-///   lower is kept.
+///   middle's ramp ends, where the torque rate peaks at speed) and rest, M, Mdot, n and
+///   the rate of n, signed (dn/dq dq and dn/d(dq)), there and at the trigger; each
+///   instant's rows then hold the robot there. Those instants move with the plan (the
+///   rest position most), so it is planned again from its own plan until it has the
+///   kind, instants (within kInstantTolerance of the stop) and rest position (within
+///   kRestPositionTolerance) of the plan it came from, at most kMaxSettlingPasses times;
+///   where two plans keep taking turns, the one whose rated torque rate just inside its
+///   knots is lower is kept.
 ///
 /// The modal stops keep the paper's frozen M and are not planned here.
 #include <algorithm>
@@ -40,6 +44,21 @@ constexpr double kRateMargin = 1e-3;
 constexpr double kInstantTolerance = 1e-3;
 constexpr double kRestPositionTolerance = 1e-3;
 
+/// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
+/// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
+/// less dg/dq dq (WithoutGravity), or none (Compensated). Real-time safe.
+template <int N>
+void rate_beyond_Mddq(const ModelState<N>& at, TorqueInterface torque, Vector<N>& shift, Matrix<N>& slope) noexcept {
+  if (!rate_carries_coriolis(torque)) {
+    shift.setZero();
+    slope.setZero();
+    return;
+  }
+  shift = at.dn_dq_dq;
+  if (!rate_carries_gravity(torque)) shift -= at.dg_dq_dq;
+  slope = at.dn_dv;
+}
+
 template <int N>
 class ModelPass {
  public:
@@ -51,7 +70,7 @@ class ModelPass {
   explicit ModelPass(Index dofs)
       : direct_model_(checked_dofs<N>(dofs)), critical_model_(dofs), direct_{DirectPlan<N>(dofs), DirectPlan<N>(dofs)},
         knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, trigger_(dofs), at_(dofs), sample_(dofs),
-        rate_(Vector<N>::Zero(dofs)) {}
+        rate_(Vector<N>::Zero(dofs)), shift_(Vector<N>::Zero(dofs)), slope_(Matrix<N>::Zero(dofs, dofs)) {}
 
   [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
   /// How many times the planner was called by the last plan().
@@ -78,15 +97,19 @@ class ModelPass {
       frozen.sample(t[k], sample_);
       if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
       direct_model_.M[k] = at_.M;
+      direct_model_.n_path[k] = at_.n;
     }
     direct_model_.mass_matrices = count;
-    // The rate of n at ddq0 and at the plateau, largest magnitude per joint.
+    // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint.
     Vector<N>& reserve = direct_model_.dtau_reserve;
-    trigger_.nonlinear_effects_rate(in.ddq, rate_);
+    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, shift_, slope_);
+    rate_ = shift_;
+    rate_.noalias() += slope_ * in.ddq;
     reserve = rate_.cwiseAbs();
     sample_.ddq = frozen.group[0].ddq_p;
     if (frozen.groups > 1) sample_.ddq += frozen.group[1].ddq_p;
-    trigger_.nonlinear_effects_rate(sample_.ddq, rate_);
+    rate_ = shift_;
+    rate_.noalias() += slope_ * sample_.ddq;
     reserve = reserve.cwiseMax(rate_.cwiseAbs());
     reserve += kRateMargin * planner.limits().dtau_max;
     if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
@@ -110,8 +133,7 @@ class ModelPass {
     }
     if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
-    critical_model_.dtau_shift = trigger_.dn_dq_dq;
-    critical_model_.dn_dv = trigger_.dn_dv;
+    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
     if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
     for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
       std::swap(made_from, plan);
@@ -121,22 +143,24 @@ class ModelPass {
         return {};
       }
     }
-    double rate_plan = 0.0, rate_made_from = 0.0;
-    if (auto e = torque_rate_at_knots(*plan, planner.limits(), model, rate_plan); !e) return e;
-    if (auto e = torque_rate_at_knots(*made_from, planner.limits(), model, rate_made_from); !e) return e;
-    out = rate_plan < rate_made_from ? *plan : *made_from;
+    double ratio_plan = 0.0, ratio_made_from = 0.0;
+    if (auto e = ratio_at_knots(*plan, planner.limits(), model, ratio_plan); !e) return e;
+    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
+    out = ratio_plan < ratio_made_from ? *plan : *made_from;
     return {};
   }
 
   /// Where the model is evaluated along a direct stop (the top of this file), into `t`
-  /// [s]; returns how many (3, or 4 for a split).
+  /// [s]; returns how many (4). One group: the plateau's ends and middle (gravity is not
+  /// linear along a long plateau) and rest.
   static int instants(const DirectPlan<N>& p, double t[kMaxInstants]) noexcept {
     const DirectRamps<N>& a = p.group[0];
     if (p.groups == 1) {
       t[0] = a.r1;
-      t[1] = a.r1 + a.h;
-      t[2] = p.duration;
-      return 3;
+      t[1] = a.r1 + 0.5 * a.h;
+      t[2] = a.r1 + a.h;
+      t[3] = p.duration;
+      return 4;
     }
     const DirectRamps<N>& b = p.group[1];
     t[0] = std::max(a.r1, b.r1);
@@ -147,12 +171,17 @@ class ModelPass {
   }
 
   /// Where the model is evaluated along a knot plan: its first three inner knots and
-  /// rest, into `t` [s]; returns how many.
+  /// rest, into `t` [s]; with two inner knots (a direct stop's shape) the middle of the
+  /// plateau between them too. Returns how many.
   static int instants(const KnotPlan<N>& p, double t[kMaxInstants]) noexcept {
     const int inner = std::clamp(p.knots - 2, 0, kMaxInstants - 1);
-    for (int k = 0; k < inner; ++k) t[k] = p.t[k + 1];
-    t[inner] = p.duration;
-    return inner + 1;
+    int count = 0;
+    for (int k = 0; k < inner; ++k) {
+      t[count++] = p.t[k + 1];
+      if (inner == 2 && k == 0) t[count++] = 0.5 * (p.t[1] + p.t[2]);
+    }
+    t[count] = p.duration;
+    return count + 1;
   }
 
   /// Whether two critical stops have the same kind, model instants and rest position
@@ -167,18 +196,27 @@ class ModelPass {
            (plan.q_stop - other.q_stop).cwiseAbs().maxCoeff() <= kRestPositionTolerance;
   }
 
-  /// The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max of `p` just inside the ends of
-  /// its segments (1e-9 of the stop), into `ratio`. Real-time safe.
+  /// The largest ratio to its limit, with the model, of the bounded torque and of the
+  /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
+  /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
+  /// of the stop), into `ratio`. Real-time safe.
   template <class Model>
-  [[nodiscard]] InputError torque_rate_at_knots(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                                double& ratio) noexcept {
+  [[nodiscard]] InputError ratio_at_knots(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                          double& ratio) noexcept {
     ratio = 0.0;
     const double eps = 1e-9 * p.duration;
     for (int end = 0; end < 2; ++end) {
       for (int k = 0; k + 1 < p.knots; ++k) {
         p.sample(end == 0 ? p.t[k] + eps : p.t[k + 1] - eps, sample_);
         if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-        at_.nonlinear_effects_rate(sample_.ddq, rate_);
+        const bool carries_n = bound_carries_n(limits.torque_interface);
+        for (Index j = 0; j < dofs(); ++j) {
+          const double torque = at_.M.row(j).dot(sample_.ddq) + (carries_n ? at_.n[j] : 0.0);
+          ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
+        }
+        rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
+        rate_ = shift_;
+        rate_.noalias() += slope_ * sample_.ddq;
         rate_.noalias() += at_.M * sample_.dddq;
         rate_.noalias() += at_.Mdot * sample_.ddq;
         ratio = std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
@@ -215,8 +253,8 @@ class ModelPass {
       if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
       m.M[k] = at_.M;
       m.Mdot_path[k] = at_.Mdot;
-      m.dtau_shift_path[k] = at_.dn_dq_dq;
-      m.dn_dv_path[k] = at_.dn_dv;
+      rate_beyond_Mddq(at_, planner.limits().torque_interface, m.dtau_shift_path[k], m.dn_dv_path[k]);
+      m.n_path[k] = at_.n;
     }
     m.mass_matrices = count;
     return call(planner, in, m, plan);
@@ -227,7 +265,8 @@ class ModelPass {
   KnotPlan<N> knots_[2];
   ModelState<N> trigger_, at_;
   BrakeSample<N> sample_;
-  Vector<N> rate_;
+  Vector<N> rate_, shift_;
+  Matrix<N> slope_;
   int calls_ = 0;
 };
 

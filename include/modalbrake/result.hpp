@@ -37,6 +37,7 @@ enum class Field : int {
   dn_dv,         ///< how the rate of n grows with the acceleration (DirectModel)
   Mdot_path,     ///< Mdot along the stop (DirectModel)
   M_path_times,  ///< when along the stop each mass matrix holds (DirectModel)
+  n_path,        ///< n along the stop (DirectModel)
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

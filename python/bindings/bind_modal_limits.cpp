@@ -34,17 +34,21 @@ void bind_modal_limits(nb::module_& m) {
           "__init__",
           [](Limits* self, const Eigen::VectorXd& q_min, const Eigen::VectorXd& q_max, const Eigen::VectorXd& dq_max,
              const Eigen::VectorXd& ddq_max, const Eigen::VectorXd& dddq_max, const Eigen::VectorXd& tau_min,
-             const Eigen::VectorXd& tau_max, const Eigen::VectorXd& dtau_max) {
+             const Eigen::VectorXd& tau_max, const Eigen::VectorXd& dtau_max, int torque_interface) {
             const Index n = dq_max.size();
             Limits L(checked_dofs<Dynamic>(n));
             L.q_min = to_core(q_min, n, Field::q_min); L.q_max = to_core(q_max, n, Field::q_max);
             L.dq_max = to_core(dq_max, n, Field::dq_max); L.ddq_max = to_core(ddq_max, n, Field::ddq_max);
             L.dddq_max = to_core(dddq_max, n, Field::dddq_max); L.tau_min = to_core(tau_min, n, Field::tau_min);
             L.tau_max = to_core(tau_max, n, Field::tau_max); L.dtau_max = to_core(dtau_max, n, Field::dtau_max);
+            if (torque_interface < 0 || torque_interface > int(TorqueInterface::Compensated))
+              throw nb::value_error("torque_interface must be 0 (actuator), 1 (without gravity) or 2 (compensated)");
+            L.torque_interface = TorqueInterface(torque_interface);
             raise_if_error(validate(L));
             new (self) Limits(std::move(L));
           },
           "q_min"_a, "q_max"_a, "dq_max"_a, "ddq_max"_a, "dddq_max"_a, "tau_min"_a, "tau_max"_a, "dtau_max"_a,
+          "torque_interface"_a = 0,
           "Validates and stores the limits; raises InvalidInputError naming field, joint, value and bound.")
       .def_prop_ro("dofs", &Limits::dofs)
       .def_ro("q_min", &Limits::q_min)
@@ -54,7 +58,9 @@ void bind_modal_limits(nb::module_& m) {
       .def_ro("dddq_max", &Limits::dddq_max)
       .def_ro("tau_min", &Limits::tau_min)
       .def_ro("tau_max", &Limits::tau_max)
-      .def_ro("dtau_max", &Limits::dtau_max);
+      .def_ro("dtau_max", &Limits::dtau_max)
+      .def_prop_ro("torque_interface", [](const Limits& L) { return int(L.torque_interface); },
+                   "0: actuator, 1: without gravity, 2: compensated (torque_interface.hpp)");
 
   m.def(
       "modal_decomposition",

@@ -51,7 +51,7 @@ def limits_from_yaml(source: YamlSource, joints: Union[Sequence[str], "Robot", N
     table = _joint_table(_load_yaml(source), node)
     names, numbers, model = _joints(joints, urdf)
     explicit = {name: _per_joint(value, name, len(names)) for name, value in given.items() if value is not None}
-    values: Dict[str, List[float]] = {name: [] for name in _WHAT}
+    values: Dict[str, Any] = {name: [] for name in _WHAT}
     for k, (name, number) in enumerate(zip(names, numbers)):
         joint = _Joint(name, number, k)
         entry = table.get(name)

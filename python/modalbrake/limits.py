@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
+from .errors import InvalidInputError
 
 if TYPE_CHECKING:
     from .joint_limits_file import YamlSource
@@ -25,6 +26,9 @@ _PANDA = dict(
     dtau_max=[1000.0] * 7,
 )
 
+#: Which torque tau_min/tau_max bound and whose rate dtau_max bounds (docs/limits.md#torque-interface).
+TORQUE_INTERFACES = ("actuator", "without_gravity", "compensated")
+
 _UNITS = dict(q_min="rad", q_max="rad", dq_max="rad/s", ddq_max="rad/s^2", dddq_max="rad/s^3",
               tau_min="Nm", tau_max="Nm", dtau_max="Nm/s")
 
@@ -35,6 +39,12 @@ class Limits:
 
     Velocity, acceleration, jerk and torque-rate limits are symmetric half-widths
     (> 0). Torque bounds may be asymmetric: ``tau_min`` defaults to ``-tau_max``.
+    ``torque_interface`` says which torque the robot takes and its limits bound
+    (docs/limits.md#torque-interface): ``"actuator"`` (tau_min/tau_max and dtau_max bound
+    the motor torque M ddq + C dq + g), ``"without_gravity"`` (they bound the motor
+    torque, dtau_max the command without gravity M ddq + C dq, as Franka's FCI takes and
+    rate-limits it; :meth:`panda`'s default) or ``"compensated"`` (both bound M ddq, the
+    paper's limits).
     Construction validates everything in the C++ core and raises
     :class:`modalbrake.InvalidInputError` naming field, joint, value and bound.
     """
@@ -47,17 +57,21 @@ class Limits:
     tau_max: np.ndarray      # [Nm]
     dtau_max: np.ndarray     # [Nm/s]
     tau_min: Optional[np.ndarray] = None  # [Nm], default -tau_max
+    torque_interface: str = "actuator"
     core: _core.JointLimits = field(init=False, repr=False, compare=False)
 
     if TYPE_CHECKING:
         # What construction takes: anything array-like, stored as read-only float arrays.
         def __init__(self, q_min: ArrayLike, q_max: ArrayLike, dq_max: ArrayLike, ddq_max: ArrayLike,
                      dddq_max: ArrayLike, tau_max: ArrayLike, dtau_max: ArrayLike,
-                     tau_min: Optional[ArrayLike] = None) -> None: ...
+                     tau_min: Optional[ArrayLike] = None, torque_interface: str = "actuator") -> None: ...
 
     def __post_init__(self) -> None:
+        if self.torque_interface not in TORQUE_INTERFACES:
+            raise InvalidInputError(f"torque_interface = {self.torque_interface!r} must be one of "
+                                    f"{', '.join(TORQUE_INTERFACES)}", field="torque_interface")
         for f in fields(self):
-            if f.name == "core":
+            if f.name in ("core", "torque_interface"):
                 continue
             value = getattr(self, f.name)
             if f.name == "tau_min" and value is None:
@@ -65,7 +79,8 @@ class Limits:
             array = np.array(value, dtype=float, copy=True).reshape(-1)
             array.setflags(write=False)
             object.__setattr__(self, f.name, array)
-        object.__setattr__(self, "core", _core.JointLimits(**{name: getattr(self, name) for name in _UNITS}))
+        object.__setattr__(self, "core", _core.JointLimits(**{name: getattr(self, name) for name in _UNITS},
+                                                           torque_interface=TORQUE_INTERFACES.index(self.torque_interface)))
 
     def __reduce__(self) -> tuple:
         # The core object does not pickle; the arrays rebuild (and re-validate) it.
@@ -76,9 +91,10 @@ class Limits:
         return int(self.dq_max.size)
 
     @classmethod
-    def panda(cls) -> "Limits":
-        """The Franka Emika Panda limits (FCI documentation, Nov 2022), joints 1-7."""
-        return cls(**_PANDA)
+    def panda(cls, torque_interface: str = "without_gravity") -> "Limits":
+        """The Franka Emika Panda limits (FCI documentation, Nov 2022), joints 1-7, for the
+        torque it takes: the command without gravity, rate-limited by libfranka."""
+        return cls(**_PANDA, torque_interface=torque_interface)
 
     @classmethod
     def from_yaml(cls, source: "YamlSource", joints: Union[Sequence[str], "Robot", None] = None, *,
@@ -122,7 +138,25 @@ class Limits:
     def subset(self, indices: Sequence[int]) -> "Limits":
         """The limits of the joints at 0-based ``indices`` (e.g. the moving joints)."""
         idx = np.asarray(indices, dtype=int)
-        return Limits(**{name: getattr(self, name)[idx] for name in _UNITS})
+        return Limits(**{name: getattr(self, name)[idx] for name in _UNITS}, torque_interface=self.torque_interface)
+
+    def bounded_torque(self, tau_J: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """The torque tau_min/tau_max bound, from the actuator torque tau_J = M ddq + n and
+        n = C dq + g [Nm] (any shape, joints last): tau_J, or M ddq for "compensated"."""
+        return np.asarray(tau_J) - np.asarray(n) if self.torque_interface == "compensated" else np.asarray(tau_J)
+
+    def rate_limited_torque(self, tau_J: np.ndarray, n: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The torque whose rate dtau_max bounds, from the actuator torque tau_J, n and the
+        gravity torque g [Nm] (any shape, joints last): tau_J, the command without gravity
+        tau_J - g, or M ddq = tau_J - n."""
+        tau_J = np.asarray(tau_J)
+        if self.torque_interface == "without_gravity":
+            return tau_J - np.asarray(g)
+        return tau_J - np.asarray(n) if self.torque_interface == "compensated" else tau_J
+
+    def with_torque_interface(self, torque_interface: str) -> "Limits":
+        """A copy whose limits bound the torque of ``torque_interface``."""
+        return Limits(**{name: getattr(self, name) for name in _UNITS}, torque_interface=torque_interface)
 
     def scaled(self, **factors: float) -> "Limits":
         """A copy with fields multiplied, e.g. ``limits.scaled(dq_max=0.5)``."""
@@ -131,7 +165,7 @@ class Limits:
             if name not in _UNITS:
                 raise KeyError(f"unknown limit field {name!r}; fields are {sorted(_UNITS)}")
             values[name] = values[name] * k
-        return Limits(**values)
+        return Limits(**values, torque_interface=self.torque_interface)
 
     @staticmethod
     def unit(name: str) -> str:

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
 #: Panda ready pose q0 [rad], joints 1-7 (docs/limits.md#panda); the default locked configuration.
 PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 
-_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "tau": "Nm", "locked_configuration": "rad"}
+_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "dddq": "rad/s^3", "tau": "Nm", "locked_configuration": "rad"}
 
 
 def example_robot_data_file(relative: str) -> Path:
@@ -233,6 +233,13 @@ class Robot:
         return Robot(self._source_model, self._limits, self.moving_joints, self.q_locked, self.ee_frame, self.name,
                      payload, self._urdf)
 
+    def with_limits(self, limits: Limits) -> "Robot":
+        """The same robot (joints, locked configuration, end effector, payload) with
+        ``limits`` (of its arm joints or its moving joints), e.g. another torque interface:
+        ``robot.with_limits(robot.limits.with_torque_interface("actuator"))``."""
+        return Robot(self._source_model, limits, self.moving_joints, self.q_locked, self.ee_frame, self.name,
+                     self.payload, self._urdf)
+
     @property
     def limits(self) -> Limits:
         """Joint limits of the moving joints (size ``dofs`` each)."""
@@ -291,6 +298,25 @@ class Robot:
     def gravity(self, q: ArrayLike) -> np.ndarray:
         """Gravity torques g(q) (size dofs) [Nm]."""
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, _vector(q, "q", self.dofs)))
+
+    def torque_rate(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, dddq: ArrayLike) -> np.ndarray:
+        """The rate of the torque whose rate the limits bound (``limits.torque_interface``,
+        docs/limits.md#torque-interface) along a motion (size dofs) [Nm/s]: d/dt (M(q) ddq)
+        = M dddq + Mdot ddq, plus the rate of n for "actuator", plus the rate of n less
+        dg/dq dq (the command without gravity) for "without_gravity"."""
+        q, dq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs)
+        ddq = _vector(ddq, "ddq", self.dofs)
+        rate = self.mass_matrix(q) @ _vector(dddq, "dddq", self.dofs) + self.mass_matrix_dot(q, dq) @ ddq
+        interface = self._limits.torque_interface
+        if interface != "compensated":
+            rate += self.nonlinear_effects_rate(q, dq, ddq)
+        if interface == "without_gravity":
+            rate -= self.gravity_derivative(q) @ dq
+        return rate
+
+    def gravity_derivative(self, q: ArrayLike) -> np.ndarray:
+        """dg/dq (dofs x dofs) [Nm/rad]: the rate of gravity along a motion is dg/dq dq."""
+        return np.array(pin.computeGeneralizedGravityDerivatives(self.model, self.data, _vector(q, "q", self.dofs)))
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """Joint torques tau = M(q) ddq + C(q, dq) dq + g(q) (size dofs) [Nm] (RNEA)."""

@@ -67,8 +67,9 @@ class BrakeMetrics:
     final_q_error: float          # max_j |q_j(end) - stop_positions_j| [rad]
     ee_final_error: float         # |p(end) - predicted rest position| [m]
     ee_path_deviation: float      # max over the braking of |p_sim(t) - p_pred(t)| [m]
-    tau_ratio: float              # max |tau_J commanded| / tau bound (tau_max or -tau_min by sign)
-    dtau_ratio: float             # max |delta tau_J / dt| / dtau_max (includes the step at the trigger)
+    tau_ratio: float              # max |bounded torque commanded| / tau bound (tau_max or -tau_min by sign)
+    dtau_ratio: float             # max |delta rate-limited torque / dt| / dtau_max (the limits' torque
+    #                               interface: tau_J, tau_J - g or tau_J - n; includes the step at the trigger)
     dtau_peak_time: float         # time since the trigger of that largest torque rate [s]
     dtau_compensated_ratio: float  # same for the compensated torque tau_J - n(q, dq): without the rate of n
     dq_ratio: float               # max |dq| / dq_max
@@ -95,7 +96,8 @@ class BrakeRun:
     ``ddq`` (k, dofs) the plant acceleration right after the period's command is
     applied; ``tau_J`` (k, dofs) the applied (saturated) torque held over the period;
     ``tau_command`` (k, dofs) the command before saturation; ``n`` (k, dofs) the Coriolis
-    and gravity torque n(q, dq) at the start of each period; ``ee_position`` (k, 3).
+    and gravity torque n(q, dq) and ``g`` (k, dofs) the gravity torque g(q) at the start
+    of each period; ``ee_position`` (k, 3).
     ``trigger_index`` is the first braking sample (``t[trigger_index] == trigger_time``).
     Without a trigger (a callable trigger that never fired) ``stop``, ``state``,
     ``prediction`` and ``metrics`` are None.
@@ -108,6 +110,7 @@ class BrakeRun:
     tau_J: np.ndarray
     tau_command: np.ndarray
     n: np.ndarray
+    g: np.ndarray
     ee_position: np.ndarray
     trigger_time: Optional[float]
     trigger_index: Optional[int]
@@ -200,7 +203,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
     tau_min, tau_max = limits.tau_min, limits.tau_max
 
     q, dq, _ = (np.asarray(x, dtype=float).copy() for x in reference.sample(0.0))
-    rows = dict(t=[], q=[], dq=[], ddq=[], tau=[], command=[], n=[])
+    rows = dict(t=[], q=[], dq=[], ddq=[], tau=[], command=[], n=[], g=[])
     tau_held = None
     stop = state = tau_trigger = None
     t_trigger = k_trigger = None
@@ -244,6 +247,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
         rows["tau"].append(tau)
         rows["command"].append(command)
         rows["n"].append(n)
+        rows["g"].append(np.array(pin.computeGeneralizedGravity(model, data, q)))
         q, dq = plant.step(q, dq, tau, dt)
         tau_held = tau
         k += 1
@@ -251,7 +255,7 @@ def simulate(robot, reference, brake: Callable, trigger: Union[float, Callable],
     series = {key: np.array(value) for key, value in rows.items()}
     ee = np.array([robot.ee_position(x) for x in series["q"]])
     run = BrakeRun(t=series["t"], q=series["q"], dq=series["dq"], ddq=series["ddq"], tau_J=series["tau"],
-                   tau_command=series["command"], n=series["n"], ee_position=ee, trigger_time=t_trigger, trigger_index=k_trigger,
+                   tau_command=series["command"], n=series["n"], g=series["g"], ee_position=ee, trigger_time=t_trigger, trigger_index=k_trigger,
                    stop=stop, state=state, tau_trigger=tau_trigger, prediction=None, metrics=None, dt=dt,
                    substeps=plant.substeps)
     if k_trigger is not None:
@@ -291,15 +295,15 @@ def _metrics(robot, reference, run: BrakeRun, wall: float, threshold: float, sat
     # The predicted EE path at the simulated sample times (held at rest after the stop).
     p_pred = np.array([np.interp(t, pred.t, pred.ee_position[:, i]) for i in range(3)]).T
 
-    tau_cmd = run.tau_command[k0:]
+    tau_cmd = limits.bounded_torque(run.tau_command[k0:], run.n[k0:])
     tau_ratio = np.where(tau_cmd >= 0, tau_cmd / limits.tau_max, tau_cmd / limits.tau_min)
     first = max(k0 - 1, 0)  # include the change from the last task command to the first brake command
-    dtau = np.diff(run.tau_J[first:], axis=0) / run.dt
+    dtau = np.diff(limits.rate_limited_torque(run.tau_J[first:], run.n[first:], run.g[first:]), axis=0) / run.dt
     dtau_compensated = np.diff(run.tau_J[first:] - run.n[first:], axis=0) / run.dt
     jerk = np.diff(run.ddq[first:], axis=0) / run.dt
     q = run.q[k0:]
     excess = np.maximum(np.maximum(q - limits.q_max, limits.q_min - q), 0.0)
-    clipped = run.tau_J[k0:] != tau_cmd
+    clipped = run.tau_J[k0:] != run.tau_command[k0:]
 
     pre_t = run.t[:k0]
     if pre_t.size:

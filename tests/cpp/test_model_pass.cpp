@@ -44,8 +44,8 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     const InputError e = pass.plan(planner, c.in, c.model, out);
     ASSERT_TRUE(e.ok()) << message(e);
     EXPECT_EQ(pass.planner_calls(), 2);
-    // By hand: M at the frozen plan's instants, the rate of n at the trigger (ddq0 and
-    // the plateau) kept free.
+    // By hand: M and n at the frozen plan's instants, the rate of n at the trigger (ddq0
+    // and the plateau) kept free.
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     DirectModel<Dynamic> model(n);
     double t[4];
@@ -56,6 +56,7 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
       frozen.sample(t[k], x);
       ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
       model.M[k] = at.M;
+      model.n_path[k] = at.n;
     }
     model.mass_matrices = count;
     ASSERT_TRUE(c.model.dynamics(c.in.q, c.in.dq, trigger).ok());
@@ -71,7 +72,7 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
   }
 }
 
-TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueRate) {
+TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
   std::mt19937 rng(options().seed + 1);
   int settled = 0, fewer = 0;
   const int trials = 200;
@@ -88,9 +89,11 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueRate) {
     settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     double with_model = 0.0, without = 0.0;
-    ASSERT_TRUE(pass.torque_rate_at_knots(out, planner.limits(), c.model, with_model).ok());
-    ASSERT_TRUE(pass.torque_rate_at_knots(frozen, planner.limits(), c.model, without).ok());
-    EXPECT_LE(with_model, 1.0) << "trial " << trial;
+    ASSERT_TRUE(pass.ratio_at_knots(out, planner.limits(), c.model, with_model).ok());
+    ASSERT_TRUE(pass.ratio_at_knots(frozen, planner.limits(), c.model, without).ok());
+    // The rate keeps kRateMargin free; the torque holds at the model instants, which lie
+    // within kInstantTolerance of the stop from the knots once settled.
+    EXPECT_LE(with_model, 1.0 + 1e-4) << "trial " << trial;
     fewer += with_model < without;
   }
   EXPECT_GT(settled, trials / 2);  // most settle before the last pass

@@ -69,7 +69,7 @@ def test_random_states_keep_every_limit_and_never_lose_to_direct(panda7, panda3,
 def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
     """Frozen at the trigger, the critical stop's torque rate under M(q(t)) breaks the
     limit (it rides the limits closer than direct); through robot.plan it holds, with the
-    rate of n = C dq + g (which robot.plan passes with its sign) added."""
+    rate of C dq (the Panda's command leaves gravity to the robot) added."""
     L = panda3.limits
     q0 = PANDA_READY[[0, 1, 3]]
     state = panda3.state(q0, L.dq_max * np.array([1.0, 1.0, 1.0]))
@@ -77,8 +77,7 @@ def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
 
     def rate_under_moving_M(p):
         s = p.sample_many(np.linspace(0.0, p.duration, GRID))
-        return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq
-                                 + panda3.nonlinear_effects_rate(q, dq, ddq)) / L.dtau_max)
+        return max(np.max(np.abs(panda3.torque_rate(q, dq, ddq, dddq)) / L.dtau_max)
                    for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq))
 
     frozen, modelled = planner.plan(state), panda3.plan(planner, state)
@@ -90,8 +89,8 @@ def test_robot_plan_holds_the_torque_rate_under_the_moving_mass_matrix(panda3):
 
 
 def test_robot_plan_holds_the_full_torque_rate_on_random_states(panda3, rng):
-    """Along robot.plan's critical stops, d/dt (M(q) ddq + n(q, dq)) = M(q) dddq + Mdot(q, dq)
-    ddq + dn/dt stays within dtau_max on random states (q in the middle half of the range,
+    """Along robot.plan's critical stops, the rate of the Panda's command d/dt (M(q) ddq +
+    C(q, dq) dq) = M(q) dddq + Mdot(q, dq) ddq + dn/dt - dg/dt stays within dtau_max on random states (q in the middle half of the range,
     dq within dq_max, ddq along the motion: bench/attainment.py's states). Before the rate
     of n was taken at the middle's plateau and the model pass repeated from its own plan,
     37 of 300 such states passed the limit, by up to 4.4 %."""
@@ -104,8 +103,7 @@ def test_robot_plan_holds_the_full_torque_rate_on_random_states(panda3, rng):
         ddq = rng.uniform(-0.5, 0.5) * np.min(L.ddq_max / np.maximum(np.abs(dq), 1e-9)) * dq
         plan = panda3.plan(planner, panda3.state(q, dq, ddq))
         s = plan.sample_many(np.linspace(0.0, plan.duration, 400))
-        worst.append(max(np.max(np.abs(panda3.mass_matrix(q) @ dddq + panda3.mass_matrix_dot(q, dq) @ ddq
-                                       + panda3.nonlinear_effects_rate(q, dq, ddq)) / L.dtau_max)
+        worst.append(max(np.max(np.abs(panda3.torque_rate(q, dq, ddq, dddq)) / L.dtau_max)
                          for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)))
     print(f"\nfull torque rate / dtau_max over 60 states: median {np.median(worst):.4f}, max {max(worst):.4f}")
     assert max(worst) <= 1.0 + 1e-3  # the model is evaluated at instants, between them it moves

@@ -1,8 +1,7 @@
-"""Robot.plan through the core's model pass on the C++ Pinocchio model gives the stop of
-the same policy written in Python (reference_model_pass.py, on the same model numbers;
-pin's are tested against them in test_core_model.py): the same duration and knots to
-1e-9 on random Panda (3 and 7 DoF) and UR5 states, for both joint-space methods; the
-modal methods are the planner's own stop."""
+"""Robot.plan through the core's model pass on the C++ Pinocchio model (pin's numbers are
+tested against it in test_core_model.py; what the stop keeps, in test_torque_interface.py):
+its planner calls are bounded, the direct stop with the model is never shorter than the
+frozen one, and the modal methods are the planner's own stop."""
 
 import numpy as np
 import pytest
@@ -10,9 +9,6 @@ import pytest
 import modalbrake as mb
 from modalbrake import robots
 
-import reference_model_pass as reference
-
-TOLERANCE = 1e-9
 ROBOTS = {"panda 3": lambda: mb.Robot.panda(moving_joints=[1, 2, 4]), "panda 7": mb.Robot.panda,
           "ur5": lambda: robots.load("ur5")}
 
@@ -26,34 +22,20 @@ def random_state(robot, rng):
     return robot.state(q, dq, ddq)
 
 
-def assert_same_stop(core, python, what):
-    assert core.method == python.method
-    assert abs(core.duration - python.duration) <= TOLERANCE * python.duration, what
-    np.testing.assert_allclose(core.stop_positions, python.stop_positions, rtol=0, atol=TOLERANCE, err_msg=what)
-    if python.method == "critical":
-        assert core.core.critical == python.core.critical, what
-        np.testing.assert_allclose(core.core.knot_times, python.core.knot_times, rtol=0,
-                                   atol=TOLERANCE * python.duration, err_msg=what)
-        np.testing.assert_allclose(core.core.knot_accelerations, python.core.knot_accelerations, rtol=0,
-                                   atol=TOLERANCE * np.abs(python.core.knot_accelerations).max(), err_msg=what)
-    else:
-        for ramp in ("r1", "h", "r2"):
-            assert abs(getattr(core.core, ramp) - getattr(python.core, ramp)) <= TOLERANCE * python.duration, what
-        np.testing.assert_allclose(core.core.ddq_p, python.core.ddq_p, rtol=0,
-                                   atol=TOLERANCE * np.abs(python.core.ddq_p).max(), err_msg=what)
-
-
 @pytest.mark.parametrize("method", ["critical", "direct"])
 @pytest.mark.parametrize("name", list(ROBOTS))
-def test_the_core_model_pass_is_the_python_policy(name, method, rng, count):
+def test_the_model_pass_calls_the_planner_a_bounded_number_of_times(name, method, rng, count):
     robot = ROBOTS[name]()
     planner = mb.BrakePlanner(robot.limits, method)
-    for i in range(max(10, count // 10)):
+    calls = set()
+    for _ in range(max(10, count // 10)):
         state = random_state(robot, rng)
-        core = robot.plan(planner, state)
-        assert_same_stop(core, reference.plan(robot.core_model.dynamics, planner, state), f"{name} {method} state {i}")
-    if method == "direct":
-        assert robot._model_pass.planner_calls == 2
+        plan = robot.plan(planner, state)
+        calls.add(robot._model_pass.planner_calls)
+        assert plan.method == method and plan.duration > 0.0
+        if method == "direct":  # the model's M, n and rates only narrow the frozen stop's limits
+            assert plan.duration >= planner.plan(state).duration
+    assert calls == {2} if method == "direct" else calls <= {3, 4, 5}
 
 
 def test_the_modal_methods_keep_the_frozen_mass_matrix(rng):

@@ -206,9 +206,10 @@ def test_binding_asymmetric_torque_limit(panda3):
 
 
 def test_actuator_torque_bounds_along_the_stop(panda3):
-    """torque_bounds="along" bounds tau_J = M ddq + n(q, dq) and its rate with n along the
-    stop; with n frozen at the trigger (the default, Assumption 1) the actuator torque rate
-    of S2 exceeds 1000 Nm/s. dtau_J of the verification equals finite differences of RNEA."""
+    """torque_bounds="along" bounds tau_J = M ddq + n(q, dq) and the rate of the Panda's
+    command tau_J - g with n along the stop; with n frozen at the trigger (the default,
+    Assumption 1) that rate of S2 exceeds 1000 Nm/s. dtau_J of the verification equals
+    finite differences of RNEA less gravity."""
     state = reference_states(panda3)["S2"]
     fine = 60   # the torque rate decides the stop only on a fine enough grid
     frozen = OptimalBraking(panda3, intervals=fine).solve(state)
@@ -221,7 +222,9 @@ def test_actuator_torque_bounds_along_the_stop(panda3):
     ts = np.linspace(0, along.duration, 4001)
     s = along.sample_many(ts)
     tau_J = np.array([panda3.inverse_dynamics(q, dq, ddq) for q, dq, ddq in zip(s.q, s.dq, s.ddq)])
-    rate = np.max(np.abs(np.diff(tau_J, axis=0) / np.diff(ts)[:, None]) / panda3.limits.dtau_max)
+    g = np.array([panda3.gravity(q) for q in s.q])
+    command = panda3.limits.rate_limited_torque(tau_J, tau_J, g)  # the Panda's: tau_J - g
+    rate = np.max(np.abs(np.diff(command, axis=0) / np.diff(ts)[:, None]) / panda3.limits.dtau_max)
     assert rate == pytest.approx(along.verification.dtau_J, abs=2e-3)
 
 

@@ -288,25 +288,25 @@ def test_robot_plan_and_predict(panda3, method, count, seed):
     run(check, count, seed, 40)
 
 
-#: The largest full torque rate d/dt (M(q) ddq + n(q, dq)) / dtau_max along a critical
-#: stop of robot.plan that docs/methods/critical.md reports (900 random states).
+#: The largest rate of the rate-limited torque / dtau_max (Robot.torque_rate: the Panda's
+#: command M ddq + C dq) along a critical stop of robot.plan that docs/methods/critical.md
+#: reports (900 random states).
 CRITICAL_MODEL_RATE = 1.0004
 
 
 def model_torque_rate(robot: mb.Robot, plan: mb.BrakePlan) -> float:
-    """The largest |d/dt (M(q) ddq + n(q, dq))| / dtau_max on a grid and just inside every knot."""
+    """The largest |Robot.torque_rate| / dtau_max on a grid and just inside every knot."""
     T = plan.duration
     t = np.asarray(plan.core.knot_times, dtype=float)
     eps = 1e-9 * T
     ts = np.clip(np.concatenate([np.linspace(0.0, T, 201), t[:-1] + eps, t[1:] - eps]), 0.0, T)
     s = plan.sample_many(ts)
-    rates = [robot.mass_matrix(q) @ dddq + robot.mass_matrix_dot(q, dq) @ ddq + robot.nonlinear_effects_rate(q, dq, ddq)
-             for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
+    rates = [robot.torque_rate(q, dq, ddq, dddq) for q, dq, ddq, dddq in zip(s.q, s.dq, s.ddq, s.dddq)]
     return float(np.max(np.abs(rates) / robot.limits.dtau_max))
 
 
 def test_robot_plan_critical_keeps_the_torque_rate_with_the_model(panda3, count, seed):
-    """An unflagged critical stop of robot.plan keeps the full torque rate with the model
+    """An unflagged critical stop of robot.plan keeps the rated torque rate with the model
     within the documented 1.0004 of dtau_max (what it cannot keep it must flag)."""
     planner = mb.BrakePlanner(panda3.limits, "critical")
 

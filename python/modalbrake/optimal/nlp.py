@@ -217,7 +217,9 @@ class OptimalBraking:
             outputs = [tau, rate + dyn.inertia_torque(q, ul), rate + dyn.inertia_torque(q, ur), tau]
         else:
             tau = dyn.inverse_dynamics(q, dq, ddq)
-            rate = ca.jtimes(tau, ca.vertcat(q, dq), ca.vertcat(dq, ddq))   # dn/dt + Mdot ddq
+            # The rate of the command without gravity where the robot adds gravity itself.
+            rated = tau - dyn.inverse_dynamics(q) if self.limits.torque_interface == "without_gravity" else tau
+            rate = ca.jtimes(rated, ca.vertcat(q, dq), ca.vertcat(dq, ddq))   # dn/dt (less dg/dt) + Mdot ddq
             outputs = [tau, rate + dyn.inertia_torque(q, ul), rate + dyn.inertia_torque(q, ur),
                        dyn.inertia_torque(q, ddq)]
         return ca.Function("node", [q, dq, ddq, ul, ur], outputs, {"cse": True})

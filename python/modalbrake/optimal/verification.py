@@ -41,7 +41,8 @@ class Verification:
     tau_J: actuator torque tau_J = M(q) ddq + n(q, dq) (RNEA) against [tau_min, tau_max],
         n evaluated along the stop: shows what Assumption 1 neglects
     dtau: |d(M(q) ddq)/dt| / dtau_max, with d/dt (M ddq) = Mdot ddq + M dddq
-    dtau_J: |d tau_J/dt| / dtau_max (RNEA derivatives), n along the stop
+    dtau_J: |d tau_J/dt| / dtau_max (RNEA derivatives), n along the stop; for limits
+        whose torque interface is "without_gravity", of the command tau_J - g
     final_dq, final_ddq: max_j |dq_j(T)| [rad/s], |ddq_j(T)| [rad/s^2] of the integrated control
     points: number of grid points evaluated
     torque_bounds: which torque pair the NLP imposed ("trigger": tau, dtau; "along": tau_J, dtau_J)
@@ -111,6 +112,8 @@ def verify(robot, trajectory, n0, points: int = 10, torque_bounds: str = "trigge
         # d tau_J/dt = dtau/dq dq + dtau/d(dq) ddq + M dddq (Pinocchio's RNEA derivatives).
         dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(robot.model, robot.data, q[i], dq[i], ddq[i])
         dtau_J[i] = dtau_dq @ dq[i] + dtau_dv @ ddq[i] + M @ dddq[i]
+        if lim.torque_interface == "without_gravity":  # the rate of the command tau_J - g
+            dtau_J[i] -= robot.gravity_derivative(q[i]) @ dq[i]
     final = trajectory.in_interval([N - 1], [h])
     return Verification(
         q=float(np.max(np.abs(q - centre) / half)),

@@ -1,0 +1,96 @@
+"""The torque interface: which torque the limits bound and whose rate. Robot.plan's
+joint-space stops keep the bounded torque within [tau_min, tau_max] with n along the
+stop, and the rate of the rate-limited torque within dtau_max, on a 5 kHz grid with the
+model: the actuator torque M ddq + n, Franka's command without gravity M ddq + C dq, or
+the compensated M ddq."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+import modalbrake as mb
+
+GRID = 2e-4  # 5 kHz [s]
+#: What the plan promises on the fine grid beyond its knots: the rate is held at model
+#: instants with kRateMargin (1e-3 of dtau_max) kept free for M and n between them.
+TOLERANCE = 1e-3
+
+
+def test_the_panda_takes_the_command_without_gravity_and_other_limits_the_actuator_torque():
+    assert mb.Limits.panda().torque_interface == "without_gravity"
+    assert mb.Limits.panda().core.torque_interface == 1
+    ur5 = mb.robots.load("ur5")
+    assert ur5.limits.torque_interface == "actuator"
+    L = mb.Limits.panda("compensated")
+    assert L.subset([0, 1, 3]).torque_interface == "compensated"
+    assert L.scaled(dq_max=0.5).torque_interface == "compensated"
+    assert pickle.loads(pickle.dumps(L)).torque_interface == "compensated"
+    assert L.with_torque_interface("actuator").core.torque_interface == 0
+
+
+def test_an_unknown_torque_interface_is_refused_by_name():
+    with pytest.raises(mb.InvalidInputError, match="torque_interface = 'gravity' must be one of") as e:
+        mb.Limits.panda("gravity")
+    assert e.value.field == "torque_interface"
+
+
+def _torques(robot, plan):
+    """(actuator torque, n, g) of ``plan`` on the 5 kHz grid, rest included."""
+    t = np.arange(0.0, plan.duration + GRID, GRID)
+    q, dq, ddq = (np.array(x) for x in zip(*(plan.sample(x)[:3] for x in t)))
+    tau = np.array([robot.inverse_dynamics(*s) for s in zip(q, dq, ddq)])
+    n = np.array([robot.nonlinear_effects(a, b) for a, b in zip(q, dq)])
+    g = np.array([robot.gravity(a) for a in q])
+    return tau, n, g
+
+
+def _ratios(robot, plan):
+    """Largest ratio of the bounded torque and of the rate-limited torque's rate to their limits."""
+    L = robot.limits
+    tau, n, g = _torques(robot, plan)
+    bounded = L.bounded_torque(tau, n)
+    tau_ratio = np.maximum(bounded / L.tau_max, bounded / L.tau_min).max()
+    rate = np.diff(L.rate_limited_torque(tau, n, g), axis=0) / GRID
+    return float(tau_ratio), float((np.abs(rate) / L.dtau_max).max())
+
+
+def _states(robot, rng, count):
+    """Near the ready pose, 30-95 % of the speed limits along a random direction."""
+    L = robot.limits
+    for _ in range(count):
+        q = np.clip(robot.neutral() + rng.uniform(-0.6, 0.6, robot.dofs), L.q_min + 0.2, L.q_max - 0.2)
+        direction = rng.uniform(-1, 1, robot.dofs)
+        dq = rng.uniform(0.3, 0.95) * direction / np.abs(direction / L.dq_max).max()
+        yield robot.state(q, dq, np.zeros(robot.dofs))
+
+
+@pytest.mark.parametrize("interface", ["without_gravity", "actuator", "compensated"])
+@pytest.mark.parametrize("method", ["critical", "direct"])
+def test_the_loaded_panda_keeps_its_interfaces_torque_and_rate_on_a_fine_grid(interface, method, rng):
+    """Joints 1, 2, 4 with the rated 3 kg: gravity on joint 2 takes most of its 87 Nm and
+    grows along the stop, so n frozen at the trigger would break the torque bound."""
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4], payload=mb.Payload(3.0))
+    robot = robot.with_limits(robot.limits.with_torque_interface(interface))
+    planner = mb.BrakePlanner(robot.limits, method)
+    worst = (0.0, 0.0)
+    for state in _states(robot, rng, 12):
+        plan = robot.plan(planner, state)
+        if plan.flags:
+            continue
+        tau_ratio, rate_ratio = _ratios(robot, plan)
+        worst = (max(worst[0], tau_ratio), max(worst[1], rate_ratio))
+    assert worst[0] <= 1 + TOLERANCE, f"{method}, {interface}: torque {worst[0]:.5f} of its bound"
+    if method == "critical":  # the direct stop rates the trigger's n everywhere (model_pass.hpp)
+        assert worst[1] <= 1 + TOLERANCE, f"{method}, {interface}: torque rate {worst[1]:.5f} of dtau_max"
+    if interface != "compensated":  # gravity is in the bounded torque: near the bound
+        assert worst[0] > 0.5, "the states must load the torque bound for the test to see it"
+
+
+def test_rating_the_command_without_gravity_changes_the_stop(rng):
+    """The rate of gravity is not the Panda's to keep: the stops differ where it matters."""
+    robot = mb.Robot.panda(moving_joints=[1, 2, 4], payload=mb.Payload(3.0))
+    actuator = robot.with_limits(robot.limits.with_torque_interface("actuator"))
+    planners = {r: mb.BrakePlanner(r.limits, "critical") for r in (robot, actuator)}
+    durations = [[r.plan(planners[r], s).duration for r in (robot, actuator)] for s in _states(robot, rng, 8)]
+    assert any(abs(a - b) > 1e-6 * b for a, b in durations)
