@@ -59,7 +59,7 @@ def parse_args() -> argparse.Namespace:
 
 def _warm():
     """Runs on each Dask worker before timing: the imports (Pinocchio, the core) and the robot."""
-    import modalbrake.braking_map  # noqa: F401
+    import modalbrake.map  # noqa: F401
     return True
 
 
@@ -110,12 +110,12 @@ def main() -> None:
     from dask.distributed import Client, LocalCluster
 
     import modalbrake as mb
-    from modalbrake import braking_map as bm
+    from modalbrake import map as bm
 
     phase = phase_timer()
     print(machine_context(f"Dask {dask.__version__}"))
     moving = [int(j) for j in args.moving_joints.split(",")]
-    spec = bm.RobotSpec.panda(moving)
+    spec = bm.RobotRecipe.panda(moving)
     settings = dict(samples=args.samples, speed=args.speed, dt=args.dt, chunk_size=args.chunk_size, progress=False)
     bm.build_map(spec, samples=2, speed=args.speed, dt=args.dt, workers=1, progress=False)  # imports, robot
 

@@ -12,7 +12,7 @@ M = robot.mass_matrix(q)
 Q, m = mb.modal_decomposition(M)
 print("modal masses m [kg m^2]:", np.round(m, 4))
 
-for method in mb.LIMITS_METHODS:
+for method in mb.MODAL_METHODS:
     lim = mb.modal_limits(M, robot.limits, method, Mdot=robot.mass_matrix_dot(q, dq), dq=dq,
                           n=robot.nonlinear_effects(q, dq))
     print(f"{method:>12}: ddq_Q in [{np.round(lim.ddq_min, 3)}, {np.round(lim.ddq_max, 3)}] rad/s^2")

@@ -10,19 +10,29 @@ from .errors import (InfeasibleLimitsError, InvalidInputError, ModalbrakeError, 
                      NotSymmetricError, NumericalError, TorqueBoundsError)
 from .limits import Limits
 from .payload import Payload
-from .modal_limits import LIMITS_METHODS, ModalLimits, modal_decomposition, modal_limits
+from .modal_limits import MODAL_METHODS, ModalLimits, modal_decomposition, modal_limits
 from .planner import FLAGS, METHODS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
 from .robot import Robot
-from . import robots, ssm  # mb.robots.load(name), mb.ssm.protective_separation_distance(...)
-from .braking_map import BrakingMap
+from . import catalogue  # mb.catalogue.load(name)
+from .safety import ssm  # mb.ssm.protective_separation_distance(...)
 
 Result = _core.Result
 __version__ = _core.__version__
 
+
+def __getattr__(name: str):
+    # The braking map loads on first use: it needs pyarrow, which a planner alone does not.
+    if name == "BrakingMap":
+        from .map import BrakingMap
+
+        return BrakingMap
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
-    "InfeasibleLimitsError", "InvalidInputError", "Limits", "LIMITS_METHODS", "METHODS", "ModalLimits", "ModalbrakeError",
-    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result", "Robot",
-    "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
+    "InfeasibleLimitsError", "InvalidInputError", "Limits", "MODAL_METHODS", "METHODS", "ModalLimits",
+    "ModalbrakeError", "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result",
+    "Robot", "TorqueBoundsError", "catalogue", "modal_decomposition", "modal_limits", "ssm", "__version__",
 ]

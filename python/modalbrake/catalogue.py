@@ -155,7 +155,7 @@ def _ur(model: str, dq_max, tau_max, rated_payload: float, reach: float) -> Robo
                        q_max=[_TWO_PI, _TWO_PI, PI, _TWO_PI, _TWO_PI, _TWO_PI]),
         ready=(0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0), rated_payload=rated_payload, reach=reach,
         annexb_joints=(1, 2, 3), annexb_poses=_UR_POSES,
-        sources=f"q, dq, tau: URDF (= {model.upper()} CB3 data sheet); ddq, dddq, dtau: chosen (robots.py docstring)")
+        sources=f"q, dq, tau: URDF (= {model.upper()} CB3 data sheet); ddq, dddq, dtau: chosen (catalogue.py docstring)")
 
 
 _register(_ur("ur5", dq_max=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2], tau_max=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
@@ -180,7 +180,7 @@ _register(RobotSpec(
         4: AnnexBPose(stretched=(0.0, -0.8, 0.0, PI / 2, 0.0, 0.0, 0.0),
                       folded=(0.0, -0.8, 0.0, PI / 2, 0.0, 3.1, 0.0)),
     },
-    sources="q, dq, tau: URDF (dq = xArm 7 data sheet 180 deg/s); ddq, dddq, dtau: chosen (robots.py docstring)"))
+    sources="q, dq, tau: URDF (dq = xArm 7 data sheet 180 deg/s); ddq, dddq, dtau: chosen (catalogue.py docstring)"))
 
 #: Names :func:`load` accepts.
 NAMES = tuple(_SPECS)

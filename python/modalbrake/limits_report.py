@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from .modal_limits import LIMITS_METHODS, modal_limits
+from .modal_limits import MODAL_METHODS, modal_limits
 
 
 def limits_report(robot, q, dq, ddq) -> dict:
@@ -24,7 +24,7 @@ def limits_report(robot, q, dq, ddq) -> dict:
         "robot": robot.name, "moving_joints": list(robot.moving_joints), "q": q.tolist(), "dq": dq.tolist(),
         "ddq": ddq.tolist(), "M": M.tolist(), "n": n.tolist(), "methods": {},
     }
-    for method in LIMITS_METHODS:
+    for method in MODAL_METHODS:
         start = time.perf_counter()
         ml = modal_limits(M, L, method, Mdot=Mdot, dq=dq, ddq=ddq, n=n)
         elapsed = time.perf_counter() - start

@@ -10,9 +10,10 @@ from numpy.typing import ArrayLike
 
 from . import _core
 from .limits import Limits
+from .validation import matrix, optional_matrix, optional_vector
 
-#: How modal limits can be chosen (the modal planner methods; mb.METHODS adds "direct").
-LIMITS_METHODS = ("conservative", "optimized", "orthant")
+#: The modal planner methods, one per way of choosing modal limits (mb.METHODS adds the joint-space ones).
+MODAL_METHODS = ("conservative", "optimized", "orthant")
 
 
 def modal_decomposition(M: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -21,7 +22,7 @@ def modal_decomposition(M: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     Raises :class:`modalbrake.InvalidInputError` (NaN, wrong size, not symmetric,
     not positive definite) naming the entry and the bound it broke.
     """
-    return _core.modal_decomposition(_matrix(M, "M"))
+    return _core.modal_decomposition(matrix(M, "M"))
 
 
 @dataclass(frozen=True)
@@ -66,30 +67,10 @@ def modal_limits(M: ArrayLike, limits: Limits, method: str = "conservative", Mdo
     Mdot [kg m^2/s] enters the torque-rate rows of the jerk box; ``n`` [Nm] (C dq + g)
     shifts the torque bounds to ``[tau_min - n, tau_max - n]``.
     """
-    if method not in LIMITS_METHODS:
-        raise ValueError(f"method must be one of {LIMITS_METHODS}, not {method!r}")
-    out, Q, m = _core.modal_limits(_matrix(M, "M"), limits.core, method, _optional_matrix(Mdot, "Mdot"),
-                                   _optional_vector(dq), _optional_vector(ddq), _optional_vector(n))
+    if method not in MODAL_METHODS:
+        raise ValueError(f"method must be one of {MODAL_METHODS}, not {method!r}")
+    out, Q, m = _core.modal_limits(matrix(M, "M"), limits.core, method, optional_matrix(Mdot, "Mdot"),
+                                   optional_vector(dq), optional_vector(ddq), optional_vector(n))
     return ModalLimits(method=method, Q=Q, m=m, dq_max=out.dq_max, ddq_min=out.ddq_min, ddq_max=out.ddq_max,
                        dddq_max=out.dddq_max, tau_min=out.tau_min, tau_max=out.tau_max,
                        iterations=out.iterations, converged=out.converged)
-
-
-def _matrix(A: ArrayLike, name: str) -> np.ndarray:
-    A = np.asarray(A, dtype=float)
-    if A.ndim != 2:
-        from .errors import InvalidInputError
-        raise InvalidInputError(f"{name} must be a square matrix, got shape {A.shape}", code=-101, field=name)
-    return A
-
-
-def _optional_matrix(A: Optional[ArrayLike], name: str) -> Optional[np.ndarray]:
-    return None if A is None else _matrix(A, name)
-
-
-def _float_vector(x: ArrayLike) -> np.ndarray:
-    return np.asarray(x, dtype=float).reshape(-1)
-
-
-def _optional_vector(x: Optional[ArrayLike]) -> Optional[np.ndarray]:
-    return None if x is None else _float_vector(x)

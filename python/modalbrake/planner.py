@@ -13,11 +13,13 @@ from numpy.typing import ArrayLike
 
 from . import _core
 from .limits import Limits
-from .modal_limits import LIMITS_METHODS, _float_vector, _matrix, _optional_matrix, _optional_vector
+from .modal_limits import MODAL_METHODS
+from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
+from .validation import optional_vector as _optional_vector
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
 #: direct joint-space stop and the critical-joint stop (near time-optimal).
-METHODS = LIMITS_METHODS + ("direct", "critical")
+METHODS = MODAL_METHODS + ("direct", "critical")
 
 #: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).
 JOINT_SPACE_METHODS = ("direct", "critical")
@@ -55,7 +57,7 @@ class BrakeState:
         if self.tau is None:
             return
         from .errors import InvalidInputError
-        from .robot import _vector  # the size and finiteness checks of every state vector
+        from .validation import finite_vector as _vector  # the size and finiteness checks of every state vector
         if self.n is not None:
             raise InvalidInputError("give n (= C dq + g) or tau (the joint torque), not both", code=-101, field="tau")
         ddq = _float_vector(self.ddq)

@@ -362,7 +362,7 @@ class Robot:
             return planner.plan(state)
         if self._core_model is None:
             raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "
-                             "Robot.from_urdf, Robot.panda or modalbrake.robots.load")
+                             "Robot.from_urdf, Robot.panda or modalbrake.catalogue.load")
         if planner.limits.dofs != self.dofs:
             raise ValueError(f"the planner has {planner.limits.dofs} joints, the robot {self.dofs}")
         with self._plan_lock:  # the model pass and the C++ model are one workspace; the call runs without the GIL

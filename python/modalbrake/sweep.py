@@ -24,6 +24,7 @@ second once its parent is gone, even after a SIGKILL that no cleanup sees.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import multiprocessing
 import numbers
@@ -73,6 +74,32 @@ def map_jobs(function: Callable[[Any], Any], jobs: Iterable[Any], *, scheduler: 
             return _on_processes(function, jobs, min(workers, len(jobs)), bar)
         finally:
             bar.close()
+
+
+#: Values one worker thread keeps: enough for the few kinds one batch needs, few enough
+#: that a long-lived Dask worker does not accumulate robots and solvers of old batches.
+KEPT_WORKER_VALUES = 8
+
+_worker_values = threading.local()
+
+
+def worker_value(key, build: Callable[[], Any]) -> Any:
+    """``build()``, made once per ``key`` in this worker thread and reused by its later jobs.
+
+    A job shipped to a process or a Dask worker carries plain values; what it builds from
+    them (a robot, its planners, an NLP solver) is built on the worker's first job and kept
+    for the next ones. Per thread, as Pinocchio data and CasADi functions are not shared
+    between threads. ``key`` is hashable and names everything ``build`` depends on; the
+    least recently used of more than :data:`KEPT_WORKER_VALUES` values is dropped.
+    """
+    values = _worker_values.__dict__.setdefault("values", collections.OrderedDict())
+    if key in values:
+        values.move_to_end(key)
+        return values[key]
+    value = values[key] = build()
+    while len(values) > KEPT_WORKER_VALUES:
+        values.popitem(last=False)
+    return value
 
 
 def _checked_workers(workers) -> int:

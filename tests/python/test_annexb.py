@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from modalbrake import BrakePlanner, robots
-from modalbrake.annexb import COLUMNS, FRACTIONS, annexb, extension_configuration, jobs
+from modalbrake import BrakePlanner, catalogue
+from modalbrake.safety.annexb import COLUMNS, FRACTIONS, annexb, extension_configuration, jobs
 from modalbrake.cli import main
 
 
@@ -30,7 +30,7 @@ def test_grid_is_complete_and_every_stop_is_planned(grids, name, joints):
         for key in ("stopping_time", "stopping_angle", "ee_path_length", "ee_displacement"):
             assert np.isfinite(p[key]) and p[key] > 0, (key, p)
         assert p["ee_displacement"] <= p["ee_path_length"] + 1e-12
-        assert p["dq0"] == pytest.approx(p["direction"] * p["speed"] * robots.spec(name).limits.dq_max[p["joint"] - 1])
+        assert p["dq0"] == pytest.approx(p["direction"] * p["speed"] * catalogue.spec(name).limits.dq_max[p["joint"] - 1])
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
@@ -60,7 +60,7 @@ def test_shoulder_and_elbow_move_downward_and_that_is_the_longer_stop(grids):
     that motion takes at least as long as braking the same speed upward (the Annex B worst case);
     strictly longer for the shoulder, whose 87 Nm bound gravity (65 Nm) nearly uses up. The orthant
     method sees the braking direction's torque bound; the symmetric ones take the smaller side."""
-    spec = robots.spec("panda")
+    spec = catalogue.spec("panda")
     for p in grids["panda"].points:
         if p["joint"] == 1:
             assert abs(p["gravity_torque"]) < 1e-6 and p["direction"] == 1.0  # vertical axis
@@ -87,7 +87,7 @@ def test_extension_is_the_tcp_distance_from_the_axis():
     distance of the TCP from the axis line through the joint origin, not via the Jacobian)."""
     import pinocchio as pin
 
-    spec = robots.spec("panda")
+    spec = catalogue.spec("panda")
     arm = spec.robot()
     for joint in spec.annexb_joints:
         _, _, _, r_max = extension_configuration(arm, spec.annexb_poses[joint], joint, 1.0)
@@ -133,7 +133,7 @@ def test_local_processes_give_the_serial_result(grids):
 
 def test_json_spec_file_describes_any_urdf(tmp_path):
     """A robot described in a JSON file (here the UR5 URDF with the registry's limits) runs the same grid."""
-    ur5 = robots.spec("ur5")
+    ur5 = catalogue.spec("ur5")
     limits = {f: getattr(ur5.limits, f).tolist() for f in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max",
                                                           "tau_max", "dtau_max")}
     poses = {str(j): dict(stretched=list(p.stretched), folded=list(p.folded)) for j, p in ur5.annexb_poses.items()}
@@ -159,12 +159,12 @@ def test_bad_arguments_raise(kwargs, message):
         jobs(**kwargs)
 
 
-@pytest.mark.parametrize("name", robots.NAMES)
+@pytest.mark.parametrize("name", catalogue.NAMES)
 def test_every_named_robot_loads_plans_and_predicts(name):
     """All arm joints moving, from the ready pose at 60 % speed with alternating signs: a finite stop,
     at rest at the end, no flag; the prediction starts at the robot's EE position."""
-    robot = robots.load(name)
-    spec = robots.spec(name)
+    robot = catalogue.load(name)
+    spec = catalogue.spec(name)
     assert robot.dofs == len(spec.ready) and robot.ee_frame == spec.ee_frame
     dq = 0.6 * robot.limits.dq_max * np.where(np.arange(robot.dofs) % 2 == 0, 1.0, -1.0)
     for method in ("conservative", "optimized", "orthant"):
@@ -180,8 +180,8 @@ def test_every_named_robot_loads_plans_and_predicts(name):
 def test_annexb_charts_the_stop_robot_plan_gives():
     """annexb plans through Robot.plan, as `modalbrake plan` does: the same stop for the same
     state, not the frozen-M plan of BrakePlanner.plan."""
-    from modalbrake.annexb import jobs, stop_point
-    from modalbrake.robots import spec as robot_spec
+    from modalbrake.safety.annexb import jobs, stop_point
+    from modalbrake.catalogue import spec as robot_spec
 
     job = next(j for j in jobs("panda", method="critical", speeds=[1.0], extensions=[1.0], payloads=[1.0], joints=[2]))
     point = stop_point(job)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake import braking_map as bm
-from modalbrake.braking_map_figures import slice_figure, slice_values
+from modalbrake import map as bm
+from modalbrake.map.figures import slice_figure, slice_values
 from modalbrake.cli import main
 from modalbrake.robot import PANDA_READY, example_robot_data_file
 
-SPEC = bm.RobotSpec.panda([1, 2, 4])
+SPEC = bm.RobotRecipe.panda([1, 2, 4])
 SETTINGS = dict(samples=20, speed=1.0, dt=0.05)  # a coarse path grid keeps the test fast
 MODES = ("nearest", "interpolate", "cautious")
 
@@ -60,7 +60,7 @@ def test_query_at_a_sample_returns_the_stored_values(local_map):
             assert r.neighbours[0] == row and r.distance == 0.0
             for name, value in r.values.items():
                 assert value == local_map.column(name)[row], (row, mode, name)
-            for method in bm.LIMIT_METHODS:
+            for method in bm.SYMMETRIC_METHODS:
                 stored = local_map.stored_limits(row, method)
                 got = r.limits[method]
                 for s, g in zip(stored, (got.dq_max, got.ddq_max, got.dddq_max)):
@@ -110,7 +110,7 @@ def test_query_between_samples_never_returns_an_infeasible_limit(local_map, rng,
         for method, limits in local_map.query(q, dq=dq, mode="interpolate").limits.items():
             assert _violation(robot, q, limits, [dq]) <= 1e-9
     # The check is needed: taken as stored, the neighbours' limits would often be unsafe here.
-    assert scaled > 0.2 * queries * len(MODES) * len(bm.LIMIT_METHODS)
+    assert scaled > 0.2 * queries * len(MODES) * len(bm.SYMMETRIC_METHODS)
 
 
 def test_stored_limits_hold_at_every_design_state_and_match_the_core(local_map):
@@ -122,8 +122,8 @@ def test_stored_limits_hold_at_every_design_state_and_match_the_core(local_map):
         M = robot.mass_matrix(q)
         per_state = {method: [mb.modal_limits(M, L, method, Mdot=robot.mass_matrix_dot(q, dq),
                                               n=robot.nonlinear_effects(q, dq)) for dq in dqs]
-                     for method in bm.LIMIT_METHODS}
-        stored = {method: local_map.stored_limits(row, method) for method in bm.LIMIT_METHODS}
+                     for method in bm.SYMMETRIC_METHODS}
+        stored = {method: local_map.stored_limits(row, method) for method in bm.SYMMETRIC_METHODS}
         for method, (b_v, b_a, b_j) in stored.items():
             box = mb.ModalLimits(method, per_state[method][0].Q, per_state[method][0].m, b_v, -b_a, b_a, b_j,
                                  None, None, 0)
@@ -172,7 +172,7 @@ def test_metadata_is_recorded_and_checked_on_load(local_map, tmp_path):
     for field in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
         np.testing.assert_array_equal(info["limits"][field], getattr(robot.limits, field))
     assert info["speed"] == 1.0 and info["dt"] == 0.05 and info["samples"] == 20 and info["sampling"] == "halton"
-    assert info["methods"] == list(mb.METHODS) and info["limit_methods"] == list(bm.LIMIT_METHODS)
+    assert info["methods"] == list(mb.METHODS) and info["limit_methods"] == list(bm.SYMMETRIC_METHODS)
     assert info["modalbrake_version"] == mb.__version__
     assert loaded.table.equals(local_map.table)
     assert list(loaded.robot.moving_joints) == [1, 2, 4]
@@ -185,7 +185,7 @@ def test_metadata_is_recorded_and_checked_on_load(local_map, tmp_path):
     with pytest.raises(mb.InvalidInputError, match="payload"):
         mb.BrakingMap.load(path, robot=mb.Robot.panda(moving_joints=[1, 2, 4], payload=mb.Payload.point(2.0)))
     # A payload is part of the recorded robot and comes back on load.
-    heavy = bm.build_map(bm.RobotSpec.panda([1, 2, 4], payload=mb.Payload.point(3.0, com=(0, 0, 0.05))),
+    heavy = bm.build_map(bm.RobotRecipe.panda([1, 2, 4], payload=mb.Payload.point(3.0, com=(0, 0, 0.05))),
                          configurations=local_map.configurations[:2], dt=0.05, workers=1, progress=False)
     heavy.save(tmp_path / "heavy.parquet")
     reloaded = mb.BrakingMap.load(tmp_path / "heavy.parquet")
@@ -234,7 +234,7 @@ def test_refused_configurations_are_recorded_and_skipped_by_queries():
     L = mb.Limits.panda()
     weak = mb.Limits(q_min=L.q_min, q_max=L.q_max, dq_max=L.dq_max, ddq_max=L.ddq_max, dddq_max=L.dddq_max,
                      dtau_max=L.dtau_max, tau_max=np.array([87, 20, 87, 87, 12, 12, 12.0]))
-    spec = bm.RobotSpec.from_urdf(example_robot_data_file("panda_description/urdf/panda.urdf"), weak,
+    spec = bm.RobotRecipe.from_urdf(example_robot_data_file("panda_description/urdf/panda.urdf"), weak,
                                   moving_joints=[2, 4], locked_configuration=np.r_[PANDA_READY, 0.0, 0.0])
     m = bm.build_map(spec, samples=16, speed=0.2, dt=0.05, workers=1, progress=False)
     errors = m.column("error")
@@ -270,7 +270,7 @@ def test_grid_and_random_sampling():
 
 
 def test_figure_of_a_grid_map_draws_the_stored_values(tmp_path):
-    m = bm.build_map(bm.RobotSpec.panda([2, 4]), samples=16, sampling="grid", dt=0.05, workers=1, progress=False)
+    m = bm.build_map(bm.RobotRecipe.panda([2, 4]), samples=16, sampling="grid", dt=0.05, workers=1, progress=False)
     png = tmp_path / "slice.png"
     drawn = slice_figure(m, png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20000

@@ -12,10 +12,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import modalbrake as mb
-from modalbrake import braking_map as bm
+from modalbrake import map as bm
 from modalbrake.errors import CorruptMapError
 
-SPEC = bm.RobotSpec.panda([1, 2, 4])
+SPEC = bm.RobotRecipe.panda([1, 2, 4])
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def _info_json(m) -> bytes:
 
 def _write(path: Path, table, info_json: bytes, content_hash=None) -> Path:
     """A file with a right file hash around whatever table and metadata the test gives."""
-    path.write_bytes(bm._file_bytes(table, info_json, content_hash))
+    path.write_bytes(bm.file.file_bytes(table, info_json, content_hash))
     return path
 
 
@@ -236,7 +236,7 @@ def test_an_interrupted_save_leaves_the_previous_file(small_map, smaller_map, tm
     def interrupted(fd):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(bm.os, "fsync", interrupted)
+    monkeypatch.setattr(bm.file.os, "fsync", interrupted)
     with pytest.raises(KeyboardInterrupt):
         smaller_map.save(path)
     monkeypatch.undo()

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake import _core, robots
+from modalbrake import _core, catalogue
 from modalbrake.robot import example_robot_data_file
 
 TOLERANCE = 1e-12
 
 
 def robots_under_test():
-    for name in robots.NAMES:
-        spec = robots.spec(name)
+    for name in catalogue.NAMES:
+        spec = catalogue.spec(name)
         yield name, spec.robot()
         yield f"{name} joints 1, 2, 4 with its rated payload", spec.robot(moving_joints=[1, 2, 4], payload=spec.rated())
 

@@ -159,7 +159,7 @@ def assert_feasible(ml: mb.ModalLimits, case: Case):
 
 # --- every box is feasible -----------------------------------------------------------------------
 
-@pytest.mark.parametrize("method", mb.LIMITS_METHODS)
+@pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_every_box_is_feasible(draw, count, method):
     """All rows to 1e-12 relative, boxes finite and positive, for `count` cases per source."""
     for _ in range(count):
@@ -191,7 +191,7 @@ def test_default_state_is_the_zero_state(draw):
         case = draw()
         dofs = case.M.shape[0]
         zero = dict(Mdot=np.zeros((dofs, dofs)), dq=np.zeros(dofs), ddq=np.zeros(dofs), n=np.zeros(dofs))
-        for method in mb.LIMITS_METHODS:
+        for method in mb.MODAL_METHODS:
             a, b = mb.modal_limits(case.M, case.limits, method), mb.modal_limits(case.M, case.limits, method, **zero)
             for name in ("dq_max", "ddq_min", "ddq_max", "dddq_max"):
                 np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{method} {name}")

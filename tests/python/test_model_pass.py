@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake import robots
+from modalbrake import catalogue
 
 import reference_model_pass as reference
 
 TOLERANCE = 1e-9
 ROBOTS = {"panda 3": lambda: mb.Robot.panda(moving_joints=[1, 2, 4]), "panda 7": mb.Robot.panda,
-          "ur5": lambda: robots.load("ur5")}
+          "ur5": lambda: catalogue.load("ur5")}
 
 
 def random_state(robot, rng):

@@ -220,7 +220,7 @@ def test_random_states_finite_differences(robots, rng, count):
     """Central differences (h = 1e-6) of sample_many agree with dq, ddq, dddq."""
     h, tested, total = FD_H, 0, 0
     cases = max(10, count // 5)
-    for name, case, method, plan in all_plans(robots, rng, cases, mb.LIMITS_METHODS):
+    for name, case, method, plan in all_plans(robots, rng, cases, mb.MODAL_METHODS):
         L, T = case.robot.limits, plan.duration
         if T == 0.0:
             continue
@@ -257,7 +257,7 @@ def test_modal_knots_match_the_plan(robots, rng, count):
     """The rebuilt pieces (used to place the finite differences) are those of the plan: on
     every braking line the modal acceleration equals a_b and the jerk is zero; at the middle
     of every blend the modal jerk peaks at 1.5 |da| / duration."""
-    for name, case, method, plan in all_plans(robots, rng, max(5, count // 20), mb.LIMITS_METHODS):
+    for name, case, method, plan in all_plans(robots, rng, max(5, count // 20), mb.MODAL_METHODS):
         core, T = plan.core, plan.duration
         if T == 0.0:
             continue

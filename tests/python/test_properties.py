@@ -233,7 +233,7 @@ def image_range(Q: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple:
     return np.minimum(Q * low, Q * high).sum(axis=1), np.maximum(Q * low, Q * high).sum(axis=1)
 
 
-@pytest.mark.parametrize("method", mb.LIMITS_METHODS)
+@pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_modal_limits_of_valid_inputs_map_inside_the_joint_limits(method, count, seed):
     """Finite boxes of positive width whose images lie inside the joint velocity,
     acceleration, jerk and compensated torque limits (1e-12 relative)."""

@@ -1,4 +1,4 @@
-"""Reference motions, the plant and the closed-loop brake (modalbrake.reference, modalbrake.simulation).
+"""Reference motions, the plant and the closed-loop brake (modalbrake.sim.reference, modalbrake.sim.simulation).
 
 Stated bounds checked here (measured values in docs/reproduce.md): RK4 with 4 sub-steps
 per 1 ms agrees with 16 sub-steps to 1e-9; in closed loop the simulated rest time is
@@ -12,8 +12,8 @@ import pytest
 
 import modalbrake as mb
 from modalbrake.errors import InvalidInputError
-from modalbrake.reference import TrapezoidalMotion, paper_motions
-from modalbrake.simulation import Plant, simulate
+from modalbrake.sim.reference import TrapezoidalMotion, paper_motions
+from modalbrake.sim.simulation import Plant, simulate
 
 REST_TIME_BOUND = 5e-4      # [s]
 EE_PATH_BOUND = 1e-4        # [m]

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from modalbrake import BrakePlanner, InvalidInputError
-from modalbrake import ssm_demo
+from modalbrake.safety import ssm_demo
 from modalbrake.cli import main
-from modalbrake.ssm import protective_separation_distance
+from modalbrake.safety.ssm import protective_separation_distance
 
 
 def fake_prediction(T_s=0.3, S_s=0.2, v=(0.3, 0.4, 0.0)):

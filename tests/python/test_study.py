@@ -1,4 +1,4 @@
-"""The braking study and ``modalbrake reproduce`` (modalbrake.study, study_report, study_figures).
+"""The braking study and ``modalbrake reproduce`` (modalbrake.study: its run, report and figures).
 
 One small ``--quick`` CLI run (two of the six settings, every method including the NLP,
 one process) feeds the tests of the output files; the full ``--quick`` run of all six
@@ -14,10 +14,11 @@ import pytest
 
 import modalbrake as mb
 from modalbrake.cli import main
-from modalbrake.simulation import BrakeMetrics
-from modalbrake.study import OPTIMAL, StudyConfig, _add_attainment, run_study, study_methods
-from modalbrake.study_figures import FIGURES
-from modalbrake.study_report import render_report
+from modalbrake.sim.simulation import BrakeMetrics
+from modalbrake.study import OPTIMAL, StudyConfig, run_study, study_methods
+from modalbrake.study.run import _add_attainment
+from modalbrake.study.figures import FIGURES
+from modalbrake.study.report import render_report
 
 SETTINGS = ("s_1^cruise", "s_2^acc")
 
@@ -144,7 +145,7 @@ def test_figure_axes_fit_the_data_and_mark_the_limit_where_it_is_near():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from modalbrake.study_figures import _fit
+    from modalbrake.study.figures import _fit
 
     fig, (near, far) = plt.subplots(1, 2)
     _fit(near, np.array([-950.0, 400.0]), 1000.0, "Nm/s")  # the torque rate: both limits on the axis

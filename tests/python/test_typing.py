@@ -15,7 +15,7 @@ PACKAGE = Path(modalbrake.__file__).resolve().parent
 
 #: The modules of the public API (planning, limits, robot, prediction, their input files).
 PUBLIC_MODULES = ["errors", "limits", "joint_limits_file", "modal_limits", "payload", "planner", "prediction",
-                  "robot", "text_number", "urdf_values"]
+                  "robot", "text_number", "urdf_values", "validation"]
 
 
 def run_mypy(cache: Path, *arguments: str) -> str:

@@ -64,7 +64,7 @@ def test_not_finite_mass_matrix(value, entry):
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf], ids=["nan", "inf", "-inf"])
-@pytest.mark.parametrize("method", mb.LIMITS_METHODS)
+@pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_not_finite_state(value, method):
     Mdot = np.zeros((3, 3))
     Mdot[0, 2] = value
@@ -133,7 +133,7 @@ def test_not_positive_definite(eigenvalue, shown):
     diagonal M (exact eigenvalues, exact message) and the same M rotated (eigenvalues to 1e-15)."""
     message = f"M is not positive definite: eigenvalue m[0] = {shown} must be > 3e-12 [kg m^2]"
     eigenvalues = np.array([1.0, eigenvalue, 3.0])
-    for method in mb.LIMITS_METHODS:
+    for method in mb.MODAL_METHODS:
         raises(lambda: mb.modal_limits(np.diag(eigenvalues), limits(), method), NotPositiveDefiniteError, -103, "M",
                0, value=eigenvalue, bound=3e-12, message=message)
     R = np.linalg.qr(np.arange(9.0).reshape(3, 3) + np.eye(3))[0]
@@ -174,7 +174,7 @@ def test_tau_min_not_negative_message_does_not_blame_n():
     assert " - n[" not in str(info.value)  # no n was given: the message must not subtract one
 
 
-@pytest.mark.parametrize("method", mb.LIMITS_METHODS)
+@pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_compensated_torque_bounds_exclude_zero(method):
     """n uses up a torque bound: tau_max - n <= 0 or tau_min - n >= 0 (even exactly 0) is refused."""
     n = np.array([0.0, 87.0, 0.0])  # tau_max[1] = 87 Nm
@@ -190,7 +190,7 @@ def test_compensated_torque_bounds_exclude_zero(method):
 
 # --- infeasible states ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("method", mb.LIMITS_METHODS)
+@pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_torque_rate_used_up_by_mdot(method):
     """|Mdot Q| b_a >= dtau_max: no torque rate is left for jerk."""
     e = raises(lambda: mb.modal_limits(M3, limits(), method, Mdot=200.0 * np.eye(3)), InfeasibleLimitsError, -110,
@@ -296,7 +296,7 @@ def test_fuzz_never_returns_nan(rng, count):
             if a.ndim == 2 and rng.uniform() < 0.7:
                 a[index[::-1]] = a[index]
         state = {name: None if rng.uniform() < 0.2 else arrays[name] for name in ("Mdot", "dq", "ddq", "n")}
-        method = mb.LIMITS_METHODS[int(rng.integers(len(mb.LIMITS_METHODS)))]
+        method = mb.MODAL_METHODS[int(rng.integers(len(mb.MODAL_METHODS)))]
         try:
             limits = Limits(**{f: arrays[f] for f in FIELDS})
             ml = mb.modal_limits(arrays["M"], limits, method, **state)

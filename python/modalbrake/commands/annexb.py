@@ -7,7 +7,7 @@ from .arguments import output_directory, positive_float, positive_int, scheduler
 
 def add_parser(sub) -> None:
     from ..planner import METHODS
-    from ..robots import NAMES
+    from ..catalogue import NAMES
 
     p = sub.add_parser("annexb", help="ISO 10218-1 Annex B style stopping charts (predicted)",
                        description="For the three joints of largest motion, each moving alone, predicts the "
@@ -30,9 +30,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..annexb import annexb
-    from ..annexb_figures import draw
-    from ..robots import spec
+    from ..safety.annexb import annexb
+    from ..safety.annexb_figures import draw
+    from ..catalogue import spec
 
     with user_input(f"--robot {args.robot}"):
         robot_spec = spec(args.robot)

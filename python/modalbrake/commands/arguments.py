@@ -241,7 +241,7 @@ def robot_and_state(args):
     """The robot of the robot options and (q, dq, ddq) from the state options."""
     from ..payload import Payload
     from ..robot import Robot
-    from ..robots import spec
+    from ..catalogue import spec
 
     payload = None if args.payload is None else Payload.point(args.payload)
     if args.urdf is None:

@@ -13,7 +13,8 @@ from .arguments import (floats, ints, limits_file, names, nonnegative_float, out
 
 
 def add_parser(sub) -> None:
-    from ..braking_map import METHODS, SAMPLINGS
+    from ..map.sampling import SAMPLINGS
+    from ..planner import METHODS
 
     p = sub.add_parser(
         "map", help="braking map: worst-case stops and modal limits over the workspace (Parquet)",
@@ -68,8 +69,8 @@ def joint_pair(text: str) -> list[int]:
     return joints
 
 
-def _spec(args):
-    from ..braking_map import RobotSpec
+def _recipe(args):
+    from ..map.recipe import RobotRecipe
     from ..errors import InvalidInputError
     from ..payload import Payload
 
@@ -78,17 +79,17 @@ def _spec(args):
         if args.limits is not None or args.ee_frame is not None:
             raise InvalidInputError("--limits and --ee-frame apply to --urdf only", field="urdf")
         with user_input("--moving-joints, --locked-configuration"):
-            spec = RobotSpec.panda(args.moving_joints, args.locked_configuration, payload)
-            spec.build()
-        return spec
+            recipe = RobotRecipe.panda(args.moving_joints, args.locked_configuration, payload)
+            recipe.build()
+        return recipe
     if args.limits is None:
         raise InvalidInputError("--urdf needs --limits FILE.json: a URDF has no acceleration, jerk and torque-rate "
                                 "limits", field="limits")
     with user_input(f"--urdf {args.urdf}"):
-        spec = RobotSpec.from_urdf(str(args.urdf), args.limits, args.moving_joints, args.locked_configuration,
-                                   args.ee_frame, payload=payload)
-        spec.build()
-    return spec
+        recipe = RobotRecipe.from_urdf(str(args.urdf), args.limits, args.moving_joints, args.locked_configuration,
+                                       args.ee_frame, payload=payload)
+        recipe.build()
+    return recipe
 
 
 def run(args) -> int:
@@ -100,22 +101,22 @@ def run(args) -> int:
 
 
 def _build_and_save(args) -> int:
-    from ..braking_map import build_map
+    from ..map.build import build_map
     from ..errors import InvalidInputError
 
     if args.figure and not set(args.figure_joints) <= set(args.moving_joints):
         raise InvalidInputError(f"--figure-joints {args.figure_joints} must be among --moving-joints "
                                 f"{args.moving_joints}", field="figure_joints")
-    spec = _spec(args)
+    recipe = _recipe(args)
     started = time.perf_counter()
-    braking_map = build_map(spec, samples=args.samples, sampling=args.sampling, speed=args.speed, dt=args.dt,
+    braking_map = build_map(recipe, samples=args.samples, sampling=args.sampling, speed=args.speed, dt=args.dt,
                             seed=args.seed, methods=args.methods, chunk_size=args.chunk_size,
                             scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
     elapsed = time.perf_counter() - started
     braking_map.save(str(args.out))
     summary = _summary(braking_map, elapsed, str(args.out))
     if args.figure:
-        from ..braking_map_figures import slice_figure
+        from ..map.figures import slice_figure
 
         slice_figure(braking_map, str(args.figure), joints=args.figure_joints)
         summary["figure"] = str(args.figure)

@@ -38,15 +38,15 @@ def add_parser(sub) -> None:
 
 
 def _methods(text: str) -> tuple:
-    from ..study import study_methods
+    from ..study.config import study_methods
 
     return _known(text, study_methods(), "method")
 
 
 def _settings(text: str) -> tuple:
-    from ..reference import paper_motions
+    from ..sim.reference import paper_motions
     from ..robot import Robot
-    from ..study import settings
+    from ..study.config import settings
 
     return _known(text, [s.name for s in settings(paper_motions(Robot.panda(moving_joints=[1, 2, 4])))], "setting")
 

@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from dataclasses import replace
 
-    from ..ssm_demo import Scenario, SeparationViolationError, draw, run as simulate_demo, summary
+    from ..safety.ssm_demo import Scenario, SeparationViolationError, draw, run as simulate_demo, summary
 
     scenario = replace(Scenario(), trigger_delay=args.trigger_delay, prediction_dt=args.prediction_dt)
     result = simulate_demo(scenario)

@@ -1,7 +1,8 @@
 """Batches of braking NLPs, through :func:`modalbrake.sweep.map_jobs` (progress, processes, Dask).
 
-Each worker process builds the solver once (the first job it runs) and reuses it for
-every further state of the same batch. Every state starts from its own real-time plan,
+Each worker builds the solver once (the first job of the batch it runs,
+:func:`modalbrake.sweep.worker_value`) and reuses it for every further state of the batch.
+Every state starts from its own real-time plan,
 never from another state's solution, so the results do not depend on which worker
 solved which state (workers=1 and workers=2 agree; the tests check it).
 """
@@ -11,11 +12,7 @@ from __future__ import annotations
 import uuid
 from typing import Any, Iterable, Optional, Union
 
-from ..sweep import map_jobs
-
-# Solvers built in this process, by batch token: {token: OptimalBraking}. Only the most
-# recent batch is kept, so a long-lived Dask worker does not accumulate solvers.
-_SOLVERS: dict = {}
+from ..sweep import map_jobs, worker_value
 
 
 def solve_many(robot, states: Iterable, intervals: int = 100, *, scheduler: Union[None, str, Any] = None,
@@ -49,8 +46,5 @@ def _solve_job(job):
     from .nlp import OptimalBraking
 
     token, robot, intervals, options, state = job
-    solver = _SOLVERS.get(token)
-    if solver is None:
-        _SOLVERS.clear()
-        solver = _SOLVERS[token] = OptimalBraking(robot, intervals, **options)
+    solver = worker_value(("modalbrake.optimal.batch", token), lambda: OptimalBraking(robot, intervals, **options))
     return solver.solve(state)

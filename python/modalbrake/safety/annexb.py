@@ -37,7 +37,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .robots import spec as robot_spec
+from ..catalogue import spec as robot_spec
 
 #: Annex B fractions of speed, extension and payload.
 FRACTIONS = (0.33, 0.66, 1.0)
@@ -140,8 +140,8 @@ def extension_configuration(robot, pose, joint: int, fraction: float, samples: i
 
 def stop_point(job: Job) -> dict:
     """Plans and predicts the stop of one grid point (runs in a worker)."""
-    from .errors import ModalbrakeError
-    from .planner import BrakePlanner
+    from ..errors import ModalbrakeError
+    from ..planner import BrakePlanner
 
     spec = robot_spec(job.robot)
     robot = spec.robot(moving_joints=[job.joint], locked_configuration=job.configuration,
@@ -172,7 +172,7 @@ def jobs(robot: str, method: str = "orthant", speeds: Sequence[float] = FRACTION
          extensions: Sequence[float] = FRACTIONS, payloads: Sequence[float] = FRACTIONS,
          joints: Optional[Sequence[int]] = None, dt: float = 1e-3) -> List[Job]:
     """The grid: every (joint, extension, payload, speed), extension poses solved here."""
-    from .planner import METHODS
+    from ..planner import METHODS
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, not {method!r}")
@@ -201,10 +201,10 @@ def jobs(robot: str, method: str = "orthant", speeds: Sequence[float] = FRACTION
 def annexb(robot: str = "panda", method: str = "orthant", *, speeds=FRACTIONS,
            extensions=FRACTIONS, payloads=FRACTIONS, joints=None, dt: float = 1e-3, scheduler=None,
            workers: Optional[int] = None, progress: bool = True) -> AnnexB:
-    """The Annex B grid of ``robot`` (a name of :data:`modalbrake.robots.NAMES` or a .json
+    """The Annex B grid of ``robot`` (a name of :data:`modalbrake.catalogue.NAMES` or a .json
     spec path), run through :func:`modalbrake.sweep.map_jobs` (progress bar; local processes
     or a Dask ``scheduler``)."""
-    from .sweep import map_jobs
+    from ..sweep import map_jobs
 
     grid = jobs(robot, method, speeds, extensions, payloads, joints, dt)
     name = robot_spec(str(robot)).name

@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from .errors import InvalidInputError
+from ..errors import InvalidInputError
 
 #: Human approach speed of ISO 13855 / ISO/TS 15066 [m/s] (2.0 m/s within 0.5 m).
 V_HUMAN = 1.6

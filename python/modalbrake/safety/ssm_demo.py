@@ -35,7 +35,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from .errors import ModalbrakeError
+from ..errors import ModalbrakeError
 from .ssm import SeparationDistance, protective_separation_distance
 
 
@@ -124,7 +124,7 @@ def upper_path_length(prediction) -> float:
 
 def reference_motion(robot, scenario: Scenario):
     """The task: every moving joint at ``speed`` x dq_max in +q, centred in its range."""
-    from .reference import TrapezoidalMotion
+    from ..sim.reference import TrapezoidalMotion
 
     limits = robot.limits
     dq_cruise = scenario.speed * limits.dq_max
@@ -137,10 +137,10 @@ def reference_motion(robot, scenario: Scenario):
 
 def run(scenario: Scenario = Scenario()) -> SsmRun:
     """Simulates the scenario in closed loop (:func:`modalbrake.simulation.simulate`)."""
-    from .planner import BrakePlanner
-    from .prediction import predict
-    from .robot import Robot
-    from .simulation import simulate
+    from ..planner import BrakePlanner
+    from ..prediction import predict
+    from ..robot import Robot
+    from ..sim.simulation import simulate
 
     robot = Robot.panda(moving_joints=list(scenario.moving_joints))
     reference = reference_motion(robot, scenario)

@@ -19,7 +19,7 @@ from typing import Tuple
 
 import numpy as np
 
-from .errors import InvalidInputError
+from ..errors import InvalidInputError
 
 #: The three phases of a trapezoidal motion, in order.
 PHASES = ("acc", "cruise", "dec")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .study import FIG8_SETTING, OPTIMAL
+from .config import FIG8_SETTING, OPTIMAL, study_robot
 
 #: File names of the figures.
 FIGURES = {
@@ -187,9 +187,7 @@ def _fig8(result, path) -> bool:
     runs = _fig8_runs(result)
     if not runs:
         return False
-    from .study import _robot
-
-    limits = _robot().limits
+    limits = study_robot().limits
     lines = _lines(result.methods)
     dofs = next(iter(runs.values()))["dq"].shape[1]
     rows = (("tau_J", "tau_J [Nm]", limits.tau_max, "Nm"),

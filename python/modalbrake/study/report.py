@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .study import FIG8_SETTING, OPTIMAL, is_realtime
+from .config import FIG8_SETTING, OPTIMAL, is_realtime
 
 #: The paper's Table 1 (Hamad et al.), by this project's method names.
 PAPER_TABLE1 = {

@@ -1,90 +1,17 @@
-"""The paper's simulation study (Sec. 4, Figs. 5-8, Table 1), run in closed loop.
-
-Two trapezoidal motions of the Panda's joints 1, 2 and 4 (:func:`modalbrake.reference.paper_motions`);
-braking triggered once in the middle of each phase of each: the six settings
-s_1^acc ... s_2^dec. Every setting is braked by every real-time method of the planner
-(``mb.METHODS``, so a method added there is in the study with no change here) and by the
-time-optimal NLP (``"optimal"``, :mod:`modalbrake.optimal`), each on the full nonlinear
-dynamics (:func:`modalbrake.simulation.simulate`). The jobs run through
-:func:`modalbrake.sweep.map_jobs` (serial, local processes or Dask, with progress).
-
-:func:`run_study` returns the records; :func:`write_study` writes ``results.json``,
-``report.md`` (:mod:`modalbrake.study_report`) and the figures (:mod:`modalbrake.study_figures`).
-"""
+"""Running the braking study: one closed-loop job per (setting, method), through
+:func:`modalbrake.sweep.map_jobs`, and the minimum-time attainment of each record."""
 
 from __future__ import annotations
 
-import functools
-import json
 import time
-from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 
-from .reference import PHASES, paper_motions
-
-#: The NLP reference's method name in the study.
-OPTIMAL = "optimal"
-
-#: The setting whose time series the report draws (paper Fig. 8).
-FIG8_SETTING = "s_1^cruise"
-
-
-@dataclass(frozen=True)
-class Setting:
-    """One brake trigger: ``motion`` (1 or 2) braked at ``trigger_time`` [s], in ``phase``."""
-
-    name: str
-    motion: int
-    phase: str
-    trigger_time: float
-
-
-@dataclass(frozen=True)
-class StudyConfig:
-    """Parameters of the study (all recorded in results.json).
-
-    dt: control period [s]; substeps: RK4 steps per period; kp, kd: PD gains of the task
-    and braking controllers [1/s^2, 1/s]; rest_threshold [rad/s]; settle: time simulated
-    after the planned rest [s]; intervals: N of the NLP; timing_repeats: planner calls whose
-    median is a real-time method's computation time; settings: names to run (None = all
-    six); methods: names to run (None = every real-time method and "optimal").
-    """
-
-    dt: float = 1e-3
-    substeps: int = 4
-    kp: float = 400.0
-    kd: float = 40.0
-    rest_threshold: float = 1e-3
-    settle: float = 0.2
-    intervals: int = 100
-    timing_repeats: int = 51
-    settings: Optional[tuple] = None
-    methods: Optional[tuple] = None
-
-
-def settings(motions) -> list:
-    """The six settings: the middle of each phase of each motion (paper Fig. 5)."""
-    out = []
-    for i, motion in enumerate(motions, start=1):
-        for phase in PHASES:
-            t0, t1 = motion.phase_interval(phase)
-            out.append(Setting(f"s_{i}^{phase}", i, phase, 0.5 * (t0 + t1)))
-    return out
-
-
-def study_methods() -> list:
-    """Every real-time planner method, then the NLP reference."""
-    from . import METHODS  # the package's list: a new planner method joins the study by itself
-
-    return list(METHODS) + [OPTIMAL]
-
-
-def is_realtime(method: str) -> bool:
-    """The planner's methods run in the real-time core (no allocation, microseconds); the NLP does not."""
-    return method != OPTIMAL
+from ..sim.reference import paper_motions
+from ..sweep import map_jobs, worker_value
+from .config import OPTIMAL, StudyConfig, is_realtime, settings, study_methods, study_robot
 
 
 class BrakeFailed(Exception):
@@ -95,24 +22,18 @@ class BrakeFailed(Exception):
         self.stop = stop
 
 
-@functools.lru_cache(maxsize=None)
-def _robot():
-    from .robot import Robot
-
-    return Robot.panda(moving_joints=[1, 2, 4])
-
-
-@functools.lru_cache(maxsize=None)
 def _optimal_solver(intervals: int):
-    from .optimal import OptimalBraking
+    """The NLP of ``intervals`` grid intervals, built once per worker thread."""
+    def build():
+        from ..optimal import OptimalBraking
 
-    return OptimalBraking(_robot(), intervals=intervals)
+        return OptimalBraking(study_robot(), intervals=intervals)
+    return worker_value(("modalbrake.study", "optimal", intervals), build)
 
 
 def _fastest_plan(robot, state):
     """The shortest real-time plan: the NLP's warm start."""
-    from . import METHODS  # the package's list: a new planner method joins the study by itself
-    from .planner import BrakePlanner
+    from ..planner import METHODS, BrakePlanner
 
     plans = [robot.plan(BrakePlanner(robot.limits, m), state) for m in METHODS]
     return min(plans, key=lambda p: p.duration)
@@ -129,9 +50,9 @@ def _brake(method: str, intervals: int):
                 raise BrakeFailed(stop)
             return stop
         return brake
-    from .planner import BrakePlanner
+    from ..planner import BrakePlanner
 
-    planner = BrakePlanner(_robot().limits, method)
+    planner = BrakePlanner(study_robot().limits, method)
     return lambda robot, state: robot.plan(planner, state)
 
 
@@ -141,9 +62,9 @@ def _planner_time(method: str, state, repeats: int):
     Python wall times of a microsecond call on a shared machine: the median is the
     planner, the upper tail mostly the operating system (bench/planner.py times the C++
     core alone)."""
-    from .planner import BrakePlanner
+    from ..planner import BrakePlanner
 
-    robot = _robot()
+    robot = study_robot()
     planner = BrakePlanner(robot.limits, method)
     times = []
     for _ in range(max(1, repeats)):
@@ -159,10 +80,10 @@ def run_job(job) -> dict:
     ``job`` = (Setting, method, StudyConfig). Module-level so that map_jobs can ship it
     to processes or a Dask cluster.
     """
-    from .simulation import simulate
+    from ..sim.simulation import simulate
 
     setting, method, config = job
-    robot = _robot()
+    robot = study_robot()
     motion = paper_motions(robot)[setting.motion - 1]
     record = dict(setting=setting.name, motion=setting.motion, phase=setting.phase, method=method,
                   realtime=is_realtime(method), trigger_time=setting.trigger_time)
@@ -238,7 +159,7 @@ class StudyResult:
 def run_study(config: StudyConfig = StudyConfig(), *, scheduler=None, workers=None,
               progress: bool = True) -> StudyResult:
     """Runs every (setting, method) job and adds the minimum-time attainment to each record."""
-    robot = _robot()
+    robot = study_robot()
     motions = paper_motions(robot)
     all_settings = settings(motions)
     chosen = [s for s in all_settings if config.settings is None or s.name in config.settings]
@@ -258,8 +179,6 @@ def run_study(config: StudyConfig = StudyConfig(), *, scheduler=None, workers=No
     # The NLP jobs are the long ones: start them first so the pool stays busy.
     jobs = [(s, m, config) for m in sorted(methods, key=lambda m: m != OPTIMAL) for s in chosen]
     started = time.perf_counter()
-    from .sweep import map_jobs
-
     outputs = map_jobs(run_job, jobs, scheduler=scheduler, workers=workers, progress=progress,
                        description="braking study")
     wall = time.perf_counter() - started
@@ -283,62 +202,3 @@ def _add_attainment(records: list) -> None:
         r["attainment"] = ref["braking_time"] / r["braking_time"] if ok else None
         r["planned_attainment"] = (ref["planned_duration"] / r["planned_duration"]
                                    if ref is not None and r.get("success") else None)
-
-
-def results_json(result: StudyResult) -> dict:
-    """The JSON document: parameters, settings, methods and one record per method and setting."""
-    return dict(
-        study="Hamad et al., Sec. 4: closed-loop braking of the Panda (joints 1, 2, 4), six settings",
-        robot=dict(name="panda", moving_joints=[1, 2, 4], locked="ready pose (docs/limits.md#panda)"),
-        config=asdict(result.config),
-        motions=[m.as_dict() for m in result.motions],
-        settings=[asdict(s) for s in result.settings],
-        methods=[dict(name=m, realtime=is_realtime(m)) for m in result.methods],
-        wall_time=result.wall_time, notes=result.notes,
-        records=[_jsonable(r) for r in result.records],
-    )
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return None if not np.isfinite(value) else float(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
-def write_study(result: StudyResult, out, figures: bool = True) -> dict:
-    """Writes DIR/results.json, DIR/report.md and the figures; returns {name: path}."""
-    from .study_report import render_report
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    if figures:
-        from .study_figures import draw_figures
-
-        paths.update(draw_figures(result, out))
-    paths["results.json"] = out / "results.json"
-    paths["results.json"].write_text(json.dumps(results_json(result), indent=1))
-    paths["report.md"] = out / "report.md"
-    paths["report.md"].write_text(render_report(result, {k: Path(v).name for k, v in paths.items()}))
-    return paths
-
-
-def quick_config(config: StudyConfig = StudyConfig()) -> StudyConfig:
-    """The ``--quick`` variant: every setting and method, a coarser NLP grid, fewer timing repeats."""
-    return replace(config, intervals=min(config.intervals, QUICK_INTERVALS), timing_repeats=11)
-
-
-#: NLP intervals of the quick run.
-QUICK_INTERVALS = 40
-
-
-__all__ = ["OPTIMAL", "Setting", "StudyConfig", "StudyResult", "run_study", "write_study", "settings",
-           "study_methods", "results_json", "quick_config", "run_job"]
