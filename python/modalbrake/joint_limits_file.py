@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._core import Result
 from .errors import InvalidInputError
 from .limits import Limits
 from .text_number import finite_number
@@ -42,7 +43,7 @@ _WHAT = dict(q_min="lower position limit", q_max="upper position limit", dq_max=
 #: The fields a URDF also gives (lower, upper, velocity, effort of its <limit>).
 _FROM_MODEL = ("q_min", "q_max", "dq_max", "tau_max")
 
-_NOT_FINITE, _NOT_POSITIVE = -100, -104  # Result::ErrorNotFinite, Result::ErrorNonPositiveLimit
+_NOT_FINITE, _NOT_POSITIVE = Result.ErrorNotFinite.value, Result.ErrorNonPositiveLimit.value
 
 
 def limits_from_yaml(source: YamlSource, joints: Union[Sequence[str], "Robot", None], urdf: Optional["UrdfSource"],
@@ -226,5 +227,5 @@ def _per_joint(value: ArrayLike, name: str, count: int) -> np.ndarray:
         return np.full(count, float(array))
     if array.shape != (count,):
         raise InvalidInputError(f"{name} has shape {array.shape}: give one number or {count} (one per joint)",
-                                code=-101, field=name, value=float(array.size), bound=float(count))
+                                code=Result.ErrorWrongSize.value, field=name, value=float(array.size), bound=float(count))
     return array

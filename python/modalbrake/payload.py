@@ -8,7 +8,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._core import Result
 from .errors import InvalidInputError
+from .validation import check_finite
 
 
 @dataclass(frozen=True)
@@ -37,26 +39,30 @@ class Payload:
     def __post_init__(self) -> None:
         mass = float(self.mass)
         if not np.isfinite(mass) or mass < 0:
-            raise InvalidInputError(f"payload mass = {mass:g} must be finite and >= 0 [kg]", code=-100,
-                                    field="payload.mass", value=mass, bound=0.0)
+            raise InvalidInputError(f"payload mass = {mass:g} must be finite and >= 0 [kg]",
+                                    code=Result.ErrorNotFinite.value, field="payload.mass", value=mass, bound=0.0)
         com = np.array(self.com, dtype=float, copy=True)
         if com.shape != (3,):
-            raise InvalidInputError(f"payload com has shape {com.shape}, expected (3,)", code=-101,
-                                    field="payload.com", value=float(com.size), bound=3.0)
-        _finite(com, "payload.com", "m")
+            raise InvalidInputError(f"payload com has shape {com.shape}, expected (3,)",
+                                    code=Result.ErrorWrongSize.value, field="payload.com", value=float(com.size),
+                                    bound=3.0)
+        check_finite(com, "payload.com", "m")
         inertia = np.array(self.inertia, dtype=float, copy=True)
         if inertia.shape != (3, 3):
-            raise InvalidInputError(f"payload inertia has shape {inertia.shape}, expected (3, 3)", code=-101,
-                                    field="payload.inertia", value=float(inertia.size), bound=9.0)
-        _finite(inertia.reshape(-1), "payload.inertia", "kg m^2")
+            raise InvalidInputError(f"payload inertia has shape {inertia.shape}, expected (3, 3)",
+                                    code=Result.ErrorWrongSize.value, field="payload.inertia",
+                                    value=float(inertia.size), bound=9.0)
+        check_finite(inertia.reshape(-1), "payload.inertia", "kg m^2")
         asymmetry = float(np.abs(inertia - inertia.T).max())
         if asymmetry > 1e-12 * max(1.0, float(np.abs(inertia).max())):
             raise InvalidInputError(f"payload inertia is not symmetric (max |I - I^T| = {asymmetry:g} kg m^2)",
-                                    code=-102, field="payload.inertia", value=asymmetry, bound=0.0)
+                                    code=Result.ErrorNotSymmetric.value, field="payload.inertia", value=asymmetry,
+                                    bound=0.0)
         smallest = float(np.linalg.eigvalsh(inertia).min())
         if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
             raise InvalidInputError(f"payload inertia has eigenvalue {smallest:g} < 0 [kg m^2]: not positive "
-                                    "semi-definite", code=-103, field="payload.inertia", value=smallest, bound=0.0)
+                                    "semi-definite", code=Result.ErrorNotPositiveDefinite.value,
+                                    field="payload.inertia", value=smallest, bound=0.0)
         for array in (com, inertia):
             array.setflags(write=False)
         object.__setattr__(self, "mass", mass)
@@ -79,8 +85,8 @@ class Payload:
         """The same shape with ``factor`` times the mass (and so the inertia): for payload
         fractions (Annex B: 33 / 66 / 100 % of the rated payload)."""
         if not np.isfinite(factor) or factor < 0:
-            raise InvalidInputError(f"payload factor = {factor:g} must be finite and >= 0", code=-100,
-                                    field="factor", value=float(factor), bound=0.0)
+            raise InvalidInputError(f"payload factor = {factor:g} must be finite and >= 0",
+                                    code=Result.ErrorNotFinite.value, field="factor", value=float(factor), bound=0.0)
         return Payload(self.mass * factor, self.com, self.inertia * factor)
 
     def spatial_inertia(self):
@@ -89,10 +95,3 @@ class Payload:
 
         return pin.Inertia(self.mass, self.com, self.inertia)
 
-
-def _finite(x: np.ndarray, name: str, unit: str) -> None:
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        i = int(bad[0])
-        raise InvalidInputError(f"{name}[{i}] = {x[i]:g} must be finite [{unit}]", code=-100, field=name, index=i,
-                                value=float(x[i]))

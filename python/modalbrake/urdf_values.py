@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from ._core import Result
 from .errors import InvalidInputError
 from .text_number import finite_number
 
@@ -24,7 +25,7 @@ _CHECKED = (
     ("joint", "axis", "xyz", 3),
 )
 
-_NOT_FINITE = -100  # Result::ErrorNotFinite
+_NOT_FINITE = Result.ErrorNotFinite.value
 
 
 def check_urdf_values(xml: str) -> None:

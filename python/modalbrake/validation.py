@@ -29,12 +29,19 @@ def finite_vector(value, name: str, size: int) -> np.ndarray:
         found = f"size {x.size}, expected {size}" if x.ndim == 1 else f"shape {x.shape}, expected ({size},)"
         raise InvalidInputError(f"{name} has {found}", code=Result.ErrorWrongSize.value, field=name,
                                 value=float(x.size), bound=float(size))
+    check_finite(x, name, STATE_UNITS.get(name, ""))
+    return x
+
+
+def check_finite(x: np.ndarray, name: str, unit: Optional[str] = None, label: Optional[str] = None) -> None:
+    """InvalidInputError naming the first NaN or infinite entry of the vector ``x``, its unit
+    in brackets unless ``unit`` is None; the message names it ``label`` (default ``name``)."""
     bad = np.flatnonzero(~np.isfinite(x))
     if bad.size:
         i = int(bad[0])
-        raise InvalidInputError(f"{name}[{i}] = {x[i]:g} must be finite [{STATE_UNITS.get(name, '')}]",
+        unit_text = "" if unit is None else f" [{unit}]"
+        raise InvalidInputError(f"{label or name}[{i}] = {x[i]:g} must be finite{unit_text}",
                                 code=Result.ErrorNotFinite.value, field=name, index=i, value=float(x[i]))
-    return x
 
 
 def float_vector(x) -> np.ndarray:

@@ -11,7 +11,6 @@ import numpy as np
 
 from .._core import __version__
 from ..errors import InvalidInputError, ModalbrakeError
-from ..limits import Limits
 from ..modal_limits import modal_decomposition, modal_limits
 from ..planner import FLAGS, METHODS  # METHODS: every planner method, the modal-limit ones and beyond
 from ..sweep import worker_value

@@ -11,7 +11,7 @@ import numpy as np
 from .._core import Result
 from ..errors import InfeasibleLimitsError, InvalidInputError
 from ..modal_limits import ModalLimits, modal_decomposition
-from ..validation import positive_int
+from ..validation import check_finite, positive_int
 from .boxes import SYMMETRIC_METHODS, feasible_boxes
 from .columns import BOXES
 from .file import FORMAT, FORMAT_VERSION, content_sha256, info_json, read_map, write_map
@@ -29,11 +29,7 @@ def checked_configuration(q, robot, name: str = "q") -> np.ndarray:
         raise InvalidInputError(f"{name} has shape {np.shape(q)}, expected ({robot.dofs},) for the moving joints "
                                 f"{list(robot.moving_joints)}", code=Result.ErrorWrongSize.value, field=name,
                                 value=float(x.size), bound=float(robot.dofs))
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        j = int(bad[0])
-        raise InvalidInputError(f"{name}[{j}] = {x[j]:g} must be finite", code=Result.ErrorNotFinite.value, field=name,
-                                index=j, value=float(x[j]))
+    check_finite(x, name)
     if name == "q":
         L = robot.limits
         for j in range(robot.dofs):

@@ -33,7 +33,9 @@ from typing import Optional
 
 import numpy as np
 
+from .._core import Result
 from ..errors import InvalidInputError, TorqueBoundsError
+from ..validation import check_finite
 from .stop import OptimalStop
 from .trajectory import JerkTrajectory
 from .verification import verify
@@ -347,12 +349,9 @@ class OptimalBraking:
             x = np.asarray(value, dtype=float).reshape(-1)
             if x.size != n:
                 raise InvalidInputError(f"state.{name} has size {x.size}, expected {n} (the robot's moving joints)",
-                                        code=-101, field=name, value=float(x.size), bound=float(n))
-            bad = np.flatnonzero(~np.isfinite(x))
-            if bad.size:
-                i = int(bad[0])
-                raise InvalidInputError(f"state.{name}[{i}] = {x[i]:g} must be finite", code=-100, field=name,
-                                        index=i, value=float(x[i]))
+                                        code=Result.ErrorWrongSize.value, field=name, value=float(x.size),
+                                        bound=float(n))
+            check_finite(x, name, label=f"state.{name}")
             values.append(x)
         q0, dq0, ddq0, nle = values
         if self.position_limits:
@@ -368,7 +367,8 @@ class OptimalBraking:
                 raise TorqueBoundsError(
                     f"tau~ bounds [tau_min - n, tau_max - n][{j}] = [{lim.tau_min[j] - nle[j]:g}, "
                     f"{lim.tau_max[j] - nle[j]:g}] exclude 0 [Nm]: gravity and Coriolis leave no braking torque",
-                    code=-106, field="n", index=j, value=float(nle[j]), bound=float(lim.tau_max[j]))
+                    code=Result.ErrorTorqueBoundsExcludeZero.value, field="n", index=j, value=float(nle[j]),
+                    bound=float(lim.tau_max[j]))
         return q0, dq0, ddq0, nle
 
     def __repr__(self) -> str:

@@ -11,6 +11,7 @@ from typing import Optional
 
 import numpy as np
 
+from .._core import Result
 from ..errors import NumericalError
 from ..planner import Sample
 from .trajectory import JerkTrajectory
@@ -106,7 +107,7 @@ class OptimalStop:
         if self._trajectory is None:
             raise OptimalSolveError(f"the braking NLP was not solved (IPOPT status {self.status!r} after "
                                     f"{self.iterations} iterations): this stop has no trajectory to sample",
-                                    code=-120, field="status")
+                                    code=Result.ErrorNumerical.value, field="status")
         return self._trajectory
 
     def __repr__(self) -> str:

@@ -16,6 +16,7 @@ from typing import Optional
 
 import numpy as np
 
+from .._core import Result
 from ..errors import InvalidInputError
 
 #: Human approach speed of ISO 13855 / ISO/TS 15066 [m/s] (2.0 m/s within 0.5 m).
@@ -72,7 +73,7 @@ def protective_separation_distance(prediction, v_h: float = V_HUMAN, *, T_r: flo
         value = float(value)
         if not np.isfinite(value) or value < 0:
             raise InvalidInputError(f"{name} = {value:g} must be finite and >= 0 [{units.get(name, 'm')}]",
-                                    code=-100, field=name, value=value, bound=0.0)
+                                    code=Result.ErrorNotFinite.value, field=name, value=value, bound=0.0)
         values[name] = value
     S_h = values["v_h"] * (values["T_r"] + T_s)
     S_r = values["v_r"] * values["T_r"]

@@ -19,7 +19,9 @@ from typing import Tuple
 
 import numpy as np
 
+from .._core import Result
 from ..errors import InvalidInputError
+from ..validation import check_finite
 
 #: The three phases of a trapezoidal motion, in order.
 PHASES = ("acc", "cruise", "dec")
@@ -196,15 +198,12 @@ def _trapezoid(t: float, T: float, r: float) -> Tuple[float, float, float]:
 
 
 def _vector(value, name: str, size: int = 0) -> np.ndarray:
+    """``value`` flattened to a read-only float vector of finite entries (of ``size`` unless 0)."""
     x = np.array(value, dtype=float).reshape(-1)
     if size and x.size != size:
-        raise InvalidInputError(f"{name} has size {x.size}, expected {size}", code=-101, field=name,
-                                value=float(x.size), bound=float(size))
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        i = int(bad[0])
-        raise InvalidInputError(f"{name}[{i}] = {x[i]:g} must be finite", code=-100, field=name, index=i,
-                                value=float(x[i]))
+        raise InvalidInputError(f"{name} has size {x.size}, expected {size}", code=Result.ErrorWrongSize.value,
+                                field=name, value=float(x.size), bound=float(size))
+    check_finite(x, name)
     x.setflags(write=False)
     return x
 

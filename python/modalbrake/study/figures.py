@@ -86,6 +86,17 @@ def draw_figures(result, out) -> dict:
     return paths
 
 
+def _save(fig, title: str, path, rect=(0, 0, 1, 1)) -> bool:
+    """Titles, lays out and writes ``fig`` as ``path``, then frees it; True: it was drawn."""
+    import matplotlib.pyplot as plt
+
+    fig.suptitle(title)
+    fig.tight_layout(rect=rect)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
 def _fig5(result, path) -> bool:
     import matplotlib.pyplot as plt
 
@@ -105,11 +116,7 @@ def _fig5(result, path) -> bool:
         ax.set_ylabel("reference dq [rad/s]")
         ax.grid(alpha=0.3)
         ax.legend(loc="lower center", fontsize=8)
-    fig.suptitle("Fig. 5: reference motions and brake triggers")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
+    return _save(fig, "Fig. 5: reference motions and brake triggers", path)
 
 
 def _fig6(result, path) -> bool:
@@ -135,11 +142,7 @@ def _fig6(result, path) -> bool:
     ax_c.text(x[-1] + 0.45, result.config.dt, "control period", color="red", ha="right", va="bottom", fontsize=8)
     ax_c.grid(axis="y", alpha=0.3)
     ax_c.set_xticks(x, [_label(n) for n in names])
-    fig.suptitle("Fig. 6: braking (simulated) and computation times per setting")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
+    return _save(fig, "Fig. 6: braking (simulated) and computation times per setting", path)
 
 
 def _fig7(result, path) -> bool:
@@ -168,11 +171,7 @@ def _fig7(result, path) -> bool:
     handles = [Line2D([], [], color=colors[m], marker="s", ls="", label=m) for m in result.methods]
     handles += [Line2D([], [], color="gray", marker=mk, ls="", label=f"trigger in {ph}") for ph, mk in markers.items()]
     axes[0, 0].legend(handles=handles, fontsize=8)
-    fig.suptitle("Fig. 7: braking time and stopping distance per setting")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
+    return _save(fig, "Fig. 7: braking time and stopping distance per setting", path)
 
 
 def _fig8_runs(result) -> dict:
@@ -211,12 +210,8 @@ def _fig8(result, path) -> bool:
         axes[0, j].set_xlim(_FIG8_FROM, max(float(s["t"][-1]) for s in runs.values()))
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9)
-    fig.suptitle(f"Fig. 8: joint torques, torque rates and velocities, setting {_label(FIG8_SETTING)}; "
-                 "red dashed: limits")
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
+    return _save(fig, f"Fig. 8: joint torques, torque rates and velocities, setting {_label(FIG8_SETTING)}; "
+                 "red dashed: limits", path, rect=(0, 0.04, 1, 1))
 
 
 #: Fig. 8 starts this long before the trigger [s].
@@ -261,12 +256,8 @@ def _ee_path(result, path) -> bool:
     axes[2].set_ylabel("|p_simulated - p_predicted| [m]")
     axes[2].grid(alpha=0.3)
     axes[2].legend(fontsize=8)
-    fig.suptitle(f"End-effector path from the trigger, setting {_label(FIG8_SETTING)}: predicted at the trigger "
-                 "(eq. 18, dashed, x = predicted rest) and simulated (solid)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return True
+    return _save(fig, f"End-effector path from the trigger, setting {_label(FIG8_SETTING)}: predicted at the "
+                 "trigger (eq. 18, dashed, x = predicted rest) and simulated (solid)", path)
 
 
 def _value(record, key) -> float:
