@@ -1,8 +1,8 @@
 """Minimum-time attainment T_optimal / T_method on seeded random Panda states.
 
-    PYTHONPATH=python python bench/attainment.py [--states 1000] [--intervals 100] [--ddq along|free|zero]
-                                                 [--torque-bounds trigger|along] [--frozen-lp 40]
-                                                 [--critical-first] [--nlp-cache FILE.npz]
+    PYTHONPATH=python python -m bench.attainment [--states 1000] [--intervals 100] [--ddq along|free|zero]
+                                              [--torque-bounds trigger|along] [--frozen-lp 40]
+                                              [--critical-first] [--nlp-cache FILE.npz]
 
 For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
 every planner method of mb.METHODS (through robot.plan, so "direct" and "critical" hold their
@@ -17,8 +17,8 @@ of ddq_max_j / |dq|_inf along dq (the robot tracking a straight joint-space moti
 the study), "free" uniform within 0.3 ddq_max in any direction, or "zero".
 
 --frozen-lp and --critical-first add frozen-M rows (M, Mdot, n at the trigger, as the
-planner without the model): the LP bound (frozen_lp.py) and the critical-joint-first
-prototype (critical_first.py; the shorter of it and direct, as a planner would choose).
+planner without the model): the LP bound (prototypes/frozen_lp.py) and the critical-joint-first
+prototype (prototypes/critical_first.py; the shorter of it and direct, as a planner would choose).
 """
 
 from __future__ import annotations
@@ -30,29 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from planner import ruckig_input, torque_rate_use  # noqa: E402  (the checks bench/planner.py applies)
+from modalbrake.optimal.nlp import TORQUE_BOUNDS
 
-from modalbrake.optimal.nlp import TORQUE_BOUNDS  # noqa: E402
+from .common import attainment_states
+from .ruckig_peer import ruckig_input, torque_rate_use
 
 TARGET = 0.97
-
-
-def draw_states(robot, count: int, seed: int, ddq_mode: str) -> list:
-    L, rng = robot.limits, np.random.default_rng(seed)
-    lo, hi = 0.75 * L.q_min + 0.25 * L.q_max, 0.25 * L.q_min + 0.75 * L.q_max
-    states = []
-    for _ in range(count):
-        q = rng.uniform(lo, hi)
-        dq = rng.uniform(-1, 1, robot.dofs) * L.dq_max
-        if ddq_mode == "along":
-            ddq = rng.uniform(-0.5, 0.5) * np.min(L.ddq_max / np.maximum(np.abs(dq), 1e-9)) * dq
-        elif ddq_mode == "free":
-            ddq = rng.uniform(-0.3, 0.3, robot.dofs) * L.ddq_max
-        else:
-            ddq = np.zeros(robot.dofs)
-        states.append(robot.state(q, dq, ddq))
-    return states
 
 
 def ruckig_stop(robot, state) -> tuple:
@@ -109,7 +92,7 @@ def main() -> int:
     from modalbrake.optimal import solve_many
 
     robot = mb.Robot.panda(moving_joints=[1, 2, 4])
-    states = draw_states(robot, args.states, args.seed, args.ddq)
+    states = attainment_states(robot, args.states, args.seed, args.ddq)
     print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}, "
           f"torque bounds {args.torque_bounds!r}")
     T_all = optimal_durations(robot, states, args, solve_many)
@@ -122,7 +105,7 @@ def main() -> int:
         T = np.array([robot.plan(planner, states[i]).duration for i in solved])
         rows.append((method, T_opt / T, None))
     if args.frozen_lp > 0:
-        from frozen_lp import min_stop_time_job
+        from .prototypes.frozen_lp import min_stop_time_job
         from modalbrake.sweep import map_jobs
         direct = mb.BrakePlanner(robot.limits, "direct")
         jobs = [(states[i], robot.limits, args.frozen_lp, 1.05 * direct.plan(states[i]).duration) for i in solved]
@@ -130,7 +113,7 @@ def main() -> int:
                                  description=f"frozen-M LP (K={args.frozen_lp})"))
         rows.append((f"frozen LP {args.frozen_lp}", T_opt / T_lp, None))
     if args.critical_first:
-        from critical_first import stop_time_job
+        from .prototypes.critical_first import stop_time_job
         from modalbrake.sweep import map_jobs
         T_cf = np.array(map_jobs(stop_time_job, [(states[i], robot.limits) for i in solved], workers=args.workers,
                                  description="critical-first prototype"))

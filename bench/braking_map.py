@@ -3,7 +3,7 @@
 
 One command (see docs/braking_map.md)::
 
-    PYTHONPATH=python python bench/braking_map.py [--samples 96] [--queries 1000]
+    PYTHONPATH=python python -m bench.braking_map [--samples 96] [--queries 1000]
 
 Steps, all in the same run so that the machine load is shared:
 
@@ -29,12 +29,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-from common import ROOT, machine_context, phase_timer, print_header
+from .common import machine_context, phase_timer, print_header
 
 
 def parse_args() -> argparse.Namespace:
@@ -105,7 +104,6 @@ def percentiles(times_s: list) -> tuple[float, float, float]:
 
 def main() -> None:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import dask
     from dask.distributed import Client, LocalCluster
 

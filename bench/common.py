@@ -1,9 +1,9 @@
-"""What bench/modal_limits.py and bench/planner.py share (see bench/README.md).
+"""What the benchmarks share (see bench/README.md).
 
-Machine context, seeded random Panda states and the states file that bench_common.hpp
-reads, the CMake configure and build of the C++ benchmarks, running one of them, and a
-few printing helpers. ``modalbrake`` is imported lazily: the scripts put ROOT/python on
-sys.path only after parsing their arguments.
+Their arguments, machine context, seeded random Panda states and the states file that
+bench_common.hpp reads, the CMake configure and build of the C++ benchmarks, running one
+of them, and a few printing helpers. ``modalbrake`` is imported lazily, so that ``--help``
+answers before the package is imported.
 """
 
 from __future__ import annotations
@@ -31,6 +31,27 @@ def add_build_args(p: argparse.ArgumentParser, target: str) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--build-dir", type=Path, default=ROOT / "build" / "bench")
     p.add_argument("--no-build", action="store_true", help=f"use the {target} already built")
+
+
+def timing_arguments(doc: str, target: str, peer_repeats: str, peer_default: int, peer_help: str):
+    """The arguments of a C++ timing beside a peer timed from Python: --states, --repeats,
+    ``peer_repeats`` and those of :func:`add_build_args`. Returns the parser, for more
+    arguments, and ``parse(*counts)``, which parses and refuses a count (these and the
+    arguments named ``counts``) below 1."""
+    p = argparse.ArgumentParser(description=doc.split("\n")[0])
+    p.add_argument("--states", type=int, default=1000, help="random states per robot")
+    p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
+    p.add_argument(peer_repeats, type=int, default=peer_default, help=peer_help)
+    add_build_args(p, target)
+
+    def parse(*counts: str) -> argparse.Namespace:
+        args = p.parse_args()
+        names = ("states", "repeats", peer_repeats.lstrip("-").replace("-", "_")) + counts
+        if min(getattr(args, name) for name in names) < 1:
+            p.error("counts must be positive")
+        return args
+
+    return p, parse
 
 
 def machine_context(versions: str) -> str:
@@ -101,6 +122,25 @@ def draw_states(robot, count: int, rng: np.random.Generator, ddq_fraction: float
             continue
         states.append(s)
     return states, redrawn
+
+
+def attainment_states(robot, count: int, seed: int, ddq_mode: str) -> list:
+    """``count`` seeded BrakeStates of the attainment study (bench/attainment.py's docstring):
+    q in the middle half of the position range, dq within dq_max, ddq by ``ddq_mode``."""
+    L, rng = robot.limits, np.random.default_rng(seed)
+    lo, hi = 0.75 * L.q_min + 0.25 * L.q_max, 0.25 * L.q_min + 0.75 * L.q_max
+    states = []
+    for _ in range(count):
+        q = rng.uniform(lo, hi)
+        dq = rng.uniform(-1, 1, robot.dofs) * L.dq_max
+        if ddq_mode == "along":
+            ddq = rng.uniform(-0.5, 0.5) * np.min(L.ddq_max / np.maximum(np.abs(dq), 1e-9)) * dq
+        elif ddq_mode == "free":
+            ddq = rng.uniform(-0.3, 0.3, robot.dofs) * L.ddq_max
+        else:
+            ddq = np.zeros(robot.dofs)
+        states.append(robot.state(q, dq, ddq))
+    return states
 
 
 def draw_blocks(count: int, seed: int, ddq_fraction: float,

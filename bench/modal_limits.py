@@ -3,7 +3,7 @@
 
 One command (see bench/README.md)::
 
-    PYTHONPATH=python python bench/modal_limits.py [--states 1000] [--repeats 20] [--slsqp-states 50]
+    PYTHONPATH=python python -m bench.modal_limits [--states 1000] [--repeats 20] [--slsqp-states 50]
 
 Steps: draw seeded random Panda states (7-DoF, and the paper's 3-DoF robot with joints
 1, 2, 4 moving): q uniform within the position limits, dq uniform within 80 % of the
@@ -20,13 +20,12 @@ check that SLSQP and the core agree on its optimum, time the binding call
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import numpy as np
 
-from common import (METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
-                    phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
+from .common import (METHODS, add_build_args, by_operation, draw_blocks, executable, machine_context,
+                     phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
 
 
 def parse_args() -> argparse.Namespace:
@@ -111,7 +110,6 @@ def time_binding(robot, states: list[dict], repeats: int) -> dict[str, float]:
 
 def main() -> None:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import scipy
 
     print("== modalbrake modal-limits benchmark ==")

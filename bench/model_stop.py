@@ -4,7 +4,7 @@ Python, the former Python model pass and Ruckig's stop, in one run.
 
 One command (see bench/README.md)::
 
-    python bench/model_stop.py [--states 1000] [--repeats 20] [--python-repeats 3]
+    PYTHONPATH=python:tests/python python -m bench.model_stop [--states 1000] [--repeats 20] [--python-repeats 3]
 
 Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with joints 1,
 2, 4 moving; bench/common.py), write them to a text file, build and run
@@ -28,22 +28,16 @@ import time
 
 import numpy as np
 
-from common import ROOT, add_build_args, draw_blocks, executable, machine_context, phase_timer, print_header, write_states
-from planner import ruckig_input, ruckig_version
+from .common import draw_blocks, executable, machine_context, phase_timer, print_header, timing_arguments, write_states
+from .ruckig_peer import ruckig_input, ruckig_version
 
 
 def parse_args() -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--states", type=int, default=1000, help="random states per robot")
-    p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
-    p.add_argument("--python-repeats", type=int, default=3, help="timed robot.plan and Ruckig calls per state")
+    p, parse = timing_arguments(__doc__, "bench_model_stop", "--python-repeats", 3,
+                                "timed robot.plan and Ruckig calls per state")
     p.add_argument("--reference-states", type=int, default=200,
                    help="states on which the former Python model pass is timed (it takes ~10 ms a call)")
-    add_build_args(p, "bench_model_stop")
-    args = p.parse_args()
-    if min(args.states, args.repeats, args.python_repeats, args.reference_states) < 1:
-        p.error("counts must be positive")
-    return args
+    return parse("reference_states")
 
 
 def pin_dynamics(robot):
@@ -76,8 +70,7 @@ def main() -> None:
     args = parse_args()
     import modalbrake as mb
     from modalbrake.robot import example_robot_data_file
-    sys.path.insert(0, str(ROOT / "tests" / "python"))
-    import reference_model_pass
+    import reference_model_pass  # tests/python, on PYTHONPATH
     import ruckig
 
     print("== modalbrake model-checked stop benchmark ==")

@@ -1,6 +1,6 @@
 """Benchmark of the time-optimal braking NLP (modalbrake.optimal) beside a straightforward one.
 
-    PYTHONPATH=python python bench/optimal.py [--intervals 100] [--repeats 5] [--dofs 3,7] [--quick]
+    PYTHONPATH=python python -m bench.optimal [--intervals 100] [--repeats 5] [--dofs 3,7] [--quick]
 
 For the four reference states of docs/reference_states.md (the paper's 3-DoF Panda; with --dofs 7 also
 the 7-DoF arm, every joint moving, the same speeds) it prints, side by side from the same
@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from common import ROOT, print_header
+from .common import machine_context, print_header
 
 
 def reference_states(robot):
@@ -144,11 +144,9 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.quick:
         args.intervals, args.repeats, args.dofs, args.random = 40, 1, "3", min(args.random, 8)
-    sys.path.insert(0, str(ROOT / "python"))
     import casadi
 
     import modalbrake as mb
-    from common import machine_context
 
     print(machine_context(f"CasADi {casadi.__version__} (IPOPT, MUMPS)"))
     print(f"N = {args.intervals} intervals, {args.repeats} timed repeats per state after the first solve")

@@ -3,7 +3,7 @@
 
 One command (see bench/README.md)::
 
-    PYTHONPATH=python python bench/planner.py [--states 1000] [--repeats 20] [--ruckig-repeats 5]
+    PYTHONPATH=python python -m bench.planner [--states 1000] [--repeats 20] [--ruckig-repeats 5]
 
 Steps: draw seeded random Panda states (7-DoF, and the paper's 3-DoF robot with joints
 1, 2, 4 moving): q uniform within the position limits, dq uniform within 80 % of the
@@ -21,40 +21,27 @@ dynamics). Print everything side by side. Nothing asserts on time.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import numpy as np
 
-from common import (PLAN_METHODS as METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
-                    phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
+from .common import (PLAN_METHODS as METHODS, by_operation, draw_blocks, executable, machine_context, phase_timer,
+                     print_header, progress, run_cpp, timing_arguments, warn_failures, write_states)
+from .ruckig_peer import CHECK_STEP, ruckig_input, ruckig_version, torque_rate_use
 
-CHECK_STEP = 1e-3  # [s] sampling of the torque-rate check (a 1 kHz control loop)
-JERK_H = 1e-7      # [s] half step of the central difference giving Ruckig's jerk
 
 
 def parse_args() -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--states", type=int, default=1000, help="random states per robot")
-    p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
-    p.add_argument("--ruckig-repeats", type=int, default=5, help="timed Ruckig calls per state (from Python)")
+    p, parse = timing_arguments(__doc__, "bench_planner", "--ruckig-repeats", 5,
+                                "timed Ruckig calls per state (from Python)")
     p.add_argument("--ddq-fraction", type=float, default=0.0,
                    help="ddq uniform within this fraction of ddq_max (default 0: braking from constant velocity)")
-    add_build_args(p, "bench_planner")
-    args = p.parse_args()
-    if min(args.states, args.repeats, args.ruckig_repeats) < 1:
-        p.error("counts must be positive")
+    args = parse()
     if not 0.0 <= args.ddq_fraction < 1.0:
         p.error("--ddq-fraction must be in [0, 1)")
     return args
 
 
-def ruckig_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("ruckig")
-    except PackageNotFoundError:
-        return "unknown"
 
 
 def check_plans(robot):
@@ -72,42 +59,6 @@ def check_plans(robot):
 
 # ---------------------------------------------------------------------------------------
 # Ruckig
-
-def ruckig_input(limits, state: dict):
-    """Ruckig's velocity-interface stop from ``state``: target velocity and acceleration 0."""
-    import ruckig
-    n = limits.dofs
-    inp = ruckig.InputParameter(n)
-    inp.control_interface = ruckig.ControlInterface.Velocity
-    inp.synchronization = ruckig.Synchronization.Time
-    inp.current_position = state["q"].tolist()
-    inp.current_velocity = state["dq"].tolist()
-    inp.current_acceleration = state["ddq"].tolist()
-    inp.target_velocity = [0.0] * n
-    inp.target_acceleration = [0.0] * n
-    inp.max_velocity = limits.dq_max.tolist()
-    inp.max_acceleration = limits.ddq_max.tolist()
-    inp.max_jerk = limits.dddq_max.tolist()
-    return inp
-
-
-def torque_rate_use(trajectory, M: np.ndarray, dtau_max: np.ndarray) -> float:
-    """max over t = 0, 1 ms, ... < duration and joints j of |(M dddq(t))_j| / dtau_max_j.
-
-    Ruckig's Python ``at_time`` gives position, velocity and acceleration; the jerk is the
-    central difference of the acceleration over +-JERK_H (exact inside a constant-jerk
-    phase; at a phase boundary the mean of the two neighbouring jerks).
-    """
-    T = trajectory.duration
-    worst = 0.0
-    for t in np.arange(0.0, T, CHECK_STEP):
-        lo, hi = max(0.0, t - JERK_H), min(T, t + JERK_H)
-        if hi <= lo:
-            continue
-        jerk = (np.asarray(trajectory.at_time(hi)[2]) - np.asarray(trajectory.at_time(lo)[2])) / (hi - lo)
-        worst = max(worst, float(np.max(np.abs(M @ jerk) / dtau_max)))
-    return worst
-
 
 def run_ruckig(robot, states: list[dict], repeats: int) -> dict:
     """Times ``otg.calculate`` per call from Python (and Ruckig's own C++ calculation time
@@ -160,7 +111,6 @@ def run_ruckig(robot, states: list[dict], repeats: int) -> dict:
 
 def main() -> None:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import modalbrake as mb
 
     print("== modalbrake planner benchmark ==")

@@ -38,7 +38,7 @@ the ~80 small LPs of the bisections).
 
 The middle can also be built without an LP (``middle="constructive"``: one plateau per
 joint between two shared ramps, a fixed point like the direct stop's), which is what a
-real-time version would try first. ``python bench/critical_first.py`` compares both
+real-time version would try first. ``python -m bench.prototypes.critical_first`` compares both
 against the frozen-M LP; ``attainment.py --critical-first`` adds the LP middle beside the
 planner's methods and the NLP.
 """
@@ -309,14 +309,12 @@ def stop_time_job(job) -> float:
 def main() -> int:
     """Both middles against the frozen-M LP bound (K = 40) on seeded 3-DoF states."""
     import argparse
-    import sys
-    from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     import modalbrake as mb
-    from attainment import draw_states
-    from frozen_lp import min_stop_time_job
     from modalbrake.sweep import map_jobs
+
+    from ..common import attainment_states
+    from .frozen_lp import min_stop_time_job
 
     p = argparse.ArgumentParser(description=main.__doc__)
     p.add_argument("--states", type=int, default=100)
@@ -327,7 +325,7 @@ def main() -> int:
     args = p.parse_args()
     robot = mb.Robot.panda(moving_joints=[1, 2, 4]) if args.dofs == 3 else mb.Robot.panda()
     L = robot.limits
-    states = draw_states(robot, args.states, args.seed, "along")
+    states = attainment_states(robot, args.states, args.seed, "along")
     T_40 = np.array(map_jobs(min_stop_time_job, [(s, L, 40, None) for s in states], workers=args.workers,
                              description="frozen-M LP (K=40)"))
     direct = mb.BrakePlanner(L, "direct")

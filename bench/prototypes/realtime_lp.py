@@ -1,6 +1,6 @@
 """Could the frozen-M LP itself be the real-time planner? Its attainment and solve time (issue 6).
 
-    PYTHONPATH=python python bench/realtime_lp.py [--states 30] [--intervals 8 12 16 20]
+    PYTHONPATH=python python -m bench.prototypes.realtime_lp [--states 30] [--intervals 8 12 16 20]
 
 frozen_lp.py shows that the frozen-M model is good enough (its LP with 40 jerk intervals
 reaches 99.4 % of the NLP's time at the median). This bench asks what that LP costs
@@ -23,13 +23,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from attainment import draw_states  # noqa: E402
-from frozen_lp import lp_rows, min_stop_time  # noqa: E402
+from ..common import attainment_states
+from .frozen_lp import lp_rows, min_stop_time
 
 EQUALITY = 5  # DAQP's sense flag of an equality row
 
@@ -79,7 +77,7 @@ def main() -> int:
     import modalbrake as mb
 
     robots = {3: mb.Robot.panda(moving_joints=[1, 2, 4]), 7: mb.Robot.panda()}
-    states = {n: draw_states(r, args.states, args.seed, "along") for n, r in robots.items()}
+    states = {n: attainment_states(r, args.states, args.seed, "along") for n, r in robots.items()}
     L3 = robots[3].limits
     print(f"{args.states} seeded states per robot (seed {args.seed}), DAQP {version('daqp')}")
     started = time.perf_counter()

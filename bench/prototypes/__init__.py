@@ -1,0 +1,1 @@
+"""Planner prototypes the benchmarks still measure against (bench/README.md, "Prototypes")."""
