@@ -197,7 +197,7 @@ def main() -> None:
     r7 = cpp.get((7, "fixed", "decomp+optimized"))
     if r7:
         median = float(r7["median_us"])
-        line = f"Target (issue): optimized limits n = 7 median {median:.1f} us (target <= 50 us)"
+        line = f"Target: optimized limits n = 7 median {median:.1f} us (target <= 50 us)"
         if 7 in slsqp_median:
             line += (f"; SLSQP / core {slsqp_median[7] / median:.0f}x for the full call, "
                      f"{slsqp_median[7] / float(cpp[(7, 'fixed', 'accel-box-only')]['median_us']):.0f}x "

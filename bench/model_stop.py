@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark of the model-checked critical-joint stop: C++ ModelPass beside robot.plan from
-Python, the former Python model pass and Ruckig's stop, in one run.
+Python, the reference model pass in Python and Ruckig's stop, in one run.
 
 One command (see bench/README.md)::
 
@@ -12,7 +12,7 @@ Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with 
 Pinocchio model at every instant of every pass, timed per call in C++). Then, in the
 same process and on the same states: ``robot.plan(planner, state)`` (the same C++ call
 through the binding, argument conversion included), the model pass written in Python on
-pin (tests/python/reference_model_pass.py: how robot.plan planned before), and Ruckig's
+pin (tests/python/reference_model_pass.py, the tests' reference), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
 times on different machines are divided by. Nothing asserts on time.
 """
@@ -36,7 +36,7 @@ def parse_args() -> argparse.Namespace:
     p, parse = timing_arguments(__doc__, "bench_model_stop", "--python-repeats", 3,
                                 "timed robot.plan and Ruckig calls per state")
     p.add_argument("--reference-states", type=int, default=200,
-                   help="states on which the former Python model pass is timed (it takes ~10 ms a call)")
+                   help="states on which the Python reference model pass is timed (it takes ~10 ms a call)")
     return parse("reference_states")
 
 
@@ -76,7 +76,7 @@ def main() -> None:
     print("== modalbrake model-checked stop benchmark ==")
     print(machine_context(f"Ruckig {ruckig_version()}"))
     print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
-          f"{args.python_repeats} Python repeats per state, the former Python path on {args.reference_states} states")
+          f"{args.python_repeats} Python repeats per state, the Python reference on {args.reference_states} states")
     phase = phase_timer()
     phase("drawing states")
     blocks = draw_blocks(args.states, args.seed, 0.0, lambda robot: (lambda s: None))
@@ -101,7 +101,7 @@ def main() -> None:
         brake_states = [mb.BrakeState(**s) for s in states]
         phase(f"robot.plan from Python, {n}-DoF")
         binding = stats(time_calls(lambda s: robot.plan(planner, s), brake_states, args.python_repeats))
-        phase(f"former Python model pass, {n}-DoF")
+        phase(f"Python reference model pass, {n}-DoF")
         python = stats(time_calls(lambda s: reference_model_pass.plan(pin_dynamics(robot), planner, s),
                                   brake_states[:args.reference_states], 1))
         phase(f"Ruckig calculate, {n}-DoF")
@@ -113,7 +113,7 @@ def main() -> None:
 
     print("\n-- Model-checked critical stop (times in us; x = ratio to Ruckig's calculate in the same run) --")
     header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'robot.plan':>10} "
-              f"{'worst':>8} {'former Py':>9} {'worst':>8} {'Py/C++':>6} {'Ruckig':>7} {'worst':>7}")
+              f"{'worst':>8} {'Python ref':>10} {'worst':>8} {'Py/C++':>6} {'Ruckig':>7} {'worst':>7}")
     print_header(header)
     for n in sorted(rows, reverse=True):
         c, r = cpp[n], rows[n]
@@ -121,16 +121,16 @@ def main() -> None:
         R = r["ruckig"]
         print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['worst']:7.1f} "
               f"{float(c['calls_mean']):5.2f} {r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
-              f"{r['python']['median']:9.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
+              f"{r['python']['median']:10.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
               f"{R['median']:7.2f} {R['worst']:7.2f}")
     print("C++ = ModelPass::plan in bench_model_stop (median over calls, worst = slowest state's median); "
           "calls = planner calls per stop (mean);\nrobot.plan = the same from Python through the binding; "
-          "former Py = the model pass in Python on pin (reference_model_pass.py), median over its states;\n"
+          "Python ref = the model pass in Python on pin (reference_model_pass.py), median over its states;\n"
           "Py/C++ = its median over the C++ median; Ruckig = otg.calculate from Python (velocity interface).")
     c7 = cpp.get(7)
     if c7:
         R = rows[7]["ruckig"]
-        print(f"Target (issue), n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
+        print(f"Target, n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
               f"slowest state <= 75x (measured {float(c7['worst_state_us']) / R['worst']:.1f}x), >= 20x faster "
               f"than the Python path (measured {rows[7]['python']['median'] / float(c7['median_us']):.0f}x)")
 

@@ -219,7 +219,7 @@ def main() -> None:
     if all(r for _, r in r7):
         parts = [f"{m} {float(r['median_us']):.1f} / {float(r['worst_state_us']):.1f} / {float(r['max_call_us']):.1f}"
                  for m, r in r7]
-        print("Target (issue): n = 7 plan median <= 20 us, worst case <= 100 us. Measured median / worst state / "
+        print("Target: n = 7 plan median <= 20 us, worst case <= 100 us. Measured median / worst state / "
               "max call [us]: " + "; ".join(parts))
     warn_failures(cpp_rows)
 

@@ -1,4 +1,5 @@
-"""Could the frozen-M LP itself be the real-time planner? Its attainment and solve time (issue 6).
+"""Could the frozen-M LP itself be the real-time planner? Its attainment and solve time
+against the targets (>= 97 % of the NLP's time on >= 95 % of the states, 20 us for 7 DoF).
 
     PYTHONPATH=python python -m bench.prototypes.realtime_lp [--states 30] [--intervals 8 12 16 20]
 
@@ -8,7 +9,7 @@ when solved the way a controller would: by DAQP, a dual active-set QP solver in 
 embedded MPC (no allocation after setup), on the same rows, for fewer intervals K. Per K:
 
 - attainment T_40 / T_K, against the LP with 40 intervals (HiGHS) on seeded 3-DoF states
-  (attainment.py's draw, ddq along the motion), beside the direct stop's T_40 / T_direct
+  (bench.common.attainment_states, ddq along the motion), beside the direct stop's T_40 / T_direct
   (M frozen, as the LP);
 - DAQP's own solve time (its C timer, not the Python call) per LP and per stop (one stop is
   a bisection on T: about 11 LPs), for the 3-DoF and the 7-DoF Panda. Each LP is solved
@@ -101,7 +102,7 @@ def main() -> int:
               f"   (T vs HiGHS: {agree:.1e})")
         sys.stdout.flush()
     print("T_40 / T: attainment against the 40-interval LP (itself 99.4 % of the NLP at the median, "
-          "frozen_lp.py); issue 6 asks >= 97 % on >= 95 % of the states within 20 us for 7 DoF.")
+          "frozen_lp.py); the targets: >= 97 % on >= 95 % of the states within 20 us for 7 DoF.")
     return 0
 
 

@@ -9,7 +9,7 @@ The model comes in as ``dynamics(q, dq) -> (M, Mdot, n, dn/dq dq, dn/d(dq))``. T
 gives it the C++ model's numbers: pin's agree with them to 1e-12 (test_core_model.py),
 and bitwise except dn/dq dq (numpy's product, about 1e-14 apart), but the critical stop's
 passes do not smooth rounding: where two plans take turns, or a search step is accepted
-or not, 1e-14 in the rate of n moved a UR5 stop by 1e-7 of its duration (1 of 300 states).
+or not, 1e-14 in the rate of n moves a UR5 stop by 1e-7 of its duration (1 of 300 states).
 """
 
 from __future__ import annotations
