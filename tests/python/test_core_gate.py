@@ -52,7 +52,7 @@ def test_huge_finite_input_is_out_of_range(panda7, method, field):
     with pytest.raises(InvalidInputError) as raised:
         planner.plan(mb.BrakeState(**values))
     e = raised.value
-    assert (e.code, e.field, e.index, e.value) == (-107, field, 0, 1e300)  # ErrorOutOfRange
+    assert (e.code, e.field, e.index, e.value) == (mb.Result.ErrorOutOfRange.value, field, 0, 1e300)
     assert "out of range" in str(e)
 
 

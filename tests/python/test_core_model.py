@@ -80,7 +80,7 @@ def test_a_nan_state_is_a_result_code():
     q[3] = np.nan
     with pytest.raises(mb.InvalidInputError) as error:
         model.dynamics(q, dq)
-    assert error.value.field == "q" and error.value.index == 3 and error.value.code == -100
+    assert error.value.field == "q" and error.value.index == 3 and error.value.code == mb.Result.ErrorNotFinite.value
     with pytest.raises(mb.InvalidInputError) as error:
         model.end_effector(np.zeros(6))
-    assert error.value.code == -101
+    assert error.value.code == mb.Result.ErrorWrongSize.value

@@ -387,14 +387,14 @@ def test_nan_input_is_refused(robots, field):
 
     with pytest.raises(mb.InvalidInputError) as info:
         robot.state(bad["q"], bad["dq"])
-    assert (info.value.field, info.value.index, info.value.code) == (field, 1, -100)
+    assert (info.value.field, info.value.index, info.value.code) == (field, 1, mb.Result.ErrorNotFinite.value)
     assert np.isnan(info.value.value)
 
     state = robot.state(good["q"], good["dq"])
     state = mb.BrakeState(q=bad["q"], dq=bad["dq"], ddq=state.ddq, M=state.M, Mdot=state.Mdot, n=state.n)
     with pytest.raises(mb.InvalidInputError) as info:
         planner.plan(state)
-    assert (info.value.field, info.value.index, info.value.code) == (field, 1, -100)
+    assert (info.value.field, info.value.index, info.value.code) == (field, 1, mb.Result.ErrorNotFinite.value)
     assert np.isnan(info.value.value)
 
 
@@ -404,13 +404,15 @@ def test_wrong_size_dq_is_refused(robots):
     q, dq = robot.neutral(), 0.5 * robot.limits.dq_max
     with pytest.raises(mb.InvalidInputError) as info:
         robot.state(q, dq[:2])
-    assert (info.value.field, info.value.code, info.value.value, info.value.bound) == ("dq", -101, 2.0, 3.0)
+    e = info.value
+    assert (e.field, e.code, e.value, e.bound) == ("dq", mb.Result.ErrorWrongSize.value, 2.0, 3.0)
 
     state = robot.state(q, dq)
     state = mb.BrakeState(q=q, dq=dq[:2], ddq=state.ddq, M=state.M, Mdot=state.Mdot, n=state.n)
     with pytest.raises(mb.InvalidInputError) as info:
         mb.BrakePlanner(robot.limits, "conservative").plan(state)
-    assert (info.value.field, info.value.code, info.value.value, info.value.bound) == ("dq", -101, 2.0, 3.0)
+    e = info.value
+    assert (e.field, e.code, e.value, e.bound) == ("dq", mb.Result.ErrorWrongSize.value, 2.0, 3.0)
 
 
 def test_unknown_method_is_refused(robots):

@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from modalbrake import InvalidInputError, Limits, Robot
+from modalbrake import InvalidInputError, Limits, Result, Robot
 from modalbrake.robot import PANDA_READY, example_robot_data_file
 
 #: The FCI table (docs/limits.md#panda), written out independently of Limits.panda().
@@ -205,7 +205,7 @@ def test_results_are_fresh_arrays(panda3):
 def test_wrong_size_raises(panda3, call, message):
     with pytest.raises(InvalidInputError, match=f"^{re.escape(message)}$") as info:
         call(panda3)
-    assert info.value.code == -101
+    assert info.value.code == Result.ErrorWrongSize.value
 
 
 @pytest.mark.parametrize("call, field, index, message", [
@@ -218,7 +218,7 @@ def test_not_finite_raises(panda3, call, field, index, message):
     with pytest.raises(InvalidInputError) as info:
         call(panda3)
     assert str(info.value) == message
-    assert (info.value.code, info.value.field, info.value.index) == (-100, field, index)
+    assert (info.value.code, info.value.field, info.value.index) == (Result.ErrorNotFinite.value, field, index)
 
 
 def test_from_urdf_without_limits_raises():

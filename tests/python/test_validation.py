@@ -10,7 +10,7 @@ import pytest
 
 import modalbrake as mb
 from modalbrake import (InfeasibleLimitsError, InvalidInputError, Limits, ModalbrakeError, NotPositiveDefiniteError,
-                        NotSymmetricError, TorqueBoundsError)
+                        NotSymmetricError, Result, TorqueBoundsError)
 from test_modal_limits import Case, assert_feasible, random_limits, random_spd
 
 FIELDS = ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max")
@@ -33,14 +33,14 @@ def limits(**changes) -> Limits:
 
 
 def raises(call, cls, code, field, index=-1, column=-1, value=None, bound=None, message=None):
-    """Calls `call`; checks the exception is exactly `cls` with this report and message
-    (index, value, bound or message None: not checked)."""
+    """Calls `call`; checks the exception is exactly `cls` with this report (``code`` an
+    mb.Result) and message (index, value, bound or message None: not checked)."""
     with pytest.raises(ModalbrakeError) as info:
         call()
     e = info.value
     assert type(e) is cls, f"{type(e).__name__}: {e}"
     assert isinstance(e, ValueError) == issubclass(cls, InvalidInputError)
-    assert (e.code, e.field, e.column) == (code, field, column), str(e)
+    assert (e.code, e.field, e.column) == (code.value, field, column), str(e)
     assert index is None or e.index == index, str(e)
     for name, expected in (("value", value), ("bound", bound)):
         if expected is not None:
@@ -60,7 +60,7 @@ def test_not_finite_mass_matrix(value, entry):
     M[entry] = value
     text = f"M[{entry[0]},{entry[1]}] = {value:g} must be finite [kg m^2]"
     for call in (lambda: mb.modal_decomposition(M), lambda: mb.modal_limits(M, limits())):
-        raises(call, InvalidInputError, -100, "M", *entry, value=value, bound=0.0, message=text)
+        raises(call, InvalidInputError, Result.ErrorNotFinite, "M", *entry, value=value, bound=0.0, message=text)
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf], ids=["nan", "inf", "-inf"])
@@ -68,19 +68,22 @@ def test_not_finite_mass_matrix(value, entry):
 def test_not_finite_state(value, method):
     Mdot = np.zeros((3, 3))
     Mdot[0, 2] = value
-    raises(lambda: mb.modal_limits(M3, limits(), method, Mdot=Mdot), InvalidInputError, -100, "Mdot", 0, 2,
+    raises(lambda: mb.modal_limits(M3, limits(), method, Mdot=Mdot),
+           InvalidInputError, Result.ErrorNotFinite, "Mdot", 0, 2,
            value=value, message=f"Mdot[0,2] = {value:g} must be finite [kg m^2/s]")
     for name in ("dq", "ddq", "n"):
         x = np.zeros(3)
         x[1] = value
-        raises(lambda: mb.modal_limits(M3, limits(), method, **{name: x}), InvalidInputError, -100, name, 1,
+        raises(lambda: mb.modal_limits(M3, limits(), method, **{name: x}),
+               InvalidInputError, Result.ErrorNotFinite, name, 1,
                value=value, bound=0.0, message=f"{name}[1] = {value:g} must be finite [{UNITS[name]}]")
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf], ids=["nan", "inf", "-inf"])
 @pytest.mark.parametrize("field", FIELDS)
 def test_not_finite_limits(field, value):
-    raises(lambda: limits(**{field: (2, value)}), InvalidInputError, -100, field, 2, value=value, bound=0.0,
+    raises(lambda: limits(**{field: (2, value)}),
+           InvalidInputError, Result.ErrorNotFinite, field, 2, value=value, bound=0.0,
            message=f"{field}[2] = {value:g} must be finite [{UNITS[field]}]")
 
 
@@ -101,13 +104,14 @@ def test_not_finite_limits(field, value):
 ], ids=["M-vs-limits", "M-smaller-than-limits", "dq", "ddq", "n", "Mdot", "M-not-square", "decomposition-not-square",
         "M-empty", "limits-field", "limits-q_min"])
 def test_wrong_size(call, field, value, bound, message):
-    raises(call, InvalidInputError, -101, field, value=float(value), bound=float(bound), message=message)
+    raises(call,
+           InvalidInputError, Result.ErrorWrongSize, field, value=float(value), bound=float(bound), message=message)
 
 
 @pytest.mark.parametrize("name, M", [("M", np.ones(3)), ("M", np.ones((3, 3, 1))), ("Mdot", np.ones(3))])
 def test_not_a_matrix(name, M):
     args = (M, limits()) if name == "M" else (M3, limits(), "conservative", M)
-    raises(lambda: mb.modal_limits(*args), InvalidInputError, -101, name,
+    raises(lambda: mb.modal_limits(*args), InvalidInputError, Result.ErrorWrongSize, name,
            message=f"{name} must be a square matrix, got shape {np.shape(M)}")
 
 
@@ -121,7 +125,7 @@ def test_not_symmetric():
     M = M3.copy()
     M[2, 0] -= 0.25
     for call in (lambda: mb.modal_decomposition(M), lambda: mb.modal_limits(M, limits())):
-        e = raises(call, NotSymmetricError, -102, "M", 0, 2, value=0.25, bound=2e-9,
+        e = raises(call, NotSymmetricError, Result.ErrorNotSymmetric, "M", 0, 2, value=0.25, bound=2e-9,
                    message="M is not symmetric: M[0,2] - M[2,0] = 0.25 exceeds the tolerance 2e-09 [kg m^2]")
         assert isinstance(e, InvalidInputError)
 
@@ -134,12 +138,13 @@ def test_not_positive_definite(eigenvalue, shown):
     message = f"M is not positive definite: eigenvalue m[0] = {shown} must be > 3e-12 [kg m^2]"
     eigenvalues = np.array([1.0, eigenvalue, 3.0])
     for method in mb.MODAL_METHODS:
-        raises(lambda: mb.modal_limits(np.diag(eigenvalues), limits(), method), NotPositiveDefiniteError, -103, "M",
+        raises(lambda: mb.modal_limits(np.diag(eigenvalues), limits(), method),
+               NotPositiveDefiniteError, Result.ErrorNotPositiveDefinite, "M",
                0, value=eigenvalue, bound=3e-12, message=message)
     R = np.linalg.qr(np.arange(9.0).reshape(3, 3) + np.eye(3))[0]
     M = (R * eigenvalues) @ R.T
     M = 0.5 * (M + M.T)
-    e = raises(lambda: mb.modal_decomposition(M), NotPositiveDefiniteError, -103, "M", 0)
+    e = raises(lambda: mb.modal_decomposition(M), NotPositiveDefiniteError, Result.ErrorNotPositiveDefinite, "M", 0)
     assert e.value == pytest.approx(eigenvalue, abs=1e-15) and e.bound == pytest.approx(3e-12, rel=1e-12)
     eigenvalues[1] = 1e-11  # > 3e-12: accepted
     assert np.all(mb.modal_limits((R * eigenvalues) @ R.T, limits()).dq_max > 0)
@@ -150,20 +155,23 @@ def test_not_positive_definite(eigenvalue, shown):
 @pytest.mark.parametrize("value", [0.0, -1.5], ids=["zero", "negative"])
 @pytest.mark.parametrize("field", SYMMETRIC)
 def test_non_positive_limit(field, value):
-    raises(lambda: limits(**{field: (1, value)}), InvalidInputError, -104, field, 1, value=value, bound=0.0,
+    raises(lambda: limits(**{field: (1, value)}),
+           InvalidInputError, Result.ErrorNonPositiveLimit, field, 1, value=value, bound=0.0,
            message=f"{field}[1] = {value:g} must be > 0 [{UNITS[field]}]")
 
 
 @pytest.mark.parametrize("excess", [0.0, 0.5], ids=["equal", "above"])
 def test_position_bounds_inverted(excess):
     q_max = PANDA3["q_max"][1]  # 1.7628 rad
-    raises(lambda: limits(q_min=(1, q_max + excess)), InvalidInputError, -105, "q_min", 1, value=q_max + excess,
+    raises(lambda: limits(q_min=(1, q_max + excess)),
+           InvalidInputError, Result.ErrorInvertedBounds, "q_min", 1, value=q_max + excess,
            bound=q_max, message=f"q_min[1] = {q_max + excess:g} must be below its upper bound 1.7628 [rad]")
 
 
 @pytest.mark.parametrize("tau_min", [0.0, 5.0], ids=["zero", "positive"])
 def test_tau_min_not_negative(tau_min):
-    e = raises(lambda: limits(tau_min=(2, tau_min)), TorqueBoundsError, -106, "tau_min", 2, value=tau_min,
+    e = raises(lambda: limits(tau_min=(2, tau_min)),
+               TorqueBoundsError, Result.ErrorTorqueBoundsExcludeZero, "tau_min", 2, value=tau_min,
                bound=0.0)
     assert "tau_min[2]" in str(e) and f"= {tau_min:g} must be < 0" in str(e) and "[Nm]" in str(e)
 
@@ -178,11 +186,13 @@ def test_tau_min_not_negative_message_does_not_blame_n():
 def test_compensated_torque_bounds_exclude_zero(method):
     """n uses up a torque bound: tau_max - n <= 0 or tau_min - n >= 0 (even exactly 0) is refused."""
     n = np.array([0.0, 87.0, 0.0])  # tau_max[1] = 87 Nm
-    raises(lambda: mb.modal_limits(M3, limits(), method, n=n), TorqueBoundsError, -106, "tau_max", 1, value=0.0,
+    raises(lambda: mb.modal_limits(M3, limits(), method, n=n),
+           TorqueBoundsError, Result.ErrorTorqueBoundsExcludeZero, "tau_max", 1, value=0.0,
            bound=0.0, message="torque bound tau_max[1] (less the nonlinear torque n, where given) = 0 must "
                               "be > 0, else no braking torque is left [Nm]")
     n = np.array([0.0, 0.0, -88.5])  # tau_min[2] = -87 Nm
-    raises(lambda: mb.modal_limits(M3, limits(), method, n=n), TorqueBoundsError, -106, "tau_min", 2, value=1.5,
+    raises(lambda: mb.modal_limits(M3, limits(), method, n=n),
+           TorqueBoundsError, Result.ErrorTorqueBoundsExcludeZero, "tau_min", 2, value=1.5,
            bound=0.0, message="torque bound tau_min[2] (less the nonlinear torque n, where given) = 1.5 must "
                               "be < 0, else no braking torque is left [Nm]")
     assert np.all(mb.modal_limits(M3, limits(), method, n=[0.0, 86.9, -86.9]).dq_max > 0)
@@ -193,7 +203,8 @@ def test_compensated_torque_bounds_exclude_zero(method):
 @pytest.mark.parametrize("method", mb.MODAL_METHODS)
 def test_torque_rate_used_up_by_mdot(method):
     """|Mdot Q| b_a >= dtau_max: no torque rate is left for jerk."""
-    e = raises(lambda: mb.modal_limits(M3, limits(), method, Mdot=200.0 * np.eye(3)), InfeasibleLimitsError, -110,
+    e = raises(lambda: mb.modal_limits(M3, limits(), method, Mdot=200.0 * np.eye(3)),
+               InfeasibleLimitsError, Result.ErrorInfeasibleLimits,
                "dtau_max", index=None, bound=0.0)
     assert e.index in (0, 1, 2) and e.value <= 0.0
     assert str(e) == (f"no admissible modal box: dtau_max[{e.index}] has {e.value:g} left after the current "
@@ -204,7 +215,7 @@ def test_orthant_current_acceleration_beyond_limits():
     """A current modal acceleration away from braking larger than the joint limits leave room for."""
     Q, _ = mb.modal_decomposition(M3)
     e = raises(lambda: mb.modal_limits(M3, limits(), "orthant", dq=Q[:, 0], ddq=20.0 * Q[:, 0]),
-               InfeasibleLimitsError, -110, "ddq_max", 2)
+               InfeasibleLimitsError, Result.ErrorInfeasibleLimits, "ddq_max", 2)
     assert e.value < 0 and e.bound == 0.0 and str(e).startswith("no admissible modal box: ddq_max[2] has -")
     assert np.all(mb.modal_limits(M3, limits(), "orthant", dq=Q[:, 0], ddq=2.0 * Q[:, 0]).dq_max > 0)
 
