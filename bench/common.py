@@ -72,6 +72,15 @@ def machine_context(versions: str) -> str:
             f"NumPy {np.__version__}, {versions}, modalbrake {mb.__version__}")
 
 
+def begin(title: str, versions: str, settings: str) -> Callable[[str], None]:
+    """Prints the benchmark's title, the machine (:func:`machine_context`) and its settings;
+    returns the :func:`phase_timer` of the run."""
+    print(f"== modalbrake {title} benchmark ==")
+    print(machine_context(versions))
+    print(settings)
+    return phase_timer()
+
+
 def phase_timer() -> Callable[[str], None]:
     """``phase(what)`` prints ``what`` on stderr with the seconds since this call."""
     started = time.perf_counter()
@@ -195,6 +204,19 @@ def build(build_dir: Path, target: str) -> Path:
          "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}"])
     run(["cmake", "--build", str(build_dir), "--target", target, "--parallel"])
     return build_dir / "bench" / target
+
+
+def states_and_executable(args, phase: Callable[[str], None], blocks, states_name: str, target: str,
+                          builds: str = "the core: a few minutes") -> tuple[Path, Path]:
+    """Writes ``blocks`` as ``args.build_dir / states_name`` and builds ``target`` (unless
+    --no-build); returns the states file and the executable."""
+    args.build_dir.mkdir(parents=True, exist_ok=True)
+    states_file = args.build_dir / states_name
+    write_states(states_file, blocks)
+    phase(f"building {target} (a clean build compiles {builds})")
+    exe = executable(args, target)
+    phase(f"running {target}")
+    return states_file, exe
 
 
 def executable(args: argparse.Namespace, target: str) -> Path:

@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from .common import (METHODS, add_build_args, by_operation, draw_blocks, executable, machine_context,
-                     phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
+from .common import (METHODS, add_build_args, begin, by_operation, draw_blocks, print_header, progress, run_cpp,
+                     states_and_executable, warn_failures)
 
 
 def parse_args() -> argparse.Namespace:
@@ -112,23 +112,15 @@ def main() -> None:
     args = parse_args()
     import scipy
 
-    print("== modalbrake modal-limits benchmark ==")
-    print(machine_context(f"SciPy {scipy.__version__}"))
-    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state; "
-          f"SLSQP on the first {args.slsqp_states} (ftol {args.slsqp_ftol:g}); binding on the first "
-          f"{min(args.binding_states, args.states)} x {args.binding_repeats}; ddq within "
-          f"{100 * args.ddq_fraction:g} % of ddq_max")
-
-    phase = phase_timer()
+    phase = begin("modal-limits", f"SciPy {scipy.__version__}",
+                  f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state; "
+                  f"SLSQP on the first {args.slsqp_states} (ftol {args.slsqp_ftol:g}); binding on the first "
+                  f"{min(args.binding_states, args.states)} x {args.binding_repeats}; ddq within "
+                  f"{100 * args.ddq_fraction:g} % of ddq_max")
     phase("drawing states")
     blocks = draw_blocks(args.states, args.seed, args.ddq_fraction, check_limits)
 
-    args.build_dir.mkdir(parents=True, exist_ok=True)
-    states_file = args.build_dir / "states.txt"
-    write_states(states_file, blocks)
-    phase("building bench_modal_limits (a clean build compiles the core: a few minutes)")
-    exe = executable(args, "bench_modal_limits")
-    phase("running bench_modal_limits")
+    states_file, exe = states_and_executable(args, phase, blocks, "states.txt", "bench_modal_limits")
 
     print("\n-- C++ (bench_modal_limits) --")
     cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "cpp_summary.csv",

@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from .common import draw_blocks, executable, machine_context, phase_timer, print_header, timing_arguments, write_states
+from .common import begin, draw_blocks, print_header, states_and_executable, timing_arguments
 from .ruckig_peer import ruckig_input, ruckig_version
 
 
@@ -73,19 +73,14 @@ def main() -> None:
     import reference_model_pass  # tests/python, on PYTHONPATH
     import ruckig
 
-    print("== modalbrake model-checked stop benchmark ==")
-    print(machine_context(f"Ruckig {ruckig_version()}"))
-    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
-          f"{args.python_repeats} Python repeats per state, the Python reference on {args.reference_states} states")
-    phase = phase_timer()
+    phase = begin("model-checked stop", f"Ruckig {ruckig_version()}",
+                  f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
+                  f"{args.python_repeats} Python repeats per state, the Python reference on {args.reference_states} "
+                  "states")
     phase("drawing states")
     blocks = draw_blocks(args.states, args.seed, 0.0, lambda robot: (lambda s: None))
-    args.build_dir.mkdir(parents=True, exist_ok=True)
-    states_file = args.build_dir / "model_stop_states.txt"
-    write_states(states_file, blocks)
-    phase("building bench_model_stop (a clean build compiles the core and the Pinocchio model: minutes)")
-    exe = executable(args, "bench_model_stop")
-    phase("running bench_model_stop")
+    states_file, exe = states_and_executable(args, phase, blocks, "model_stop_states.txt", "bench_model_stop",
+                                             "the core and the Pinocchio model: minutes")
     urdf = example_robot_data_file("panda_description/urdf/panda.urdf")
     done = subprocess.run([str(exe), str(states_file), str(urdf), "--repeats", str(args.repeats)],
                           capture_output=True, text=True)

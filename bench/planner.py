@@ -25,8 +25,8 @@ import time
 
 import numpy as np
 
-from .common import (PLAN_METHODS as METHODS, by_operation, draw_blocks, executable, machine_context, phase_timer,
-                     print_header, progress, run_cpp, timing_arguments, warn_failures, write_states)
+from .common import (PLAN_METHODS as METHODS, begin, by_operation, draw_blocks, print_header, progress, run_cpp,
+                     states_and_executable, timing_arguments, warn_failures)
 from .ruckig_peer import CHECK_STEP, ruckig_input, ruckig_version, torque_rate_use
 
 
@@ -113,21 +113,13 @@ def main() -> None:
     args = parse_args()
     import modalbrake as mb
 
-    print("== modalbrake planner benchmark ==")
-    print(machine_context(f"Ruckig {ruckig_version()}"))
-    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
-          f"{args.ruckig_repeats} Ruckig repeats per state; ddq within {100 * args.ddq_fraction:g} % of ddq_max")
-
-    phase = phase_timer()
+    phase = begin("planner", f"Ruckig {ruckig_version()}",
+                  f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state, "
+                  f"{args.ruckig_repeats} Ruckig repeats per state; ddq within {100 * args.ddq_fraction:g} % of ddq_max")
     phase("drawing states")
     blocks = draw_blocks(args.states, args.seed, args.ddq_fraction, check_plans)
 
-    args.build_dir.mkdir(parents=True, exist_ok=True)
-    states_file = args.build_dir / "planner_states.txt"
-    write_states(states_file, blocks)
-    phase("building bench_planner (a clean build compiles the core: a few minutes)")
-    exe = executable(args, "bench_planner")
-    phase("running bench_planner")
+    states_file, exe = states_and_executable(args, phase, blocks, "planner_states.txt", "bench_planner")
 
     print("\n-- C++ (bench_planner) --")
     cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "planner_summary.csv",
