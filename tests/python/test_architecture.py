@@ -4,6 +4,7 @@ import one another without a cycle, no module takes a private name from another,
 
 import ast
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,12 @@ def test_the_import_of_the_package_loads_the_planning_api_alone():
     heavy = [name for name in loaded if name.split(".")[0] in ("pyarrow", "matplotlib", "casadi")
              or name.startswith(("modalbrake.map", "modalbrake.study", "modalbrake.optimal", "modalbrake.sim"))]
     assert not heavy, heavy
+
+
+def test_the_readme_layout_names_every_module_of_the_package():
+    readme = (ROOT / "README.md").read_text()
+    layout = readme[readme.index("## Layout"):]
+    layout = layout[:layout.index("```", layout.index("```") + 3)]
+    missing = [module for module in MODULES if module != "modalbrake"
+               and not re.search(rf"(?<![\w.]){re.escape(module.rpartition('.')[2])}\b", layout)]
+    assert not missing, missing
