@@ -3,7 +3,7 @@
 
 One command (see docs/braking_map.md)::
 
-    PYTHONPATH=python python bench/braking_map.py [--samples 96] [--queries 1000]
+    PYTHONPATH=python python -m bench.braking_map [--samples 96] [--queries 1000]
 
 Steps, all in the same run so that the machine load is shared:
 
@@ -29,12 +29,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-from common import ROOT, machine_context, phase_timer, print_header
+from .common import machine_context, phase_timer, print_header
 
 
 def parse_args() -> argparse.Namespace:
@@ -59,7 +58,7 @@ def parse_args() -> argparse.Namespace:
 
 def _warm():
     """Runs on each Dask worker before timing: the imports (Pinocchio, the core) and the robot."""
-    import modalbrake.braking_map  # noqa: F401
+    import modalbrake.map  # noqa: F401
     return True
 
 
@@ -105,17 +104,16 @@ def percentiles(times_s: list) -> tuple[float, float, float]:
 
 def main() -> None:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import dask
     from dask.distributed import Client, LocalCluster
 
     import modalbrake as mb
-    from modalbrake import braking_map as bm
+    from modalbrake import map as bm
 
     phase = phase_timer()
     print(machine_context(f"Dask {dask.__version__}"))
     moving = [int(j) for j in args.moving_joints.split(",")]
-    spec = bm.RobotSpec.panda(moving)
+    spec = bm.RobotRecipe.panda(moving)
     settings = dict(samples=args.samples, speed=args.speed, dt=args.dt, chunk_size=args.chunk_size, progress=False)
     bm.build_map(spec, samples=2, speed=args.speed, dt=args.dt, workers=1, progress=False)  # imports, robot
 

@@ -3,7 +3,7 @@
 
 One command (see bench/README.md)::
 
-    PYTHONPATH=python python bench/modal_limits.py [--states 1000] [--repeats 20] [--slsqp-states 50]
+    PYTHONPATH=python python -m bench.modal_limits [--states 1000] [--repeats 20] [--slsqp-states 50]
 
 Steps: draw seeded random Panda states (7-DoF, and the paper's 3-DoF robot with joints
 1, 2, 4 moving): q uniform within the position limits, dq uniform within 80 % of the
@@ -20,13 +20,12 @@ check that SLSQP and the core agree on its optimum, time the binding call
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import numpy as np
 
-from common import (METHODS, ROOT, add_build_args, by_operation, draw_blocks, executable, machine_context,
-                    phase_timer, print_header, progress, run_cpp, warn_failures, write_states)
+from .common import (METHODS, add_build_args, begin, by_operation, draw_blocks, print_header, progress, run_cpp,
+                     states_and_executable, warn_failures)
 
 
 def parse_args() -> argparse.Namespace:
@@ -111,26 +110,17 @@ def time_binding(robot, states: list[dict], repeats: int) -> dict[str, float]:
 
 def main() -> None:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import scipy
 
-    print("== modalbrake modal-limits benchmark ==")
-    print(machine_context(f"SciPy {scipy.__version__}"))
-    print(f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state; "
-          f"SLSQP on the first {args.slsqp_states} (ftol {args.slsqp_ftol:g}); binding on the first "
-          f"{min(args.binding_states, args.states)} x {args.binding_repeats}; ddq within "
-          f"{100 * args.ddq_fraction:g} % of ddq_max")
-
-    phase = phase_timer()
+    phase = begin("modal-limits", f"SciPy {scipy.__version__}",
+                  f"states per robot {args.states} (seed {args.seed}), {args.repeats} C++ repeats per state; "
+                  f"SLSQP on the first {args.slsqp_states} (ftol {args.slsqp_ftol:g}); binding on the first "
+                  f"{min(args.binding_states, args.states)} x {args.binding_repeats}; ddq within "
+                  f"{100 * args.ddq_fraction:g} % of ddq_max")
     phase("drawing states")
     blocks = draw_blocks(args.states, args.seed, args.ddq_fraction, check_limits)
 
-    args.build_dir.mkdir(parents=True, exist_ok=True)
-    states_file = args.build_dir / "states.txt"
-    write_states(states_file, blocks)
-    phase("building bench_modal_limits (a clean build compiles the core: a few minutes)")
-    exe = executable(args, "bench_modal_limits")
-    phase("running bench_modal_limits")
+    states_file, exe = states_and_executable(args, phase, blocks, "states.txt", "bench_modal_limits")
 
     print("\n-- C++ (bench_modal_limits) --")
     cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "cpp_summary.csv",
@@ -199,7 +189,7 @@ def main() -> None:
     r7 = cpp.get((7, "fixed", "decomp+optimized"))
     if r7:
         median = float(r7["median_us"])
-        line = f"Target (issue): optimized limits n = 7 median {median:.1f} us (target <= 50 us)"
+        line = f"Target: optimized limits n = 7 median {median:.1f} us (target <= 50 us)"
         if 7 in slsqp_median:
             line += (f"; SLSQP / core {slsqp_median[7] / median:.0f}x for the full call, "
                      f"{slsqp_median[7] / float(cpp[(7, 'fixed', 'accel-box-only')]['median_us']):.0f}x "

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake import _core, robots
+from modalbrake import _core, catalogue
 from modalbrake.robot import example_robot_data_file
 
 TOLERANCE = 1e-12
 
 
 def robots_under_test():
-    for name in robots.NAMES:
-        spec = robots.spec(name)
+    for name in catalogue.NAMES:
+        spec = catalogue.spec(name)
         yield name, spec.robot()
         yield f"{name} joints 1, 2, 4 with its rated payload", spec.robot(moving_joints=[1, 2, 4], payload=spec.rated())
 
@@ -81,7 +81,7 @@ def test_a_nan_state_is_a_result_code():
     q[3] = np.nan
     with pytest.raises(mb.InvalidInputError) as error:
         model.dynamics(q, dq)
-    assert error.value.field == "q" and error.value.index == 3 and error.value.code == -100
+    assert error.value.field == "q" and error.value.index == 3 and error.value.code == mb.Result.ErrorNotFinite.value
     with pytest.raises(mb.InvalidInputError) as error:
         model.end_effector(np.zeros(6))
-    assert error.value.code == -101
+    assert error.value.code == mb.Result.ErrorWrongSize.value

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
-from modalbrake import robots
+from modalbrake import catalogue
 
 ROBOTS = {"panda 3": lambda: mb.Robot.panda(moving_joints=[1, 2, 4]), "panda 7": mb.Robot.panda,
-          "ur5": lambda: robots.load("ur5")}
+          "ur5": lambda: catalogue.load("ur5")}
 
 
 def random_state(robot, rng):

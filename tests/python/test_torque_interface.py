@@ -20,7 +20,7 @@ TOLERANCE = 1e-3
 def test_the_panda_takes_the_command_without_gravity_and_other_limits_the_actuator_torque():
     assert mb.Limits.panda().torque_interface == "without_gravity"
     assert mb.Limits.panda().core.torque_interface == 1
-    ur5 = mb.robots.load("ur5")
+    ur5 = mb.catalogue.load("ur5")
     assert ur5.limits.torque_interface == "actuator"
     L = mb.Limits.panda("compensated")
     assert L.subset([0, 1, 3]).torque_interface == "compensated"
