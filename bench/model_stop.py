@@ -4,7 +4,7 @@ Python, the reference model pass in Python and Ruckig's stop, in one run.
 
 One command (see bench/README.md)::
 
-    PYTHONPATH=python:tests/python python -m bench.model_stop [--states 1000] [--repeats 20] [--python-repeats 3]
+    PYTHONPATH=python python -m bench.model_stop [--states 1000] [--repeats 20] [--python-repeats 3]
 
 Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with joints 1,
 2, 4 moving; bench/common.py), write them to a text file, build and run
@@ -12,7 +12,7 @@ Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with 
 Pinocchio model at every instant of every pass, timed per call in C++). Then, in the
 same process and on the same states: ``robot.plan(planner, state)`` (the same C++ call
 through the binding, argument conversion included), the model pass written in Python on
-pin (tests/python/reference_model_pass.py, the tests' reference), and Ruckig's
+pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
 times on different machines are divided by. Nothing asserts on time.
 """
@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from .common import begin, draw_blocks, print_header, states_and_executable, timing_arguments
+from .prototypes import python_model_pass
 from .ruckig_peer import ruckig_input, ruckig_version
 
 
@@ -70,7 +71,6 @@ def main() -> None:
     args = parse_args()
     import modalbrake as mb
     from modalbrake.robot import example_robot_data_file
-    import reference_model_pass  # tests/python, on PYTHONPATH
     import ruckig
 
     phase = begin("model-checked stop", f"Ruckig {ruckig_version()}",
@@ -97,7 +97,7 @@ def main() -> None:
         phase(f"robot.plan from Python, {n}-DoF")
         binding = stats(time_calls(lambda s: robot.plan(planner, s), brake_states, args.python_repeats))
         phase(f"Python reference model pass, {n}-DoF")
-        python = stats(time_calls(lambda s: reference_model_pass.plan(pin_dynamics(robot), planner, s),
+        python = stats(time_calls(lambda s: python_model_pass.plan(pin_dynamics(robot), planner, s),
                                   brake_states[:args.reference_states], 1))
         phase(f"Ruckig calculate, {n}-DoF")
         otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
@@ -120,7 +120,7 @@ def main() -> None:
               f"{R['median']:7.2f} {R['worst']:7.2f}")
     print("C++ = ModelPass::plan in bench_model_stop (median over calls, worst = slowest state's median); "
           "calls = planner calls per stop (mean);\nrobot.plan = the same from Python through the binding; "
-          "Python ref = the model pass in Python on pin (reference_model_pass.py), median over its states;\n"
+          "Python ref = the model pass in Python on pin (prototypes/python_model_pass.py), median over its states;\n"
           "Py/C++ = its median over the C++ median; Ruckig = otg.calculate from Python (velocity interface).")
     c7 = cpp.get(7)
     if c7:

@@ -94,6 +94,8 @@ class CriticalPlanner {
   }
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
+  /// The direct stop's planner this planner falls back to (same limits).
+  [[nodiscard]] DirectPlanner<N>& direct_planner() noexcept { return direct_; }
 
   /// Plans the stop from `raw` into `out`, M frozen at the trigger. Real-time safe: no
   /// allocation, no exception. The limits, the state (admit_trigger) and the model

@@ -43,6 +43,10 @@ constexpr double kRateMargin = 1e-3;
 /// critical-joint stop and of the plan it was planned from may be for it to be kept.
 constexpr double kInstantTolerance = 1e-3;
 constexpr double kRestPositionTolerance = 1e-3;
+/// How far beyond its limits, with the model at its knots, an unsettled critical-joint
+/// stop may go before the direct stop with the model is planned to compare: the
+/// instants of an unsettled plan come from the other plan of the pair.
+constexpr double kUnsettledTolerance = 1e-3;
 
 /// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
 /// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
@@ -65,6 +69,9 @@ class ModelPass {
   static constexpr int kMaxInstants = DirectModel<N>::kMaxMassMatrices;
   /// Passes of the critical-joint stop after its first model pass.
   static constexpr int kMaxSettlingPasses = 3;
+  /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
+  /// pass, the settling passes and the direct stop's two.
+  static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
 
   /// Allocates every workspace for `dofs` joints. Not real-time safe.
   explicit ModelPass(Index dofs)
@@ -84,70 +91,18 @@ class ModelPass {
                                 DirectPlan<N>& out) noexcept {
     calls_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
-    DirectPlan<N>& frozen = direct_[0];
-    if (auto e = call(planner, in, frozen); !e) return e;
-    if (frozen.duration == 0.0) {
-      out = frozen;
-      return {};
-    }
-    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
-    double t[kMaxInstants];
-    const int count = instants(frozen, t);
-    for (int k = 0; k < count; ++k) {
-      frozen.sample(t[k], sample_);
-      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-      direct_model_.M[k] = at_.M;
-      direct_model_.n_path[k] = at_.n;
-    }
-    direct_model_.mass_matrices = count;
-    // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint.
-    Vector<N>& reserve = direct_model_.dtau_reserve;
-    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, shift_, slope_);
-    rate_ = shift_;
-    rate_.noalias() += slope_ * in.ddq;
-    reserve = rate_.cwiseAbs();
-    sample_.ddq = frozen.group[0].ddq_p;
-    if (frozen.groups > 1) sample_.ddq += frozen.group[1].ddq_p;
-    rate_ = shift_;
-    rate_.noalias() += slope_ * sample_.ddq;
-    reserve = reserve.cwiseMax(rate_.cwiseAbs());
-    reserve += kRateMargin * planner.limits().dtau_max;
-    if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
-    out = direct_[1];
-    return {};
+    return plan_direct(planner, in, model, out);
   }
 
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
-  /// as the direct one, with at most 2 + kMaxSettlingPasses planner calls.
+  /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
+  /// two where an unsettled pair keeps neither plan within the limits at its knots.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
     calls_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
-    KnotPlan<N>* made_from = &knots_[0];
-    KnotPlan<N>* plan = &knots_[1];
-    if (auto e = call(planner, in, *made_from); !e) return e;
-    if (made_from->duration == 0.0) {
-      out = *made_from;
-      return {};
-    }
-    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
-    critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
-    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
-    if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
-    for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
-      std::swap(made_from, plan);
-      if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
-      if (same_model_points(*plan, *made_from)) {
-        out = *plan;
-        return {};
-      }
-    }
-    double ratio_plan = 0.0, ratio_made_from = 0.0;
-    if (auto e = ratio_at_knots(*plan, planner.limits(), model, ratio_plan); !e) return e;
-    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
-    out = ratio_plan < ratio_made_from ? *plan : *made_from;
-    return {};
+    return plan_critical(planner, in, model, out);
   }
 
   /// Where the model is evaluated along a direct stop (the top of this file), into `t`
@@ -226,6 +181,83 @@ class ModelPass {
   }
 
  private:
+  /// plan(DirectPlanner) once the sizes are checked.
+  template <class Model>
+  [[nodiscard]] InputError plan_direct(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                       DirectPlan<N>& out) noexcept {
+    DirectPlan<N>& frozen = direct_[0];
+    if (auto e = call(planner, in, frozen); !e) return e;
+    if (frozen.duration == 0.0) {
+      out = frozen;
+      return {};
+    }
+    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    double t[kMaxInstants];
+    const int count = instants(frozen, t);
+    for (int k = 0; k < count; ++k) {
+      frozen.sample(t[k], sample_);
+      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      direct_model_.M[k] = at_.M;
+      direct_model_.n_path[k] = at_.n;
+    }
+    direct_model_.mass_matrices = count;
+    // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint.
+    Vector<N>& reserve = direct_model_.dtau_reserve;
+    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, shift_, slope_);
+    rate_ = shift_;
+    rate_.noalias() += slope_ * in.ddq;
+    reserve = rate_.cwiseAbs();
+    sample_.ddq = frozen.group[0].ddq_p;
+    if (frozen.groups > 1) sample_.ddq += frozen.group[1].ddq_p;
+    rate_ = shift_;
+    rate_.noalias() += slope_ * sample_.ddq;
+    reserve = reserve.cwiseMax(rate_.cwiseAbs());
+    reserve += kRateMargin * planner.limits().dtau_max;
+    if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
+    out = direct_[1];
+    return {};
+  }
+
+  /// plan(CriticalPlanner) once the sizes are checked.
+  template <class Model>
+  [[nodiscard]] InputError plan_critical(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                         KnotPlan<N>& out) noexcept {
+    KnotPlan<N>* made_from = &knots_[0];
+    KnotPlan<N>* plan = &knots_[1];
+    if (auto e = call(planner, in, *made_from); !e) return e;
+    if (made_from->duration == 0.0) {
+      out = *made_from;
+      return {};
+    }
+    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
+    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
+    if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
+    for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
+      std::swap(made_from, plan);
+      if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
+      if (same_model_points(*plan, *made_from)) {
+        out = *plan;
+        return {};
+      }
+    }
+    double ratio_plan = 0.0, ratio_made_from = 0.0;
+    if (auto e = ratio_at_knots(*plan, planner.limits(), model, ratio_plan); !e) return e;
+    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
+    const double ratio = std::min(ratio_plan, ratio_made_from);
+    out = ratio_plan < ratio_made_from ? *plan : *made_from;
+    if (ratio <= 1.0 + kUnsettledTolerance) return {};
+    // Neither keeps the limits at its own knots: the direct stop with the model, whose
+    // one pass holds the rate of n everywhere, where it does better.
+    if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
+    made_from->assign(direct_[1], in.dq, sample_);
+    double ratio_direct = 0.0;
+    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_direct); !e) return e;
+    if (ratio_direct < ratio) out = *made_from;
+    if (std::min(ratio, ratio_direct) > 1.0 + kUnsettledTolerance) out.flags |= kModelLimitExceeded;
+    return {};
+  }
+
   template <class Model, class Plan>
   [[nodiscard]] InputError check_sizes(const JointLimits<N>& limits, const Model& model, const Plan& out) const noexcept {
     const Index n = limits.dofs();

@@ -32,6 +32,7 @@ FLAGS = {
     "position_limit_crossed": 1 << 3,
     "orthant_fallback": 1 << 4,
     "velocity_limit_exceeded": 1 << 5,
+    "model_limit_exceeded": 1 << 8,
 }
 
 

@@ -94,3 +94,29 @@ def test_rating_the_command_without_gravity_changes_the_stop(rng):
     planners = {r: mb.BrakePlanner(r.limits, "critical") for r in (robot, actuator)}
     durations = [[r.plan(planners[r], s).duration for r in (robot, actuator)] for s in _states(robot, rng, 8)]
     assert any(abs(a - b) > 1e-6 * b for a, b in durations)
+
+
+def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
+    """7 joints at their velocity limit, accelerating along it: the hardest states for the
+    model passes (they may not settle). A stop whose rated torque rate, with the model,
+    goes more than 2 % beyond dtau_max carries model_limit_exceeded. The seed is fixed:
+    its 150 states hold two such stops."""
+    rng = np.random.default_rng(3)
+    robot = mb.Robot.panda().with_limits(mb.Limits.panda("actuator"))
+    L = robot.limits
+    planner = mb.BrakePlanner(L, "critical")
+    flagged = 0
+    for _ in range(150):
+        q = np.clip(robot.neutral() + rng.uniform(-0.5, 0.5, robot.dofs), L.q_min + 0.2, L.q_max - 0.2)
+        sign = rng.choice([-1.0, 1.0], robot.dofs)
+        state = robot.state(q, sign * L.dq_max, sign * rng.uniform(0.5, 1.0, robot.dofs) * L.ddq_max)
+        plan = robot.plan(planner, state)
+        knots = np.asarray(plan.core.knot_times)
+        t = np.clip(np.concatenate([np.linspace(0.0, plan.duration, 101), knots + 1e-9, knots - 1e-9]), 0.0,
+                    plan.duration)
+        s = plan.sample_many(t)
+        rate = max(np.max(np.abs(robot.torque_rate(*x)) / L.dtau_max) for x in zip(s.q, s.dq, s.ddq, s.dddq))
+        assert "velocity_limit_exceeded" in plan.flags
+        flagged += "model_limit_exceeded" in plan.flags
+        assert rate <= 1.02 or "model_limit_exceeded" in plan.flags, f"rate {rate:.4f} of dtau_max, not flagged"
+    assert 0 < flagged < 10  # the family has such stops; the flag marks those few, not the family
