@@ -7,7 +7,7 @@
 // block per DoF count. For every block, the fixed-size instantiation matching its DoF
 // count (3 or 7) and the dynamic one are timed on every state:
 //
-//   plan/<method>   BrakePlanner<N>::plan: validation, decomposition, modal limits,
+//   plan/<method>   ModalPlanner<N>::plan: validation, decomposition, modal limits,
 //                   the per-coordinate profiles and their synchronisation (the whole plan)
 //   plan/direct     DirectPlanner<N>::plan: validation, Cholesky check of M, the trapezoid
 //   plan/critical   CriticalPlanner<N>::plan: the direct stop, then the critical-joint stop
@@ -111,7 +111,7 @@ std::vector<Row> run(const Block& block, int repeats, int warmup_ms, Results& re
     input[s].n = st.n;
   }
 
-  std::vector<mb::BrakePlanner<N>> planners;
+  std::vector<mb::ModalPlanner<N>> planners;
   planners.reserve(3);
   for (mb::LimitsMethod m : kMethods) planners.emplace_back(limits, m);
   Plan plan(n);  // the timed calls write here

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the whole braking plan: C++ BrakePlanner beside Ruckig's velocity-interface stop.
+"""Benchmark of the whole braking plan: C++ ModalPlanner beside Ruckig's velocity-interface stop.
 
 One command (see bench/README.md)::
 
@@ -9,7 +9,7 @@ Steps: draw seeded random Panda states (7-DoF, and the paper's 3-DoF robot with 
 1, 2, 4 moving): q uniform within the position limits, dq uniform within 80 % of the
 velocity limits, ddq = 0 (or uniform within ``--ddq-fraction`` of ddq_max), M, Mdot and
 n = C dq + g from the robot model. Write them to a text file, configure and build the C++
-benchmark ``bench_planner`` with CMake and run it (BrakePlanner<N>::plan per call for
+benchmark ``bench_planner`` with CMake and run it (ModalPlanner<N>::plan per call for
 N = 3 / 7 and Eigen::Dynamic, every method, and BrakePlan::sample). Then, in the same run,
 plan the same stops with Ruckig (velocity interface, target velocity and acceleration 0,
 the robot's velocity, acceleration and jerk limits, time synchronisation), time
@@ -142,7 +142,7 @@ def main() -> None:
     phase("done")
 
     print("\n-- Side by side (C++ fixed-size instantiation; times in us, stop durations in ms) --")
-    print("plan = BrakePlanner<N>::plan, the whole plan (validation, decomposition, limits, profiles, "
+    print("plan = ModalPlanner<N>::plan, the whole plan (validation, decomposition, limits, profiles, "
           "synchronisation).\nRuckig = otg.calculate from Python (velocity interface, target velocity 0), "
           "Python call overhead included.\ndtau use = max_t max_j |M(q0) dddq(t)|_j / dtau_max_j, sampled "
           "every 1 ms, median over states (> 1: the torque-rate limit is broken).")

@@ -16,7 +16,7 @@ int main() {
   limits.tau_min = -limits.tau_max;
   limits.dtau_max.setConstant(1000.0);
 
-  BrakePlanner<N> planner(limits, LimitsMethod::Conservative);  // allocates here, once
+  ModalPlanner<N> planner(limits, LimitsMethod::Conservative);  // allocates here, once
   BrakePlan<N> plan;
   BrakeSample<N> command;
 

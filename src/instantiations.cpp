@@ -5,7 +5,7 @@ namespace modalbrake {
 #define MODALBRAKE_INSTANTIATE(N)            \
   template class ModalDecomposition<N>;      \
   template class ModalLimitsCalculator<N>; \
-  template class BrakePlanner<N>;          \
+  template class ModalPlanner<N>;          \
   template class DirectPlanner<N>;          \
   template class CriticalPlanner<N>;
 MODALBRAKE_FOR_EACH_DOF(MODALBRAKE_INSTANTIATE)

@@ -54,7 +54,7 @@
 
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
-#include "modalbrake/small_lp.hpp"
+#include "modalbrake/math/small_lp.hpp"
 
 namespace modalbrake {
 

@@ -14,7 +14,7 @@ namespace modalbrake {
 #define MODALBRAKE_EXTERN(N)                        \
   extern template class ModalDecomposition<N>;      \
   extern template class ModalLimitsCalculator<N>; \
-  extern template class BrakePlanner<N>;       \
+  extern template class ModalPlanner<N>;       \
   extern template class DirectPlanner<N>;    \
   extern template class CriticalPlanner<N>;
 MODALBRAKE_FOR_EACH_DOF(MODALBRAKE_EXTERN)

@@ -9,6 +9,7 @@
 
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/direct_stop.hpp"
+#include "modalbrake/math/quadratic_roots.hpp"
 
 namespace modalbrake {
 

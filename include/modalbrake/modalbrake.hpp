@@ -1,7 +1,7 @@
 #pragma once
 /// modalbrake: fast, smooth, predictable braking manoeuvres for robot arms.
 /// The pipeline, one header each: result -> limits -> modal -> box_volume -> modal_limits -> profile -> planner
-/// (or direct_stop, or critical_stop with knot_plan and small_lp) -> prediction.
+/// (or direct_stop, or critical_stop with knot_plan and math/small_lp) -> prediction.
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"

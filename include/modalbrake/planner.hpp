@@ -1,5 +1,5 @@
 #pragma once
-/// The braking planner (paper Sec. 3, Fig. 2): at the trigger, decouple M(q0) into modal
+/// The paper's modal planner (Sec. 3, Fig. 2): at the trigger, decouple M(q0) into modal
 /// coordinates, bound each by the modal limits, plan each coordinate's stop (profile.hpp)
 /// and stretch all to the slowest, so that every joint comes to rest at the same instant
 /// (eq. 13). The result, `BrakePlan`, is the whole predicted stop: sample it at any t.
@@ -43,7 +43,7 @@ class BrakePlan {
   [[nodiscard]] bool has(PlanFlag flag) const noexcept { return (flags & flag) != 0u; }
 
   /// Whether the plan is finite throughout and every modal coordinate comes to rest by
-  /// its end with a continuous velocity (what BrakePlanner checks before it returns a
+  /// its end with a continuous velocity (what ModalPlanner checks before it returns a
   /// plan). Real-time safe.
   [[nodiscard]] bool finite_and_at_rest() const noexcept {
     if (!(std::isfinite(duration) && duration >= 0.0 && q_stop.allFinite() && Q.allFinite())) return false;
@@ -86,11 +86,14 @@ inline MaxVolumeSettings planning_settings() noexcept {
   return s;
 }
 
+/// Plans the paper's modal stop for fixed joint limits and a method of modal limits
+/// (in Python, `BrakePlanner` takes it for the modal methods beside the direct and the
+/// critical-joint stop).
 template <int N>
-class BrakePlanner {
+class ModalPlanner {
  public:
   /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
-  explicit BrakePlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
+  explicit ModalPlanner(const JointLimits<N>& limits, LimitsMethod method = LimitsMethod::Conservative,
                         MaxVolumeSettings settings = planning_settings())
       : limits_(limits), limits_check_(validate(limits)), method_(method), mass_check_(limits.dofs()),
         trigger_(limits.dofs()), modal_(limits.dofs()), calculator_(limits.dofs(), settings),

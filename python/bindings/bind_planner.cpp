@@ -13,7 +13,7 @@ namespace modalbrake::python {
 
 using VectorX = Vector<Dynamic>;
 using MatrixX = Matrix<Dynamic>;
-using Planner = SharedPlanner<BrakePlanner<Dynamic>>;
+using Planner = SharedPlanner<ModalPlanner<Dynamic>>;
 using Plan = BrakePlan<Dynamic>;
 
 void bind_planner(nb::module_& m) {
@@ -31,7 +31,7 @@ void bind_planner(nb::module_& m) {
           }, "modal braking slope a_b per coordinate [rad/s^2]");
   def_stop_protocol<Plan>(plan);
 
-  nb::class_<Planner>(m, "CoreBrakePlanner", "Plans synchronised modal stops (real-time core).")
+  nb::class_<Planner>(m, "CoreModalPlanner", "Plans synchronised modal stops (real-time core).")
       .def(
           "__init__",
           [](Planner* self, const JointLimits<Dynamic>& limits, const std::string& method) {

@@ -158,13 +158,13 @@ class BrakePlanner:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
         self.limits = limits
         self.method = method
-        self._core: Union[_core.CoreBrakePlanner, _core.CoreDirectPlanner, _core.CoreCriticalPlanner]
+        self._core: Union[_core.CoreModalPlanner, _core.CoreDirectPlanner, _core.CoreCriticalPlanner]
         if method == "direct":
             self._core = _core.CoreDirectPlanner(limits.core)
         elif method == "critical":
             self._core = _core.CoreCriticalPlanner(limits.core)
         else:
-            self._core = _core.CoreBrakePlanner(limits.core, method)
+            self._core = _core.CoreModalPlanner(limits.core, method)
 
     def core_state(self, state: BrakeState) -> CoreState:
         """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
@@ -177,7 +177,7 @@ class BrakePlanner:
 
     @property
     def core(self):
-        """The core planner (_core.CoreBrakePlanner, CoreDirectPlanner or CoreCriticalPlanner)."""
+        """The core planner (_core.CoreModalPlanner, CoreDirectPlanner or CoreCriticalPlanner)."""
         return self._core
 
     def plan(self, state: BrakeState, M_path: Optional[Sequence[ArrayLike]] = None,
@@ -213,7 +213,7 @@ class BrakePlanner:
             raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
         args = self.core_state(state)
-        if isinstance(self._core, _core.CoreBrakePlanner):  # the modal methods
+        if isinstance(self._core, _core.CoreModalPlanner):  # the modal methods
             return BrakePlan(self._core.plan(*args))
 
         def each(values, convert):

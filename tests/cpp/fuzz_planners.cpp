@@ -327,7 +327,7 @@ void run_case(const Case& c, const std::string& where, Tally& tally) {
   const Index n = c.L.dofs();
   if (n < 1 || n > kMaxDynamicDofs) return;
   for (LimitsMethod m : {LimitsMethod::Conservative, LimitsMethod::Optimized, LimitsMethod::Orthant}) {
-    BrakePlanner<Dynamic> planner(c.L, m);
+    ModalPlanner<Dynamic> planner(c.L, m);
     BrakePlan<Dynamic> plan(n);
     plan.duration = kSentinel;
     const InputError e = planner.plan(c.in, plan);

@@ -94,7 +94,7 @@ Outcome run(Method m, const JointLimits<Dynamic>& L, const BrakeInput<Dynamic>& 
   const LimitsMethod method = m == Method::Conservative ? LimitsMethod::Conservative
                               : m == Method::Optimized  ? LimitsMethod::Optimized
                                                         : LimitsMethod::Orthant;
-  BrakePlanner<Dynamic> planner(L, method);
+  ModalPlanner<Dynamic> planner(L, method);
   BrakePlan<Dynamic> plan(n);
   return outcome(planner.plan(in, plan), plan, in);
 }
@@ -317,7 +317,7 @@ TEST(Gate, LastRampBelowOneUlpKeepsThePlateauInTheKnotPlan) {
 TEST(Gate, EveryPlanCheckCatchesWhatItGuards) {
   const RandomState s = state(8);
   const BrakeInput<Dynamic> in = trigger_input(s);
-  BrakePlanner<Dynamic> modal(s.L, LimitsMethod::Optimized);
+  ModalPlanner<Dynamic> modal(s.L, LimitsMethod::Optimized);
   BrakePlan<Dynamic> brake(7);
   ASSERT_TRUE(modal.plan(in, brake).ok());
   EXPECT_TRUE(brake.finite_and_at_rest());

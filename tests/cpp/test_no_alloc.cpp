@@ -123,7 +123,7 @@ void plan_without_allocation(int dofs) {
   BrakePlan<N> plan(dofs);
   BrakeSample<N> x(dofs);
   for (LimitsMethod method : {LimitsMethod::Conservative, LimitsMethod::Optimized, LimitsMethod::Orthant}) {
-    BrakePlanner<N> planner(L, method);
+    ModalPlanner<N> planner(L, method);
     const InputError e = expect_no_allocation(planner, in, plan, x, to_string(method));
     ASSERT_TRUE(e.ok()) << message(e);
   }

@@ -26,7 +26,7 @@ struct Planned {
 };
 
 Planned plan(const RandomState& s, LimitsMethod method) {
-  BrakePlanner<Dynamic> planner(s.L, method);
+  ModalPlanner<Dynamic> planner(s.L, method);
   Planned r{BrakePlan<Dynamic>(s.M.rows()), {}};
   r.error = planner.plan(to_input(s), r.plan);
   return r;
@@ -160,7 +160,7 @@ TEST(Planner, RefusedInputLeavesThePlanAlone) {
   Planned r = plan(s, LimitsMethod::Optimized);
   const double duration = r.plan.duration;
   s.dq[1] = std::numeric_limits<double>::quiet_NaN();
-  BrakePlanner<Dynamic> planner(s.L, LimitsMethod::Optimized);
+  ModalPlanner<Dynamic> planner(s.L, LimitsMethod::Optimized);
   const InputError e = planner.plan(to_input(s), r.plan);
   EXPECT_EQ(e.code, Result::ErrorNotFinite);
   EXPECT_EQ(e.field, Field::dq);

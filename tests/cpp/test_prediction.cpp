@@ -30,7 +30,7 @@ TEST(Prediction, StoppingDistanceMatchesTheIntegralOfEndEffectorSpeed) {
   std::mt19937 rng(options().seed + 20);
   for (int trial = 0; trial < 100; ++trial) {
     const RandomState s = random_state(rng, 2);
-    BrakePlanner<Dynamic> planner(s.L, LimitsMethod::Optimized);
+    ModalPlanner<Dynamic> planner(s.L, LimitsMethod::Optimized);
     BrakeInput<Dynamic> in(2);
     in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
     BrakePlan<Dynamic> plan(2);

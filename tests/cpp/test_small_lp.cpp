@@ -6,7 +6,7 @@
 
 #include <random>
 
-#include "modalbrake/small_lp.hpp"
+#include "modalbrake/math/small_lp.hpp"
 #include "test_support.hpp"
 
 namespace modalbrake::test {

@@ -28,7 +28,7 @@ def run_mypy(cache: Path, *arguments: str) -> str:
 def test_the_installed_package_ships_its_stubs_and_marker():
     assert (PACKAGE / "py.typed").is_file()
     stub = (PACKAGE / "_core.pyi").read_text()
-    for name in ("class JointLimits", "class CoreBrakePlanner", "class CoreDirectPlanner", "class CoreCriticalPlanner",
+    for name in ("class JointLimits", "class CoreModalPlanner", "class CoreDirectPlanner", "class CoreCriticalPlanner",
                  "class CoreKnotPlan", "def modal_decomposition"):
         assert name in stub, name
 
