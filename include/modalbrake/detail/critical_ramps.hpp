@@ -1,0 +1,300 @@
+#pragma once
+/// The ramp LPs of the critical-joint stop (critical_stop.hpp, docs/methods/critical.md):
+/// for the entry (from ddq0 to the others' end acceleration a) and the exit (from a to
+/// rest), the shortest ramp, an LP in (a, t) with the D a term of the torque rate taken
+/// at the straight-line plateau, and the a closest to that plateau at a given t, an
+/// exact LP. Both have c <= 0 at their origin, a corner of the box of a, and SmallLp's
+/// dual simplex solves them from there.
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+#include "modalbrake/detail/critical_frame.hpp"
+#include "modalbrake/detail/critical_rates.hpp"
+#include "modalbrake/detail/tolerances.hpp"
+#include "modalbrake/math/small_lp.hpp"
+#include "modalbrake/types.hpp"
+
+namespace modalbrake::detail {
+
+/// The box of the others' a in an LP, and the LP's origin in it: a_j = origin_j +
+/// sign_j y_j with y_j >= 0 (set_box).
+template <int N>
+struct LpBox {
+  Vector<N> lower, upper, origin, sign;
+};
+
+template <int N>
+class RampLps {
+ public:
+  /// A jerk limit c's own ramp meets exactly is met within this fraction (rounding).
+  static constexpr double kJerkRounding = 1e-12;
+
+  /// Allocates for `dofs` joints. Not real-time safe.
+  explicit RampLps(Index dofs) : lp_(max_rows(dofs), dofs) {
+    for (Vector<N>* v : {&box_.lower, &box_.upper, &box_.origin, &box_.sign, &g_, &md_, &md_target_, &Mddq0_,
+                         &change_, &row_})
+      v->setZero(dofs);
+  }
+
+  /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
+  /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
+  static Index max_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
+
+  /// The shortest ramp of `phase` on which every joint goes straight from the phase's
+  /// start (ddq0 for the entry, rest for the exit) to f.target: the jerk and torque rate
+  /// (both ends, every mass matrix of the phase) of all joints together.
+  double line_ramp(const CriticalFrame<N>& f, Phase phase) noexcept {
+    const JointLimits<N>& L = f.limits;
+    const Index n = L.dofs();
+    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    if (phase == Phase::Entry) {
+      change_ = f.target - f.in.ddq;
+    } else {
+      change_ = f.target;
+    }
+    double t = 0.0;
+    for (Index j = 0; j < n; ++j) t = std::max(t, std::abs(change_[j]) / L.dddq_max[j]);
+    for (int k = 0; k < phase_rows.count; ++k) {
+      if (!phase_rows.used[k]) continue;
+      // D ddq at the ramp's ends: f.target and the start (for the entry ddq0 where the
+      // rows hold at the trigger, for the exit rest).
+      const RateRows<N>& rows = phase_rows.rows[k];
+      g_.noalias() = *rows.D * f.target;
+      if (phase == Phase::Exit) {
+        md_.setZero();
+      } else if (f.rates.at_trigger(k)) {
+        md_.noalias() = *rows.D * f.in.ddq;
+      } else {
+        md_ = g_;
+      }
+      row_.noalias() = *rows.M * change_;
+      for (Index i = 0; i < n; ++i)
+        t = std::max(t, f.rates.rate_time(rows, i, row_[i], std::min(md_[i], g_[i]), std::max(md_[i], g_[i])));
+    }
+    return t;
+  }
+
+  /// The shortest ramp of `phase` (an LP in the others' a and t), or infinity; `found`:
+  /// whether closest() found the a there (or at a ramp longer by the search's
+  /// tolerance, then returned), into `a`.
+  double shortest(const CriticalFrame<N>& f, Phase phase, Vector<N>& a, bool& found) noexcept {
+    const JointLimits<N>& L = f.limits;
+    const Index free = L.dofs() - 1;
+    // No ramp is shorter than c's own at its jerk limit; where the others fit into it,
+    // that is the ramp (one exact LP, from the ramp's start, instead of two).
+    if (phase == Phase::Entry) {
+      a = f.in.ddq;
+    } else {
+      a.setZero();
+    }
+    const double t_c = std::abs(f.a_c - a[f.c]) / L.dddq_max[f.c];
+    if ((found = closest(f, phase, t_c, a))) return t_c;
+    if (!set_box(f, phase, 0.0, a)) return kInf;
+    if (!lp_.reset(count_rows(f, phase, -1.0) + free, free + 1)) return kInf;
+    // t from t_c on: the simplex starts nearer the optimum than from t = 0.
+    Index r = 0;
+    ramp_rows(f, phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
+      add_row(f, r++, g, h, d, scale, free, t_c);
+    });
+    assert(r == count_rows(f, phase, -1.0));
+    add_upper_rows(f, r);
+    lp_.c(free) = -1.0;  // maximise -t
+    if (lp_.solve() != LpStatus::Optimal) return kInf;
+    const double t = t_c + lp_.x()[free] * f.t_ref;
+    read_solution(f, a);
+    if ((found = closest(f, phase, t, a))) return t;
+    // The LP takes the D a term at f.target, so its t can be a little short for the exact
+    // rows: then a ramp longer by the search's tolerance on the stop (about
+    // |dq0_c| / |a_c| long) nearly always holds.
+    const double longer = t + kBisectionTolerance * std::abs(f.in.dq[f.c] / f.a_c);
+    if ((found = closest(f, phase, longer, a))) return longer;
+    return t;
+  }
+
+  /// The a of `phase` with duration t closest (L1, scaled by ddq_max) to the straight-line
+  /// plateau f.target (an exact LP), into `a`; false if there is none. From the side of
+  /// `a` (the last solution), |a_j - target_j| = s_j (target_j - a_j) until a_j reaches
+  /// target_j: kept from crossing it (set_box), the L1 distance is linear.
+  bool closest(const CriticalFrame<N>& f, Phase phase, double t, Vector<N>& a) noexcept {
+    const JointLimits<N>& L = f.limits;
+    const Index free = L.dofs() - 1;
+    if (!(t > 0.0) || !set_box(f, phase, t, a)) return false;
+    if (!lp_.reset(count_rows(f, phase, t) + free, free)) return false;
+    Index r = 0;
+    ramp_rows(f, phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
+      add_row(f, r++, g, h, d, scale, -1, t);
+    });
+    assert(r == count_rows(f, phase, t));
+    add_upper_rows(f, r);
+    for (Index j = 0; j < L.dofs(); ++j)
+      if (j != f.c) lp_.c(column(f.c, j)) = -1.0 / L.ddq_max[j];  // the distance grows with y_j
+    if (lp_.solve() != LpStatus::Optimal) return false;
+    read_solution(f, a);
+    return true;
+  }
+
+ private:
+  /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
+  /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
+  /// acceleration at its start (ramp from a to rest); a_c = f.a_c is fixed. With
+  /// t_known > 0 the rows are exact at that t; otherwise the D a term of the torque
+  /// rate (D: Mdot and n's rate, CriticalRates) is taken at the straight-line plateau
+  /// f.target (it is bilinear in a and t).
+  template <class Row>
+  void ramp_rows(const CriticalFrame<N>& f, Phase phase, double t_known, Row&& row) noexcept {
+    const JointLimits<N>& L = f.limits;
+    const BrakeInput<N>& in = f.in;
+    const Index n = L.dofs();
+    const bool exact = t_known > 0.0;
+    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    for (int k = 0; k < phase_rows.count; ++k) {
+      if (!phase_rows.used[k]) continue;
+      const RateRows<N>& rows = phase_rows.rows[k];
+      // M symmetric: its columns are its rows (contiguous); Dt's columns are D's rows
+      // (7 % of the plan time against strided rows).
+      const Matrix<N>& M = *rows.M;
+      const Matrix<N>& Dt = *rows.Dt;  // the torque rate's ddq term (Mdot, and n's rate)
+      if (phase == Phase::Entry) {
+        Mddq0_.noalias() = M * in.ddq;
+        if (f.rates.at_trigger(k)) md_.noalias() = *rows.D * in.ddq;
+      }
+      if (!exact) md_target_.noalias() = *rows.D * f.target;
+      for (Index i = 0; i < n; ++i) {
+        for (double s : {1.0, -1.0}) {
+          const double R = s > 0.0 ? (*rows.up)[i] : (*rows.down)[i];  // the side s of the torque rate
+          if (phase == Phase::Entry) {
+            // Trigger end: s [M_i (a - ddq0) + (D ddq0)_i t] <= R t.
+            g_ = s * M.col(i);
+            if (f.rates.at_trigger(k)) row(g_, s * md_[i] - R, s * Mddq0_[i], R);
+            // Entry's end: s [M_i (a - ddq0) + t (D a)_i] <= R t.
+            if (exact) {
+              g_ += (s * t_known) * Dt.col(i);
+              row(g_, -R, s * Mddq0_[i], R);
+            } else {
+              row(g_, s * md_target_[i] - R, s * Mddq0_[i], R);
+            }
+          } else {
+            // Exit's start: s [-M_i a + t (D a)_i] <= R t; at rest: s [-M_i a] <= R t.
+            g_ = -s * M.col(i);
+            row(g_, -R, 0.0, R);
+            if (exact) {
+              g_ += (s * t_known) * Dt.col(i);
+              row(g_, -R, 0.0, R);
+            } else {
+              row(g_, s * md_target_[i] - R, 0.0, R);
+            }
+          }
+        }
+        // Torque at a (the entry's end, the exit's start): lo <= M_i a <= hi.
+        const Vector<N>& lo = *rows.lo;
+        const Vector<N>& hi = *rows.hi;
+        g_ = M.col(i);
+        row(g_, 0.0, hi[i], hi[i]);
+        g_ = -g_;
+        row(g_, 0.0, -lo[i], -lo[i]);
+      }
+    }
+    if (exact) return;  // the jerk is then a bound on each a_j (set_box)
+    for (Index j = 0; j < n; ++j) {
+      // Jerk: |a_j - start_j| <= J_j t (start: ddq0 for the entry, rest for the exit).
+      const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
+      g_.setZero();
+      if (j == f.c) {
+        row(g_, -L.dddq_max[j], -std::abs(f.a_c - start), L.dddq_max[j]);
+        continue;
+      }
+      for (double s : {1.0, -1.0}) {
+        g_[j] = s;
+        row(g_, -L.dddq_max[j], s * start, L.dddq_max[j]);
+      }
+    }
+  }
+
+  /// The box [lower, upper] of the others' a in the LPs of `phase` into box_: the
+  /// acceleration limits, and a held-back joint's sign. With t > 0 also the jerk over a ramp of t
+  /// (and c's own, which no a can change), and, from the side of `a` (the last
+  /// solution), f.target (see closest()). False if it is empty.
+  bool set_box(const CriticalFrame<N>& f, Phase phase, double t, const Vector<N>& a) noexcept {
+    const JointLimits<N>& L = f.limits;
+    const BrakeInput<N>& in = f.in;
+    for (Index j = 0; j < L.dofs(); ++j) {
+      const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
+      if (t > 0.0 && j == f.c && std::abs(f.a_c - start) > L.dddq_max[j] * t * (1.0 + kJerkRounding)) return false;
+      double lo = -L.ddq_max[j], hi = L.ddq_max[j];
+      // A held-back joint's entry ends not accelerating along its motion.
+      if (phase == Phase::Entry && (f.held_back & (1u << j)) && in.dq[j] != 0.0) (in.dq[j] > 0.0 ? hi : lo) = 0.0;
+      if (t > 0.0) {
+        lo = std::max(lo, start - L.dddq_max[j] * t);
+        hi = std::min(hi, start + L.dddq_max[j] * t);
+        if (a[j] < f.target[j]) {
+          hi = std::min(hi, f.target[j]);
+        } else {
+          lo = std::max(lo, f.target[j]);
+        }
+      }
+      if (j != f.c && !(lo <= hi)) return false;
+      box_.lower[j] = lo;
+      box_.upper[j] = hi;
+      // The LPs' origin (y = 0): the box's corner nearest f.target once t is known, where
+      // closest() is optimal if it is feasible, so it pivots only for the rows that bind;
+      // for the shortest ramp the corner nearest the ramp's start (the others move
+      // little in a short ramp).
+      const bool from_above = t > 0.0 ? a[j] < f.target[j] : start > 0.5 * (lo + hi);
+      box_.origin[j] = from_above ? hi : lo;
+      box_.sign[j] = from_above ? -1.0 : 1.0;
+    }
+    box_.origin[f.c] = f.a_c;  // fixed (add_row)
+    return true;
+  }
+
+  /// Column of a_j in the LPs (-1 for c, whose a is fixed): the others in order.
+  [[nodiscard]] static Index column(Index c, Index j) noexcept { return j == c ? -1 : (j < c ? j : j - 1); }
+
+  /// Adds row g'a + h t <= d to lp_ in the variables y_j >= 0 of a_j = origin_j +
+  /// sign_j y_j (box_) and t = t_known, plus t_ref * x[t_column] if t_column >= 0.
+  void add_row(const CriticalFrame<N>& f, Index r, const Vector<N>& g, double h, double d, double scale,
+               Index t_column, double t_known) noexcept {
+    const Index n = f.limits.dofs();
+    const double inv = 1.0 / scale;
+    double* coefficients = lp_.row(r);
+    for (Index j = 0, col = 0; j < n; ++j)
+      if (j != f.c) coefficients[col++] = g[j] * box_.sign[j] * inv;
+    if (t_column >= 0) coefficients[t_column] = h * f.t_ref * inv;
+    lp_.b(r) = (d - g.dot(box_.origin) - h * t_known) * inv;  // origin_c = a_c
+  }
+
+  /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
+  /// end (the entry's trigger end only where at_trigger) and 2 n torque rows, and
+  /// without t_known the jerk's 2 n - 1.
+  Index count_rows(const CriticalFrame<N>& f, Phase phase, double t_known) noexcept {
+    const Index n = f.limits.dofs();
+    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
+    for (int k = 0; k < phase_rows.count; ++k)
+      if (phase_rows.used[k]) rows += (phase == Phase::Entry && !f.rates.at_trigger(k) ? 4 : 6) * n;
+    return rows;
+  }
+
+  /// y_j <= upper_j - lower_j for the others (y_j >= 0 is the box's other side), from
+  /// row r on.
+  void add_upper_rows(const CriticalFrame<N>& f, Index& r) noexcept {
+    for (Index j = 0; j < f.limits.dofs(); ++j) {
+      if (j == f.c) continue;
+      lp_.a(r, column(f.c, j)) = 1.0 / f.limits.ddq_max[j];
+      lp_.b(r++) = (box_.upper[j] - box_.lower[j]) / f.limits.ddq_max[j];
+    }
+  }
+
+  /// a from the LP's solution (a_c = f.a_c).
+  void read_solution(const CriticalFrame<N>& f, Vector<N>& a) const noexcept {
+    for (Index j = 0; j < f.limits.dofs(); ++j)
+      a[j] = j == f.c ? f.a_c : box_.origin[j] + box_.sign[j] * lp_.x()[column(f.c, j)];
+  }
+
+  SmallLp lp_;
+  LpBox<N> box_;  // the current LP's (set_box)
+  Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;
+};
+
+}  // namespace modalbrake::detail
