@@ -11,12 +11,11 @@
 /// jerk and torque rate piecewise constant (plus the Mdot ddq term, linear), so every
 /// limit holds everywhere iff it holds at the ramp ends, which the plan checks; after
 /// the first ramp every speed falls monotonically to zero, so the speed peaks and the
-/// position range are known in closed form (DirectRamps). Each group's trapezoid is
-/// planned by detail::DirectGroupPlanner, under M at the trigger and the mass matrices
-/// of a DirectModel. A stop that carries joints past a position limit is split in two
-/// groups that share the torque and torque-rate limits (phi for the crossing joints,
-/// 1 - phi for the others, the smallest phi that keeps them inside); where no split
-/// keeps every joint inside, the stop stays flagged `kPositionLimitCrossed`.
+/// position range are known in closed form (DirectRamps). The limits hold under M at
+/// the trigger and the mass matrices of a DirectModel. A stop that carries joints past
+/// a position limit is split in two groups that share the torque and torque-rate limits
+/// (phi for the crossing joints, the smallest phi that keeps them inside); where no
+/// split keeps every joint inside, the stop stays flagged `kPositionLimitCrossed`.
 #include <algorithm>
 #include <cmath>
 
@@ -113,9 +112,6 @@ class DirectPlanner {
         crossing_in_(limits.dofs()), others_in_(limits.dofs()), split_(limits.dofs()), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
-
-  /// Steps of the r1 root search before giving up (ErrorNumerical).
-  static constexpr int kMaxIterations = detail::DirectGroupPlanner<N>::kMaxIterations;
 
   /// Plans the direct stop from `raw` into `out`, M frozen at the trigger. Real-time
   /// safe: no allocation, no exception. The limits, the state (admit_trigger) and the
@@ -224,11 +220,9 @@ class DirectPlanner {
   }
 
   /// Whether a split stop's torque and torque rate stay within the limits under every
-  /// mass matrix. Each group holds its share at its ramp ends, but the trigger state is
-  /// given, not shared: where the groups' trigger torques cancel, their sum can leave
-  /// the bounds on the way, and a group whose Mdot ddq0 exceeds its share of the torque
-  /// rate keeps only the thin margin of shortest_first_ramp. Between the groups' ramp
-  /// ends the jerk is constant and the acceleration linear, so the segment ends are
+  /// mass matrix: each group holds its share at its ramp ends, but the trigger state is
+  /// given, not shared (where the groups' trigger torques cancel, their sum can leave the
+  /// bounds). The jerk is constant between the groups' ramp ends, so the segment ends are
   /// where to look (the torque at t = 0 is the caller's).
   [[nodiscard]] bool split_within_limits(const DirectPlan<N>& plan) noexcept {
     using detail::kLimitSlack;
