@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from .modal_limits import MODAL_METHODS, modal_limits
+from .start_state import torque_inside
 
 
 def limits_report(robot, q, dq, ddq) -> dict:
@@ -14,19 +15,21 @@ def limits_report(robot, q, dq, ddq) -> dict:
 
     The implied time is eq. (13) of the paper, max_i |dq_Q,i| / a_i with a_i the modal
     deceleration bound (blends not included); the kinematic and momentum bounds of
-    docs/lower_bounds.md hold for any stop.
+    docs/lower_bounds.md hold for any stop. An n beyond the torque bounds is taken inside
+    them, as the planners take it (start_state.torque_inside).
     """
     M = robot.mass_matrix(q)
     Mdot = robot.mass_matrix_dot(q, dq)
     n = robot.nonlinear_effects(q, dq)
     L = robot.limits
+    held = torque_inside(L, n)
     report = {
         "robot": robot.name, "moving_joints": list(robot.moving_joints), "q": q.tolist(), "dq": dq.tolist(),
         "ddq": ddq.tolist(), "M": M.tolist(), "n": n.tolist(), "methods": {},
     }
     for method in MODAL_METHODS:
         start = time.perf_counter()
-        ml = modal_limits(M, L, method, Mdot=Mdot, dq=dq, ddq=ddq, n=n)
+        ml = modal_limits(M, L, method, Mdot=Mdot, dq=dq, ddq=ddq, n=held)
         elapsed = time.perf_counter() - start
         dq_Q = ml.Q.T @ dq
         braking = np.where(dq_Q > 0, -ml.ddq_min, ml.ddq_max)  # deceleration against each modal velocity
@@ -37,7 +40,7 @@ def limits_report(robot, q, dq, ddq) -> dict:
             "iterations": ml.iterations, "python_call_us": elapsed * 1e6,
             "implied_stop_time": float(np.max(np.abs(dq_Q) / braking)),
         }
-    compensated = np.minimum(L.tau_max - n, n - L.tau_min)
+    compensated = np.minimum(L.tau_max - held, held - L.tau_min)
     report["kinematic_bound"] = float(np.max(np.abs(dq) / L.ddq_max))
     report["momentum_bound"] = float(np.max(np.abs(M @ dq) / compensated))
     return report

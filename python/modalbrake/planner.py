@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 from . import _core
 from .limits import Limits
 from .modal_limits import MODAL_METHODS
+from .start_state import admit, excesses, flags, torque_inside
 from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
 from .validation import optional_vector as _optional_vector
 
@@ -24,7 +25,8 @@ METHODS = MODAL_METHODS + ("direct", "critical")
 #: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).
 JOINT_SPACE_METHODS = ("direct", "critical")
 
-#: PlanFlag bits of the core, by name.
+#: Plan flags by name: the core's PlanFlag bits, then the bits of the start policy's own
+#: flags (modalbrake/start_state.py), which the core does not set.
 FLAGS = {
     "start_above_velocity_limit": 1 << 0,
     "start_above_acceleration_limit": 1 << 1,
@@ -32,6 +34,8 @@ FLAGS = {
     "position_limit_crossed": 1 << 3,
     "orthant_fallback": 1 << 4,
     "velocity_limit_exceeded": 1 << 5,
+    "start_outside_position_limits": 1 << 6,
+    "start_above_torque_limit": 1 << 7,
 }
 
 
@@ -85,8 +89,9 @@ CorePlan = Union[_core.CoreBrakePlan, _core.CoreDirectPlan, _core.CoreKnotPlan]
 class BrakePlan:
     """A planned stop: every joint at rest after ``duration``, predicted before braking."""
 
-    def __init__(self, core: CorePlan):
+    def __init__(self, core: CorePlan, start_flags: FrozenSet[str] = frozenset()):
         self._core = core
+        self._start_flags = frozenset(start_flags)
 
     @property
     def duration(self) -> float:
@@ -100,8 +105,9 @@ class BrakePlan:
 
     @property
     def flags(self) -> FrozenSet[str]:
-        """What the plan predicts beyond the limits, by name (see :data:`FLAGS`)."""
-        return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit)
+        """What the plan predicts beyond the limits, by name (see :data:`FLAGS`): the core's
+        flags and the limits the start breaks (modalbrake/start_state.py)."""
+        return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit) | self._start_flags
 
     @property
     def q0(self) -> np.ndarray:
@@ -168,12 +174,18 @@ class BrakePlanner:
 
     def core_state(self, state: BrakeState) -> CoreState:
         """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
-        zero where not given."""
+        zero where not given; a state that is not one is refused here (start_state.admit),
+        and an n beyond the torque bounds is taken inside them (start_state.torque_inside)."""
         dofs = self.limits.dofs
+        q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = np.zeros(dofs) if state.n is None else _float_vector(state.n)
-        return (_float_vector(state.q), _float_vector(state.dq), _float_vector(state.ddq),
-                _matrix(state.M, "M"), Mdot, n)
+        n = np.zeros(dofs) if state.n is None else torque_inside(self.limits, _float_vector(state.n))
+        return q, dq, ddq, _matrix(state.M, "M"), Mdot, n
+
+    def start_flags(self, state: BrakeState) -> FrozenSet[str]:
+        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py)."""
+        n = None if state.n is None else _float_vector(state.n)
+        return flags(excesses(self.limits, state.q, state.dq, state.ddq, n))
 
     @property
     def core(self):
@@ -213,8 +225,9 @@ class BrakePlanner:
             raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
         args = self.core_state(state)
+        start = self.start_flags(state)
         if isinstance(self._core, _core.CoreBrakePlanner):  # the modal methods
-            return BrakePlan(self._core.plan(*args))
+            return BrakePlan(self._core.plan(*args), start)
 
         def each(values, convert):
             return [] if values is None else [convert(x) for x in values]
@@ -226,4 +239,4 @@ class BrakePlanner:
             *args, each(M_path, matrix("M_path")), _optional_vector(dtau_reserve), _optional_vector(M_path_times),
             each(dtau_reserve_path, _optional_vector), _optional_vector(dtau_shift),
             each(dtau_shift_path, _optional_vector), _optional_matrix(dn_dv, "dn_dv"),
-            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))))
+            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))), start)

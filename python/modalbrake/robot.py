@@ -381,10 +381,11 @@ class Robot:
         torque and torque-rate limits held under M, Mdot and the rate of n at points of
         the plan (the critical stop planned again until those points settle), so the real
         robot, whose M changes along the stop, keeps them too. The modal methods keep the
-        paper's frozen M."""
+        paper's frozen M, as does a start whose n the actuators cannot hold (modalbrake/start_state.py)."""
         from .planner import JOINT_SPACE_METHODS, BrakePlan
 
-        if planner.method not in JOINT_SPACE_METHODS:
+        start = planner.start_flags(state)
+        if planner.method not in JOINT_SPACE_METHODS or "start_above_torque_limit" in start:
             return planner.plan(state)
         if self._core_model is None:
             raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "
@@ -392,7 +393,7 @@ class Robot:
         if planner.limits.dofs != self.dofs:
             raise ValueError(f"the planner has {planner.limits.dofs} joints, the robot {self.dofs}")
         with self._plan_lock:  # the model pass and the C++ model are one workspace; the call runs without the GIL
-            return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model))
+            return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model), start)
 
     @property
     def core_model(self):

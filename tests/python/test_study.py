@@ -145,13 +145,13 @@ def test_figure_axes_fit_the_data_and_mark_the_limit_where_it_is_near():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from modalbrake.study.figures import _fit
+    from modalbrake.study.figures import fit_to_limit
 
     fig, (near, far) = plt.subplots(1, 2)
-    _fit(near, np.array([-950.0, 400.0]), 1000.0, "Nm/s")  # the torque rate: both limits on the axis
+    fit_to_limit(near, np.array([-950.0, 400.0]), 1000.0, "Nm/s")  # the torque rate: both limits on the axis
     assert near.get_ylim()[0] < -1000.0 and near.get_ylim()[1] > 1000.0
     assert len(near.lines) == 2 and not near.texts
-    _fit(far, np.array([20.0, 25.0]), 87.0, "Nm")  # a torque of 20-25 Nm is not squashed by +-87 Nm
+    fit_to_limit(far, np.array([20.0, 25.0]), 87.0, "Nm")  # a torque of 20-25 Nm is not squashed by +-87 Nm
     lo, hi = far.get_ylim()
     assert 19.0 < lo < 20.0 and 25.0 < hi < 26.0
     assert not far.lines and "+87 / -87 Nm off scale" in far.texts[0].get_text()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..start_state import START_FLAGS, warning
 from .arguments import output_directory, positive_float, positive_int, scheduler_address, urdf_file, user_input
 
 
@@ -56,6 +57,10 @@ def run(args) -> int:
     refused = [p for p in result.points if any(f.startswith("refused") for f in p["flags"])]
     if refused:
         print(f"  {len(refused)} point(s) refused by the planner (see the flags column)")
+    for flag, _ in START_FLAGS.values():
+        flagged = [p for p in result.points if flag in p["flags"]]
+        if flagged:
+            print(f"warning: {warning(flag, f'{len(flagged)} of {len(result.points)} points, the flags column')}")
     for path in written:
         print(f"wrote {path}")
     return 0

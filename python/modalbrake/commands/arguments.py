@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidInputError, ModalbrakeError
+from ..start_state import admit, excesses, flags, warnings
 
 
 def floats(text: str) -> list[float]:
@@ -260,4 +261,19 @@ def robot_and_state(args):
     q = np.array(args.q) if args.q is not None else robot.neutral()
     dq = np.array(args.dq) if args.dq is not None else args.speed * robot.limits.dq_max
     ddq = np.array(args.ddq) if args.ddq is not None else np.zeros(robot.dofs)
+    with user_input("--q, --dq, --ddq"):
+        q, dq, ddq = admit(q, dq, ddq, robot.dofs, robot.moving_joints)
     return robot, q, dq, ddq
+
+
+def start_warnings(robot, q, dq, ddq) -> dict:
+    """The limits the start breaks (modalbrake/start_state.py): ``start_flags`` and one
+    ``warnings`` line per limit, for the JSON output and the human one."""
+    found = excesses(robot.limits, q, dq, ddq, robot.nonlinear_effects(q, dq), robot.moving_joints)
+    return dict(start_flags=sorted(flags(found)), warnings=warnings(found))
+
+
+def print_warnings(lines) -> None:
+    """The human output's warnings, one line each."""
+    for line in lines:
+        print(f"warning: {line}")

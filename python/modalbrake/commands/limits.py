@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .arguments import add_state_arguments, robot_and_state
+from .arguments import add_state_arguments, print_warnings, robot_and_state, start_warnings
 
 
 def add_parser(sub) -> None:
@@ -22,6 +22,12 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..limits_report import limits_report, render_limits_report
 
-    report = limits_report(*robot_and_state(args))
-    print(json.dumps(report, indent=2) if args.json else render_limits_report(report))
+    robot, q, dq, ddq = robot_and_state(args)
+    start = start_warnings(robot, q, dq, ddq)
+    report = limits_report(robot, q, dq, ddq)
+    if args.json:
+        print(json.dumps(report | start, indent=2))
+        return 0
+    print_warnings(start["warnings"])
+    print(render_limits_report(report))
     return 0

@@ -6,7 +6,12 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, announce, methods, grid_intervals, nonnegative_float, robot_and_state
+from .arguments import (add_state_arguments, announce, methods, grid_intervals, nonnegative_float, print_warnings,
+                        robot_and_state, start_warnings)
+
+#: Why a start beyond a limit has no time-optimal reference.
+NO_REFERENCE = ("no time-optimal reference: the NLP holds every limit from the trigger on, and this start "
+                "breaks one; the methods' stops are planned and flagged")
 
 
 def add_parser(sub) -> None:
@@ -31,7 +36,10 @@ def run(args) -> int:
     from ..planner import BrakePlanner
 
     robot, q, dq, ddq = robot_and_state(args)
+    start = start_warnings(robot, q, dq, ddq)
     state = robot.state(q, dq, ddq)
+    if start["start_flags"]:
+        return beyond_limits(args, robot, state, start)
     announce(args, f"building the NLP ({args.intervals} intervals, {robot.dofs} joints; CasADi takes seconds)")
     solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
     stop = solver.solve(state)
@@ -70,4 +78,27 @@ def run(args) -> int:
     print(f"  {'method':<13}{'T [s]':>9}{'T_opt/T':>9}  flags")
     for m in rows:
         print(f"  {m['method']:<13}{m['duration']:9.4f}{m['attainment']:9.3f}  {', '.join(m['flags']) or '-'}")
+    return 0
+
+
+def beyond_limits(args, robot, state, start) -> int:
+    """A start beyond a limit: the methods' flagged stops, no NLP (it would hold the limits
+    the start already breaks)."""
+    from ..planner import BrakePlanner
+
+    rows = []
+    for method in methods(args):
+        plan = robot.plan(BrakePlanner(robot.limits, method), state)
+        rows.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags), attainment=None))
+    if args.json:
+        print(json.dumps(dict(success=False, status="not solved: start beyond a limit", reason=NO_REFERENCE,
+                              intervals=args.intervals, torque_bounds=args.torque_bounds, methods=rows, **start),
+                         indent=2))
+        return 0
+    print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(state.dq, 4).tolist()} "
+          f"rad/s, ddq = {np.round(state.ddq, 4).tolist()} rad/s^2")
+    print_warnings(start["warnings"] + [NO_REFERENCE])
+    print(f"  {'method':<13}{'T [s]':>9}  flags")
+    for m in rows:
+        print(f"  {m['method']:<13}{m['duration']:9.4f}  {', '.join(m['flags'])}")
     return 0

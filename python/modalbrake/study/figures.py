@@ -43,7 +43,7 @@ def _colors(methods):
 _LINES = [("-", 2.6), ("--", 2.2), (":", 1.8), ("-.", 1.5), ("-", 1.1), ((0, (1, 1)), 0.9), ("--", 0.7)]
 
 
-def _lines(methods) -> dict:
+def method_lines(methods) -> dict:
     """{method: (colour, line style, width)}, each method its own."""
     colors = _colors(methods)
     return {m: (colors[m],) + _LINES[i % len(_LINES)] for i, m in enumerate(methods)}
@@ -53,7 +53,7 @@ def _lines(methods) -> dict:
 _TRIGGER = dict(color="0.45", ls=(0, (4, 2, 1, 2)), lw=1.0, label="brake trigger")
 
 
-def _fit(ax, values, limit: float, unit: str) -> None:
+def fit_to_limit(ax, values, limit: float, unit: str) -> None:
     """Y axis fitted to ``values``; each of the limits +-limit drawn where it is near the
     data (the axis then reaches it), else named at the bottom edge as off scale."""
     lo, hi = (float(np.nanmin(values)), float(np.nanmax(values))) if np.size(values) else (-limit, limit)
@@ -187,7 +187,7 @@ def _fig8(result, path) -> bool:
     if not runs:
         return False
     limits = study_robot().limits
-    lines = _lines(result.methods)
+    lines = method_lines(result.methods)
     dofs = next(iter(runs.values()))["dq"].shape[1]
     rows = (("tau_J", "tau_J [Nm]", limits.tau_max, "Nm"),
             ("dtau_J", "dtau_J/dt [Nm/s]", limits.dtau_max, "Nm/s"),
@@ -202,7 +202,7 @@ def _fig8(result, path) -> bool:
                 ax.plot(t, y, color=color, ls=style, lw=width, label=m, drawstyle="steps-post" if key != "dq" else
                         "default")
                 drawn.append(y[t >= _FIG8_FROM])
-            _fit(ax, np.concatenate(drawn), float(limit[j]), unit)
+            fit_to_limit(ax, np.concatenate(drawn), float(limit[j]), unit)
             ax.axvline(0.0, **_TRIGGER)
             ax.set_ylabel(f"joint {_JOINTS[j]}: {label}")
             ax.grid(alpha=0.3)

@@ -1,0 +1,138 @@
+"""The one policy for the state at the trigger, in every command and the Python API.
+
+* **Refused** (:class:`~modalbrake.errors.InvalidInputError`, the CLI's exit code 2) is a
+  state that is not a state: a wrong size, NaN or infinity, or a magnitude beyond the
+  core's ranges (include/modalbrake/input_check.hpp: |q| <= 1e3 rad, |dq| <= 1e3 rad/s,
+  |ddq| <= 1e5 rad/s^2), which no arm reaches.
+* **Planned and flagged** is a state beyond a limit of the robot: |dq| > dq_max,
+  |ddq| > ddq_max, q outside [q_min, q_max], or a nonlinear torque n = C dq + g at the
+  trigger outside [tau_min, tau_max]. A robot in such a state must still stop: it gets
+  the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`) say which
+  limit the start breaks, so the stop is not taken for one that holds the limits. An n
+  beyond the torque bounds is planned under n taken inside them (:func:`torque_inside`),
+  with the frozen model: no plan holds torques the actuators cannot give.
+
+:func:`admit` refuses, :func:`excesses` finds what is flagged; both name the joint as
+users number them (from 1), the value and the bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ._core import Result
+from .errors import InvalidInputError
+from .validation import finite_vector
+
+#: The core's range of each state quantity (include/modalbrake/input_check.hpp), and its unit.
+CORE_RANGES = {"q": (1e3, "rad"), "dq": (1e3, "rad/s"), "ddq": (1e5, "rad/s^2")}
+
+#: The flags of a start beyond a limit, by the quantity that breaks it, and how a warning names it.
+START_FLAGS = {
+    "q": ("start_outside_position_limits", "start outside the position limits"),
+    "dq": ("start_above_velocity_limit", "start above the velocity limit"),
+    "ddq": ("start_above_acceleration_limit", "start above the acceleration limit"),
+    "n": ("start_above_torque_limit", "nonlinear torque at the start beyond the torque limit"),
+}
+
+#: How far inside its torque bounds an n beyond them is taken, as a share of tau_max - tau_min.
+TORQUE_INSIDE_SHARE = 0.1
+
+#: What a warning adds: the plan is still a stop, not a refusal.
+CONSEQUENCE = "the stop is the safest the planner has"
+
+
+@dataclass(frozen=True)
+class Excess:
+    """One joint's start beyond one limit: ``quantity`` (q, dq, ddq or n), ``joint`` (as users number it),
+    its ``value`` and the ``bound`` it passes, in ``unit``."""
+
+    quantity: str
+    joint: int
+    value: float
+    bound: float
+    unit: str
+
+    @property
+    def flag(self) -> str:
+        return START_FLAGS[self.quantity][0]
+
+    def __str__(self) -> str:
+        relation = "<" if self.value < self.bound else ">"
+        return f"joint {self.joint}: {self.quantity} = {self.value:.4g} {relation} {self.bound:.4g} {self.unit}"
+
+
+def admit(q, dq, ddq, dofs: int, joints: Optional[Sequence[int]] = None) -> tuple:
+    """(q, dq, ddq) as float vectors of ``dofs`` entries, or the InvalidInputError of the
+    first that is refused: a wrong size, a non-finite entry, a magnitude beyond :data:`CORE_RANGES`.
+    ``joints``: the number users give each entry (a robot's moving joints; default 1 to dofs)."""
+    joints = range(1, dofs + 1) if joints is None else list(joints)
+    admitted = []
+    for name, value in (("q", q), ("dq", dq), ("ddq", ddq)):
+        x = finite_vector(value, name, dofs)
+        bound, unit = CORE_RANGES[name]
+        beyond = np.flatnonzero(np.abs(x) > bound)
+        if beyond.size:
+            j = int(beyond[0])
+            raise InvalidInputError(f"{name} of joint {joints[j]} = {x[j]:g} {unit} is beyond the planner's range "
+                                    f"|{name}| <= {bound:g} {unit}: not a state of a robot arm",
+                                    code=Result.ErrorOutOfRange.value, field=name, index=j, value=float(x[j]),
+                                    bound=bound)
+        admitted.append(x)
+    return tuple(admitted)
+
+
+def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None) -> list:
+    """Every :class:`Excess` of the start (q, dq, ddq) and, if given, of n = C dq + g, against
+    ``limits``; ``joints`` numbers the entries as :func:`admit`'s does."""
+    q, dq, ddq = (np.asarray(x, dtype=float).reshape(-1) for x in (q, dq, ddq))
+    joints = range(1, limits.dofs + 1) if joints is None else list(joints)
+    found = []
+    for j in range(limits.dofs):
+        if q[j] < limits.q_min[j] or q[j] > limits.q_max[j]:
+            bound = limits.q_min[j] if q[j] < limits.q_min[j] else limits.q_max[j]
+            found.append(Excess("q", joints[j], float(q[j]), float(bound), "rad"))
+        if abs(dq[j]) > limits.dq_max[j]:
+            found.append(Excess("dq", joints[j], float(abs(dq[j])), float(limits.dq_max[j]), "rad/s"))
+        if abs(ddq[j]) > limits.ddq_max[j]:
+            found.append(Excess("ddq", joints[j], float(abs(ddq[j])), float(limits.ddq_max[j]), "rad/s^2"))
+        if n is not None and not limits.tau_min[j] < n[j] < limits.tau_max[j]:
+            bound = limits.tau_min[j] if n[j] <= limits.tau_min[j] else limits.tau_max[j]
+            found.append(Excess("n", joints[j], float(n[j]), float(bound), "Nm"))
+    return sorted(found, key=lambda e: (list(START_FLAGS).index(e.quantity), e.joint))
+
+
+def torque_inside(limits, n: np.ndarray) -> np.ndarray:
+    """``n`` with every entry beyond [tau_min, tau_max] taken :data:`TORQUE_INSIDE_SHARE` of
+    the span inside the bound it passes. The planners bound M ddq by [tau_min - n, tau_max - n],
+    empty for such an n: the actuators cannot hold the start's torque, and the stop planned
+    under the n taken inside keeps braking torque of both signs."""
+    margin = TORQUE_INSIDE_SHARE * (limits.tau_max - limits.tau_min)
+    inside = (n > limits.tau_min) & (n < limits.tau_max)
+    return np.where(inside, n, np.clip(n, limits.tau_min + margin, limits.tau_max - margin))
+
+
+def flags(found: list) -> frozenset:
+    """The start flags of :func:`excesses`' list."""
+    return frozenset(e.flag for e in found)
+
+
+def warnings(found: list) -> list:
+    """One line per limit the start breaks, each joint with its value and bound, e.g.
+    'start above the acceleration limit (joint 1: ddq = 100 > 15 rad/s^2): the stop is the
+    safest the planner has'."""
+    lines = []
+    for quantity, (flag, _) in START_FLAGS.items():
+        joints = [str(e) for e in found if e.quantity == quantity]
+        if joints:
+            lines.append(warning(flag, "; ".join(joints)))
+    return lines
+
+
+def warning(flag: str, detail: str) -> str:
+    """The warning line of one start flag, ``detail`` saying where and by how much."""
+    text = next(text for name, text in START_FLAGS.values() if name == flag)
+    return f"{text} ({detail}): {CONSEQUENCE}"

@@ -1,0 +1,188 @@
+"""The one policy for states beyond the limits (modalbrake/start_state.py), in the API and
+every command that takes a state: a state that is not one is refused (one line, exit 2,
+before any work); a state beyond a limit is planned, flagged and warned about."""
+
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import modalbrake as mb
+from modalbrake.start_state import START_FLAGS, admit, excesses, torque_inside, warnings
+
+ROBOT = mb.Robot.panda(moving_joints=[1, 2, 4])
+LIMITS = ROBOT.limits
+
+
+def test_excesses_name_the_users_joint_the_value_and_the_bound():
+    q = ROBOT.neutral().copy()
+    q[2] = 0.0  # joint 4 of the Panda: q_max = -0.0698 rad
+    dq = np.array([0.0, -3.0, 0.0])  # joint 2: 3 > 2.175 rad/s
+    ddq = np.array([100.0, 0.0, 0.0])  # joint 1: 100 > 15 rad/s^2
+    found = excesses(LIMITS, q, dq, ddq, joints=ROBOT.moving_joints)
+    assert [(e.quantity, e.joint, e.value, e.bound) for e in found] == [
+        ("q", 4, 0.0, LIMITS.q_max[2]), ("dq", 2, 3.0, LIMITS.dq_max[1]), ("ddq", 1, 100.0, LIMITS.ddq_max[0])]
+    lines = warnings(found)
+    assert len(lines) == 3
+    assert lines[2] == ("start above the acceleration limit (joint 1: ddq = 100 > 15 rad/s^2): "
+                        "the stop is the safest the planner has")
+    assert "joint 4: q = 0 > -0.0698 rad" in lines[0] and "joint 2: dq = 3 > 2.175 rad/s" in lines[1]
+
+
+def test_a_state_within_the_limits_has_no_excess():
+    assert excesses(LIMITS, ROBOT.neutral(), 0.99 * LIMITS.dq_max, 0.99 * LIMITS.ddq_max) == []
+
+
+@pytest.mark.parametrize("name, joint, value, bound", [("q", 2, 1e3 + 1, 1e3), ("dq", 0, -2e3, 1e3),
+                                                       ("ddq", 1, 1e6, 1e5)])
+def test_beyond_the_cores_range_is_refused_naming_joint_value_and_bound(name, joint, value, bound):
+    state = dict(q=np.zeros(3), dq=np.zeros(3), ddq=np.zeros(3))
+    state[name][joint] = value
+    with pytest.raises(mb.InvalidInputError) as info:
+        admit(state["q"], state["dq"], state["ddq"], 3, joints=(1, 2, 4))
+    e = info.value
+    assert (e.field, e.index, e.value, e.bound, e.code) == (name, joint, value, bound, mb.Result.ErrorOutOfRange.value)
+    assert f"{name} of joint {(1, 2, 4)[joint]} = {value:g}" in str(e) and f"<= {bound:g}" in str(e)
+
+
+def test_torque_inside_keeps_n_within_and_moves_n_beyond_inside():
+    span = LIMITS.tau_max - LIMITS.tau_min
+    n = np.array([10.0, -200.0, 87.0])  # within, below tau_min, on tau_max
+    inside = torque_inside(LIMITS, n)
+    assert inside[0] == 10.0
+    assert inside[1] == pytest.approx(LIMITS.tau_min[1] + 0.1 * span[1])
+    assert inside[2] == pytest.approx(LIMITS.tau_max[2] - 0.1 * span[2])
+
+
+@pytest.mark.parametrize("method", mb.METHODS)
+@pytest.mark.parametrize("case", ["acceleration", "position", "velocity_and_torque"])
+def test_every_method_plans_a_start_beyond_a_limit_and_flags_it(method, case):
+    q, dq, ddq = ROBOT.neutral().copy(), 0.5 * LIMITS.dq_max, np.zeros(3)
+    expected = {"acceleration": {"start_above_acceleration_limit"}, "position": {"start_outside_position_limits"},
+                "velocity_and_torque": {"start_above_velocity_limit", "start_above_torque_limit"}}[case]
+    if case == "acceleration":
+        ddq[0] = 100.0
+    elif case == "position":
+        q[2] = 0.0
+    else:
+        dq = np.array([30.0, 1.0, 1.0])  # n_2 = -179 Nm, beyond tau_min = -87 Nm: no torque box contains 0
+        assert ROBOT.nonlinear_effects(q, dq)[1] < LIMITS.tau_min[1]
+        with pytest.raises(mb.TorqueBoundsError):  # what the planners are spared
+            mb.modal_limits(ROBOT.mass_matrix(q), LIMITS, "optimized", n=ROBOT.nonlinear_effects(q, dq))
+    state = ROBOT.state(q, dq, ddq)
+    planner = mb.BrakePlanner(LIMITS, method)
+    for plan in (ROBOT.plan(planner, state), planner.plan(state)):
+        assert expected <= plan.flags
+        assert np.isfinite(plan.duration) and plan.duration > 0
+        assert np.allclose(plan.sample(plan.duration).dq, 0.0, atol=1e-9)  # at rest: a stop, not a refusal
+        assert np.allclose(plan.sample(0.0).dq, dq)
+
+
+def test_a_start_within_the_limits_carries_no_start_flag():
+    plan = ROBOT.plan(mb.BrakePlanner(LIMITS, "critical"), ROBOT.state(ROBOT.neutral(), 0.5 * LIMITS.dq_max))
+    assert not plan.flags & {flag for flag, _ in START_FLAGS.values()}
+
+
+# --- the commands -------------------------------------------------------------------------
+
+def run(argv: list) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "modalbrake.cli", *argv], capture_output=True, text=True,
+                          timeout=300)
+
+
+#: (case id, argv, the warning's words, the start flag)
+BEYOND = [
+    ("plan-ddq", ["plan", "--ddq", "100,0,0"],
+     "start above the acceleration limit (joint 1: ddq = 100 > 15 rad/s^2)", "start_above_acceleration_limit"),
+    ("plan-q", ["plan", "--q", "0,0,0", "--method", "direct"],
+     "start outside the position limits (joint 4: q = 0 > -0.0698 rad)", "start_outside_position_limits"),
+    ("plan-torque", ["plan", "--dq", "30,1,1", "--method", "critical"],
+     "beyond the torque limit (joint 2: n = -179.3 < -87 Nm)", "start_above_torque_limit"),
+    ("limits-dq", ["limits", "--dq", "3,0,0"], "start above the velocity limit (joint 1: dq = 3 > 2.175 rad/s)",
+     "start_above_velocity_limit"),
+    ("optimal-q", ["optimal", "--q", "0,0,0"], "start outside the position limits (joint 4",
+     "start_outside_position_limits"),
+    ("optimal-ddq", ["optimal", "--ddq", "0,20,0", "--method", "direct"],
+     "start above the acceleration limit (joint 2: ddq = 20 > 7.5 rad/s^2)", "start_above_acceleration_limit"),
+]
+
+#: (case id, argv, words of the one line)
+REFUSED = [
+    ("plan-dq-range", ["plan", "--dq", "2000,0,0"], ["dq of joint 1 = 2000", "|dq| <= 1000"]),
+    ("plan-size", ["plan", "--dq", "1,1"], ["dq has size 2, expected 3"]),
+    ("limits-q-nan", ["limits", "--q", "0,nan,0"], ["q[1] = nan must be finite"]),
+    ("optimal-ddq-range", ["optimal", "--ddq", "0,0,1e6"], ["ddq of joint 4 = 1e+06", "|ddq| <= 100000"]),
+    ("optimal-q-inf", ["optimal", "--q", "inf,0,0"], ["must be finite"]),
+]
+
+
+@pytest.fixture(scope="module")
+def results() -> dict:
+    """Every command case, human and JSON output, run in parallel (each a fresh interpreter)."""
+    argvs = {}
+    for name, argv, _, _ in BEYOND:
+        argvs[name], argvs[name + "-json"] = argv, argv + ["--json"]
+    argvs.update({name: argv for name, argv, _ in REFUSED})
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        return dict(zip(argvs, pool.map(run, argvs.values())))
+
+
+@pytest.mark.parametrize("name, argv, words, flag", BEYOND, ids=[c[0] for c in BEYOND])
+def test_a_start_beyond_a_limit_is_planned_flagged_and_warned(results, name, argv, words, flag):
+    human, machine = results[name], results[name + "-json"]
+    assert human.returncode == 0 and machine.returncode == 0, human.stderr + machine.stderr
+    warned = [line for line in human.stdout.splitlines() if line.startswith("warning: ")]
+    assert any(words in line and line.endswith("the stop is the safest the planner has") for line in warned), \
+        human.stdout
+    if argv[0] != "limits":  # the commands that plan have a flags column
+        assert flag in human.stdout
+    data = json.loads(machine.stdout)
+    if isinstance(data, list):  # plan: one row per method, each with its flags and the warnings
+        assert data and all(flag in row["flags"] and any(words in w for w in row["warnings"]) for row in data)
+    else:
+        assert flag in data["start_flags"] and any(words in w for w in data["warnings"])
+    if argv[0] == "optimal":  # no reference exists for this start, so the NLP is never built
+        assert "building the NLP" not in human.stderr + machine.stderr
+        assert data["success"] is False and all(flag in m["flags"] for m in data["methods"])
+
+
+@pytest.mark.parametrize("name, argv, words", REFUSED, ids=[c[0] for c in REFUSED])
+def test_a_state_that_is_not_one_is_refused_in_one_line_before_any_work(results, name, argv, words):
+    result = results[name]
+    assert result.returncode == 2 and result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert lines[0].startswith(f"modalbrake {argv[0]}: error: ")
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    assert "building the NLP" not in result.stderr  # refused before the NLP build
+
+
+def test_plan_plot_writes_a_png_of_the_stops(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "stop.png"
+    result = run(["plan", "--ddq", "100,0,0", "--plot", str(out)])
+    assert result.returncode == 0, result.stderr
+    assert f"wrote {out}" in result.stdout
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    from matplotlib.image import imread
+
+    height, width = imread(str(out)).shape[:2]
+    assert width > height > 400  # the three rows of panels: joint speeds, accelerations, end-effector speed
+
+
+def test_plan_plot_needs_the_study_extra_and_says_so(monkeypatch, capsys, tmp_path):
+    import importlib.util
+
+    from modalbrake import cli
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    assert cli.main(["plan", "--plot", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "matplotlib" in err[0] and "modalbrake[study]" in err[0]
+    assert not (tmp_path / "x.png").exists()
