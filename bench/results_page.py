@@ -55,9 +55,9 @@ BENCHMARKS = {
 MARKER = re.compile(r"<!-- results_page: (\w+) -->\n.*?<!-- /results_page -->", re.S)
 
 
-def run(bench: Benchmark, quick: bool, build_dir: str) -> tuple:
+def run(bench: Benchmark, quick: bool, build_dir: str, no_build: bool) -> tuple:
     """(command as a user types it, stdout) of one benchmark."""
-    args = (bench.quick if quick else bench.full) + ("--build-dir", build_dir)
+    args = (bench.quick if quick else bench.full) + ("--build-dir", build_dir) + (("--no-build",) if no_build else ())
     command = ["python", "-m", bench.module, *args]
     print(f"results_page: running {' '.join(command)}", file=sys.stderr, flush=True)
     done = subprocess.run([sys.executable, "-m", bench.module, *args], cwd=ROOT, capture_output=True, text=True)
@@ -135,6 +135,7 @@ def main() -> None:
     p.add_argument("--quick", action="store_true", help="CI-size counts (seconds, not the page's numbers)")
     p.add_argument("--only", default=",".join(BENCHMARKS), help=f"benchmarks to run ({','.join(BENCHMARKS)})")
     p.add_argument("--build-dir", default=str(ROOT / "build" / "bench"), help="the benchmarks' C++ build")
+    p.add_argument("--no-build", action="store_true", help="use the benchmarks already built in --build-dir")
     p.add_argument("--page", type=Path, default=PAGE, help="the page to write (docs/results.md)")
     p.add_argument("--readme", action="store_true", help="also write the computation row into README.md")
     args = p.parse_args()
@@ -145,7 +146,7 @@ def main() -> None:
     regions, tables = {}, {}
     for name in names:
         bench = BENCHMARKS[name]
-        command, output = run(bench, args.quick, args.build_dir)
+        command, output = run(bench, args.quick, args.build_dir, args.no_build)
         regions[name] = region(name, command, output, bench, args.quick)
         tables[name] = table(bench, output)
     args.page.write_text(fill(args.page.read_text(), regions))

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import modalbrake as mb
+from modalbrake.commands.optimal import UNSOLVABLE
 from modalbrake.start_state import START_FLAGS, admit, excesses, torque_inside, warnings
 
 ROBOT = mb.Robot.panda(moving_joints=[1, 2, 4])
@@ -105,7 +106,7 @@ BEYOND = [
      "start_above_velocity_limit"),
     ("optimal-q", ["optimal", "--q", "0,0,0"], "start outside the position limits (joint 4",
      "start_outside_position_limits"),
-    ("optimal-ddq", ["optimal", "--ddq", "0,20,0", "--method", "direct"],
+    ("optimal-ddq", ["optimal", "--ddq", "0,20,0", "--method", "direct", "--intervals", "10"],
      "start above the acceleration limit (joint 2: ddq = 20 > 7.5 rad/s^2)", "start_above_acceleration_limit"),
 ]
 
@@ -144,9 +145,12 @@ def test_a_start_beyond_a_limit_is_planned_flagged_and_warned(results, name, arg
         assert data and all(flag in row["flags"] and any(words in w for w in row["warnings"]) for row in data)
     else:
         assert flag in data["start_flags"] and any(words in w for w in data["warnings"])
-    if argv[0] == "optimal":  # no reference exists for this start, so the NLP is never built
-        assert "building the NLP" not in human.stderr + machine.stderr
-        assert data["success"] is False and all(flag in m["flags"] for m in data["methods"])
+    if argv[0] == "optimal":
+        assert all(flag in m["flags"] for m in data["methods"])
+        if flag in UNSOLVABLE:  # no reference exists for this start, so the NLP is never built
+            assert "building the NLP" not in human.stderr + machine.stderr and data["success"] is False
+        else:  # the NLP widens the bound the start breaks and flags it
+            assert flag in data["flags"]
 
 
 @pytest.mark.parametrize("name, argv, words", REFUSED, ids=[c[0] for c in REFUSED])

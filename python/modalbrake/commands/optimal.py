@@ -9,9 +9,14 @@ import numpy as np
 from .arguments import (add_state_arguments, announce, methods, grid_intervals, nonnegative_float, print_warnings,
                         robot_and_state, start_warnings)
 
-#: Why a start beyond a limit has no time-optimal reference.
-NO_REFERENCE = ("no time-optimal reference: the NLP holds every limit from the trigger on, and this start "
-                "breaks one; the methods' stops are planned and flagged")
+#: The start flags for which the NLP has no solution: it holds the position limits from the
+#: trigger on, and its torque bounds less n must contain zero (a start above the velocity or
+#: acceleration limit widens that bound instead, flagged).
+UNSOLVABLE = ("start_outside_position_limits", "start_above_torque_limit")
+
+#: Why such a start has no time-optimal reference.
+NO_REFERENCE = ("no time-optimal reference: the NLP holds the position limits and needs braking torque at the "
+                "trigger, which this start does not leave; the methods' stops are planned and flagged")
 
 
 def add_parser(sub) -> None:
@@ -38,7 +43,7 @@ def run(args) -> int:
     robot, q, dq, ddq = robot_and_state(args)
     start = start_warnings(robot, q, dq, ddq)
     state = robot.state(q, dq, ddq)
-    if start["start_flags"]:
+    if set(UNSOLVABLE) & set(start["start_flags"]):
         return beyond_limits(args, robot, state, start)
     announce(args, f"building the NLP ({args.intervals} intervals, {robot.dofs} joints; CasADi takes seconds)")
     solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
@@ -51,7 +56,7 @@ def run(args) -> int:
     result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,
                   torque_bounds=args.torque_bounds,
                   build_time=solver.build_time, solve_time=stop.solve_time, flags=sorted(stop.flags),
-                  methods=rows)
+                  methods=rows, **start)
     if stop.success:
         result.update(T_optimal=stop.duration, stopping_angles=stop.stopping_angles.tolist(),
                       stop_positions=stop.stop_positions.tolist(),
@@ -62,6 +67,7 @@ def run(args) -> int:
 
     print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(dq, 4).tolist()} rad/s, "
           f"ddq = {np.round(ddq, 4).tolist()} rad/s^2")
+    print_warnings(start["warnings"])
     print(f"NLP: N = {args.intervals}, built in {solver.build_time:.2f} s, solved in {stop.solve_time:.3f} s, "
           f"{stop.iterations} IPOPT iterations, status {stop.status}")
     if not stop.success:
@@ -82,8 +88,7 @@ def run(args) -> int:
 
 
 def beyond_limits(args, robot, state, start) -> int:
-    """A start beyond a limit: the methods' flagged stops, no NLP (it would hold the limits
-    the start already breaks)."""
+    """A start the NLP cannot solve from (:data:`UNSOLVABLE`): the methods' flagged stops, no NLP."""
     from ..planner import BrakePlanner
 
     rows = []
