@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from . import _core
 from .limits import Limits
 from .modal_limits import MODAL_METHODS
-from .start_state import admit, excesses, flags, torque_inside
+from .start_state import admit, admit_torque, excesses, flags, torque_inside
 from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
 from .validation import optional_vector as _optional_vector
 
@@ -179,13 +179,16 @@ class BrakePlanner:
         dofs = self.limits.dofs
         q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = np.zeros(dofs) if state.n is None else torque_inside(self.limits, _float_vector(state.n))
+        n = np.zeros(dofs) if state.n is None else torque_inside(self.limits, admit_torque(state.n, dofs))
         return q, dq, ddq, _matrix(state.M, "M"), Mdot, n
 
     def start_flags(self, state: BrakeState) -> FrozenSet[str]:
-        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py)."""
-        n = None if state.n is None else _float_vector(state.n)
-        return flags(excesses(self.limits, state.q, state.dq, state.ddq, n))
+        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py);
+        a state that is not one is refused here as by :meth:`core_state`."""
+        dofs = self.limits.dofs
+        q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
+        n = None if state.n is None else admit_torque(state.n, dofs)
+        return flags(excesses(self.limits, q, dq, ddq, n))
 
     @property
     def core(self):

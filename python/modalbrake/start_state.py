@@ -28,7 +28,7 @@ from .errors import InvalidInputError
 from .validation import finite_vector
 
 #: The core's range of each state quantity (include/modalbrake/input_check.hpp), and its unit.
-CORE_RANGES = {"q": (1e3, "rad"), "dq": (1e3, "rad/s"), "ddq": (1e5, "rad/s^2")}
+CORE_RANGES = {"q": (1e3, "rad"), "dq": (1e3, "rad/s"), "ddq": (1e5, "rad/s^2"), "n": (1e6, "Nm")}
 
 #: The flags of a start beyond a limit, by the quantity that breaks it, and how a warning names it.
 START_FLAGS = {
@@ -70,19 +70,26 @@ def admit(q, dq, ddq, dofs: int, joints: Optional[Sequence[int]] = None) -> tupl
     first that is refused: a wrong size, a non-finite entry, a magnitude beyond :data:`CORE_RANGES`.
     ``joints``: the number users give each entry (a robot's moving joints; default 1 to dofs)."""
     joints = range(1, dofs + 1) if joints is None else list(joints)
-    admitted = []
-    for name, value in (("q", q), ("dq", dq), ("ddq", ddq)):
-        x = finite_vector(value, name, dofs)
-        bound, unit = CORE_RANGES[name]
-        beyond = np.flatnonzero(np.abs(x) > bound)
-        if beyond.size:
-            j = int(beyond[0])
-            raise InvalidInputError(f"{name} of joint {joints[j]} = {x[j]:g} {unit} is beyond the planner's range "
-                                    f"|{name}| <= {bound:g} {unit}: not a state of a robot arm",
-                                    code=Result.ErrorOutOfRange.value, field=name, index=j, value=float(x[j]),
-                                    bound=bound)
-        admitted.append(x)
-    return tuple(admitted)
+    return tuple(_within_range(value, name, dofs, joints) for name, value in (("q", q), ("dq", dq), ("ddq", ddq)))
+
+
+def admit_torque(n, dofs: int, joints: Optional[Sequence[int]] = None) -> np.ndarray:
+    """n = C dq + g [Nm] as :func:`admit` takes q, dq and ddq: refused if it is not a torque
+    (wrong size, not finite, beyond 1e6 Nm); beyond the torque bounds it is flagged, not refused."""
+    return _within_range(n, "n", dofs, range(1, dofs + 1) if joints is None else list(joints))
+
+
+def _within_range(value, name: str, dofs: int, joints) -> np.ndarray:
+    x = finite_vector(value, name, dofs)
+    bound, unit = CORE_RANGES[name]
+    beyond = np.flatnonzero(np.abs(x) > bound)
+    if beyond.size:
+        j = int(beyond[0])
+        raise InvalidInputError(f"{name} of joint {joints[j]} = {x[j]:g} {unit} is out of range: the planners "
+                                f"take |{name}| <= {bound:g} {unit}, beyond any robot arm's state",
+                                code=Result.ErrorOutOfRange.value, field=name, index=j, value=float(x[j]),
+                                bound=bound)
+    return x
 
 
 def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None) -> list:
