@@ -49,6 +49,18 @@ def test_beyond_the_cores_range_is_refused_naming_joint_value_and_bound(name, jo
     assert f"{name} of joint {(1, 2, 4)[joint]} = {value:g}" in str(e) and f"<= {bound:g}" in str(e)
 
 
+@pytest.mark.parametrize("n, code", [([0.0, 2e6, 0.0], mb.Result.ErrorOutOfRange), ([0.0, np.nan, 0.0],
+                                     mb.Result.ErrorNotFinite), ([0.0, 0.0], mb.Result.ErrorWrongSize)],
+                         ids=["huge", "nan", "size"])
+def test_an_n_that_is_not_a_torque_is_refused_not_taken_inside(n, code):
+    state = ROBOT.state(ROBOT.neutral(), 0.5 * LIMITS.dq_max)
+    bad = mb.BrakeState(q=state.q, dq=state.dq, ddq=state.ddq, M=state.M, Mdot=state.Mdot, n=n)
+    for method in ("optimized", "critical"):
+        with pytest.raises(mb.InvalidInputError) as info:
+            mb.BrakePlanner(LIMITS, method).plan(bad)
+        assert (info.value.field, info.value.code) == ("n", code.value)
+
+
 def test_torque_inside_keeps_n_within_and_moves_n_beyond_inside():
     span = LIMITS.tau_max - LIMITS.tau_min
     n = np.array([10.0, -200.0, 87.0])  # within, below tau_min, on tau_max
