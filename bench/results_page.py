@@ -56,15 +56,18 @@ MARKER = re.compile(r"<!-- results_page: (\w+) -->\n.*?<!-- /results_page -->", 
 
 
 def run(bench: Benchmark, quick: bool, build_dir: str, no_build: bool) -> tuple:
-    """(command as a user types it, stdout) of one benchmark."""
+    """(command as a user types it, stdout) of one benchmark; stdout None if it failed."""
     args = (bench.quick if quick else bench.full) + ("--build-dir", build_dir) + (("--no-build",) if no_build else ())
     command = ["python", "-m", bench.module, *args]
     print(f"results_page: running {' '.join(command)}", file=sys.stderr, flush=True)
     done = subprocess.run([sys.executable, "-m", bench.module, *args], cwd=ROOT, capture_output=True, text=True)
+    typed = "PYTHONPATH=python " + " ".join(command[:3] + list(bench.quick if quick else bench.full))
     if done.returncode != 0:
         sys.stderr.write(done.stderr[-4000:])
-        sys.exit(f"results_page: {bench.module} failed ({done.returncode})")
-    return "PYTHONPATH=python " + " ".join(command[:3] + list(bench.quick if quick else bench.full)), done.stdout
+        print(f"results_page: {bench.module} failed ({done.returncode}); its table is left as it was",
+              file=sys.stderr)
+        return typed, None
+    return typed, done.stdout
 
 
 def table(bench: Benchmark, output: str) -> str:
@@ -143,20 +146,25 @@ def main() -> None:
     unknown = set(names) - set(BENCHMARKS)
     if unknown:
         p.error(f"--only: unknown benchmark(s) {', '.join(sorted(unknown))}; known: {', '.join(BENCHMARKS)}")
-    regions, tables = {}, {}
+    regions, tables, failed = {}, {}, []
     for name in names:
         bench = BENCHMARKS[name]
         command, output = run(bench, args.quick, args.build_dir, args.no_build)
+        if output is None:
+            failed.append(name)
+            continue
         regions[name] = region(name, command, output, bench, args.quick)
         tables[name] = table(bench, output)
     args.page.write_text(fill(args.page.read_text(), regions))
-    print(f"wrote {args.page} ({', '.join(names)})")
-    if {"planner", "model_stop"} <= set(tables):
-        row = readme_row(tables["planner"], tables["model_stop"])
+    print(f"wrote {args.page} ({', '.join(regions) or 'no table'})")
+    if "planner" in tables:  # without model_stop's table the row has no "with the model" figure
+        row = readme_row(tables["planner"], tables.get("model_stop", ""))
         print("README computation row:\n" + row)
         if args.readme:
             write_readme(row)
             print(f"wrote {README}")
+    if failed:
+        sys.exit(f"results_page: {', '.join(failed)} failed; their tables are unchanged")
 
 
 if __name__ == "__main__":
