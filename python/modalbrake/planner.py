@@ -176,19 +176,20 @@ class BrakePlanner:
         """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
         zero where not given; a state that is not one is refused here (start_state.admit),
         and an n beyond the torque bounds is taken inside them (start_state.torque_inside)."""
-        dofs = self.limits.dofs
-        q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
-        Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = np.zeros(dofs) if state.n is None else torque_inside(self.limits, admit_torque(state.n, dofs))
-        return q, dq, ddq, _matrix(state.M, "M"), Mdot, n
+        return self.admitted(state)[0]
 
     def start_flags(self, state: BrakeState) -> FrozenSet[str]:
-        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py);
-        a state that is not one is refused here as by :meth:`core_state`."""
+        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py)."""
+        return self.admitted(state)[1]
+
+    def admitted(self, state: BrakeState) -> Tuple[CoreState, FrozenSet[str]]:
+        """(:meth:`core_state`, :meth:`start_flags`) of ``state``, checked once."""
         dofs = self.limits.dofs
         q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
         n = None if state.n is None else admit_torque(state.n, dofs)
-        return flags(excesses(self.limits, q, dq, ddq, n))
+        Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
+        held = np.zeros(dofs) if n is None else torque_inside(self.limits, n)
+        return (q, dq, ddq, _matrix(state.M, "M"), Mdot, held), flags(excesses(self.limits, q, dq, ddq, n))
 
     @property
     def core(self):
@@ -227,8 +228,7 @@ class BrakePlanner:
         if any(x is not None for x in model.values()) and self.method not in JOINT_SPACE_METHODS:
             raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
-        args = self.core_state(state)
-        start = self.start_flags(state)
+        args, start = self.admitted(state)
         if isinstance(self._core, _core.CoreBrakePlanner):  # the modal methods
             return BrakePlan(self._core.plan(*args), start)
 

@@ -384,8 +384,10 @@ class Robot:
         paper's frozen M, as does a start whose n the actuators cannot hold (modalbrake/start_state.py)."""
         from .planner import JOINT_SPACE_METHODS, BrakePlan
 
-        start = planner.start_flags(state)
-        if planner.method not in JOINT_SPACE_METHODS or "start_above_torque_limit" in start:
+        if planner.method not in JOINT_SPACE_METHODS:
+            return planner.plan(state)
+        args, start = planner.admitted(state)
+        if "start_above_torque_limit" in start:
             return planner.plan(state)
         if self._core_model is None:
             raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "
@@ -393,7 +395,7 @@ class Robot:
         if planner.limits.dofs != self.dofs:
             raise ValueError(f"the planner has {planner.limits.dofs} joints, the robot {self.dofs}")
         with self._plan_lock:  # the model pass and the C++ model are one workspace; the call runs without the GIL
-            return BrakePlan(self._model_pass.plan(planner.core, *planner.core_state(state), self._core_model), start)
+            return BrakePlan(self._model_pass.plan(planner.core, *args, self._core_model), start)
 
     @property
     def core_model(self):

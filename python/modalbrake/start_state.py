@@ -95,21 +95,19 @@ def _within_range(value, name: str, dofs: int, joints) -> np.ndarray:
 def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None) -> list:
     """Every :class:`Excess` of the start (q, dq, ddq) and, if given, of n = C dq + g, against
     ``limits``; ``joints`` numbers the entries as :func:`admit`'s does."""
+    L = limits
     q, dq, ddq = (np.asarray(x, dtype=float).reshape(-1) for x in (q, dq, ddq))
-    joints = range(1, limits.dofs + 1) if joints is None else list(joints)
-    found = []
-    for j in range(limits.dofs):
-        if q[j] < limits.q_min[j] or q[j] > limits.q_max[j]:
-            bound = limits.q_min[j] if q[j] < limits.q_min[j] else limits.q_max[j]
-            found.append(Excess("q", joints[j], float(q[j]), float(bound), "rad"))
-        if abs(dq[j]) > limits.dq_max[j]:
-            found.append(Excess("dq", joints[j], float(abs(dq[j])), float(limits.dq_max[j]), "rad/s"))
-        if abs(ddq[j]) > limits.ddq_max[j]:
-            found.append(Excess("ddq", joints[j], float(abs(ddq[j])), float(limits.ddq_max[j]), "rad/s^2"))
-        if n is not None and not limits.tau_min[j] < n[j] < limits.tau_max[j]:
-            bound = limits.tau_min[j] if n[j] <= limits.tau_min[j] else limits.tau_max[j]
-            found.append(Excess("n", joints[j], float(n[j]), float(bound), "Nm"))
-    return sorted(found, key=lambda e: (list(START_FLAGS).index(e.quantity), e.joint))
+    joints = range(1, L.dofs + 1) if joints is None else list(joints)
+    # (quantity, value, beyond, bound, unit), one vector operation each: the check runs on every plan.
+    checks = [("q", q, (q < L.q_min) | (q > L.q_max), np.where(q < L.q_min, L.q_min, L.q_max), "rad"),
+              ("dq", np.abs(dq), np.abs(dq) > L.dq_max, L.dq_max, "rad/s"),
+              ("ddq", np.abs(ddq), np.abs(ddq) > L.ddq_max, L.ddq_max, "rad/s^2")]
+    if n is not None:
+        n = np.asarray(n, dtype=float).reshape(-1)
+        checks.append(("n", n, ~((L.tau_min < n) & (n < L.tau_max)), np.where(n <= L.tau_min, L.tau_min, L.tau_max),
+                       "Nm"))
+    return [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit)
+            for quantity, value, beyond, bound, unit in checks for j in np.flatnonzero(beyond)]
 
 
 def torque_inside(limits, n: np.ndarray) -> np.ndarray:
