@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 from . import _core
 from .limits import Limits
 from .modal_limits import MODAL_METHODS
+from .start_state import admit, admit_torque, excesses, flags, torque_inside
 from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
 from .validation import optional_vector as _optional_vector
 
@@ -24,7 +25,8 @@ METHODS = MODAL_METHODS + ("direct", "critical")
 #: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).
 JOINT_SPACE_METHODS = ("direct", "critical")
 
-#: PlanFlag bits of the core, by name.
+#: Plan flags by name: the core's PlanFlag bits, then the bits of the start policy's own
+#: flags (modalbrake/start_state.py), which the core does not set.
 FLAGS = {
     "start_above_velocity_limit": 1 << 0,
     "start_above_acceleration_limit": 1 << 1,
@@ -33,6 +35,8 @@ FLAGS = {
     "orthant_fallback": 1 << 4,
     "velocity_limit_exceeded": 1 << 5,
     "model_limit_exceeded": 1 << 8,
+    "start_outside_position_limits": 1 << 9,
+    "start_above_torque_limit": 1 << 10,
 }
 
 
@@ -86,8 +90,9 @@ CorePlan = Union[_core.CoreBrakePlan, _core.CoreDirectPlan, _core.CoreKnotPlan]
 class BrakePlan:
     """A planned stop: every joint at rest after ``duration``, predicted before braking."""
 
-    def __init__(self, core: CorePlan):
+    def __init__(self, core: CorePlan, start_flags: FrozenSet[str] = frozenset()):
         self._core = core
+        self._start_flags = frozenset(start_flags)
 
     @property
     def duration(self) -> float:
@@ -101,8 +106,9 @@ class BrakePlan:
 
     @property
     def flags(self) -> FrozenSet[str]:
-        """What the plan predicts beyond the limits, by name (see :data:`FLAGS`)."""
-        return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit)
+        """What the plan predicts beyond the limits, by name (see :data:`FLAGS`): the core's
+        flags and the limits the start breaks (modalbrake/start_state.py)."""
+        return frozenset(name for name, bit in FLAGS.items() if self._core.flags & bit) | self._start_flags
 
     @property
     def q0(self) -> np.ndarray:
@@ -169,12 +175,22 @@ class BrakePlanner:
 
     def core_state(self, state: BrakeState) -> CoreState:
         """``state`` as the core's planners take it: (q, dq, ddq, M, Mdot, n), Mdot and n
-        zero where not given."""
+        zero where not given; a state that is not one is refused here (start_state.admit),
+        and an n beyond the torque bounds is taken inside them (start_state.torque_inside)."""
+        return self.admitted(state)[0]
+
+    def start_flags(self, state: BrakeState) -> FrozenSet[str]:
+        """The limits the start of ``state`` breaks, as plan flags (modalbrake/start_state.py)."""
+        return self.admitted(state)[1]
+
+    def admitted(self, state: BrakeState) -> Tuple[CoreState, FrozenSet[str]]:
+        """(:meth:`core_state`, :meth:`start_flags`) of ``state``, checked once."""
         dofs = self.limits.dofs
+        q, dq, ddq = admit(state.q, state.dq, state.ddq, dofs)
+        n = None if state.n is None else admit_torque(state.n, dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
-        n = np.zeros(dofs) if state.n is None else _float_vector(state.n)
-        return (_float_vector(state.q), _float_vector(state.dq), _float_vector(state.ddq),
-                _matrix(state.M, "M"), Mdot, n)
+        held = np.zeros(dofs) if n is None else torque_inside(self.limits, n)
+        return (q, dq, ddq, _matrix(state.M, "M"), Mdot, held), flags(excesses(self.limits, q, dq, ddq, n))
 
     @property
     def core(self):
@@ -213,9 +229,9 @@ class BrakePlanner:
         if any(x is not None for x in model.values()) and self.method not in JOINT_SPACE_METHODS:
             raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
                              f"not {self.method!r}")
-        args = self.core_state(state)
+        args, start = self.admitted(state)
         if isinstance(self._core, _core.CoreModalPlanner):  # the modal methods
-            return BrakePlan(self._core.plan(*args))
+            return BrakePlan(self._core.plan(*args), start)
 
         def each(values, convert):
             return [] if values is None else [convert(x) for x in values]
@@ -227,4 +243,4 @@ class BrakePlanner:
             *args, each(M_path, matrix("M_path")), _optional_vector(dtau_reserve), _optional_vector(M_path_times),
             each(dtau_reserve_path, _optional_vector), _optional_vector(dtau_shift),
             each(dtau_shift_path, _optional_vector), _optional_matrix(dn_dv, "dn_dv"),
-            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))))
+            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))), start)

@@ -6,7 +6,17 @@ import json
 
 import numpy as np
 
-from .arguments import add_state_arguments, announce, methods, grid_intervals, nonnegative_float, robot_and_state
+from .arguments import (add_state_arguments, announce, methods, grid_intervals, nonnegative_float, print_warnings,
+                        robot_and_state, start_warnings)
+
+#: The start flags for which the NLP has no solution: it holds the position limits from the
+#: trigger on, and its torque bounds less n must contain zero (a start above the velocity or
+#: acceleration limit widens that bound instead, flagged).
+UNSOLVABLE = ("start_outside_position_limits", "start_above_torque_limit")
+
+#: Why such a start has no time-optimal reference.
+NO_REFERENCE = ("no time-optimal reference: the NLP holds the position limits and needs braking torque at the "
+                "trigger, which this start does not leave; the methods' stops are planned and flagged")
 
 
 def add_parser(sub) -> None:
@@ -31,7 +41,10 @@ def run(args) -> int:
     from ..planner import BrakePlanner
 
     robot, q, dq, ddq = robot_and_state(args)
+    start = start_warnings(robot, q, dq, ddq)
     state = robot.state(q, dq, ddq)
+    if set(UNSOLVABLE) & set(start["start_flags"]):
+        return beyond_limits(args, robot, state, start)
     announce(args, f"building the NLP ({args.intervals} intervals, {robot.dofs} joints; CasADi takes seconds)")
     solver = OptimalBraking(robot, args.intervals, tie_break=args.tie_break, torque_bounds=args.torque_bounds)
     stop = solver.solve(state)
@@ -43,7 +56,7 @@ def run(args) -> int:
     result = dict(success=stop.success, status=stop.status, iterations=stop.iterations, intervals=args.intervals,
                   torque_bounds=args.torque_bounds,
                   build_time=solver.build_time, solve_time=stop.solve_time, flags=sorted(stop.flags),
-                  methods=rows)
+                  methods=rows, **start)
     if stop.success:
         result.update(T_optimal=stop.duration, stopping_angles=stop.stopping_angles.tolist(),
                       stop_positions=stop.stop_positions.tolist(),
@@ -54,6 +67,7 @@ def run(args) -> int:
 
     print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(dq, 4).tolist()} rad/s, "
           f"ddq = {np.round(ddq, 4).tolist()} rad/s^2")
+    print_warnings(start["warnings"])
     print(f"NLP: N = {args.intervals}, built in {solver.build_time:.2f} s, solved in {stop.solve_time:.3f} s, "
           f"{stop.iterations} IPOPT iterations, status {stop.status}")
     if not stop.success:
@@ -70,4 +84,26 @@ def run(args) -> int:
     print(f"  {'method':<13}{'T [s]':>9}{'T_opt/T':>9}  flags")
     for m in rows:
         print(f"  {m['method']:<13}{m['duration']:9.4f}{m['attainment']:9.3f}  {', '.join(m['flags']) or '-'}")
+    return 0
+
+
+def beyond_limits(args, robot, state, start) -> int:
+    """A start the NLP cannot solve from (:data:`UNSOLVABLE`): the methods' flagged stops, no NLP."""
+    from ..planner import BrakePlanner
+
+    rows = []
+    for method in methods(args):
+        plan = robot.plan(BrakePlanner(robot.limits, method), state)
+        rows.append(dict(method=method, duration=plan.duration, flags=sorted(plan.flags), attainment=None))
+    if args.json:
+        print(json.dumps(dict(success=False, status="not solved: start beyond a limit", reason=NO_REFERENCE,
+                              intervals=args.intervals, torque_bounds=args.torque_bounds, methods=rows, **start),
+                         indent=2))
+        return 0
+    print(f"robot {robot.name}, moving joints {list(robot.moving_joints)}, dq = {np.round(state.dq, 4).tolist()} "
+          f"rad/s, ddq = {np.round(state.ddq, 4).tolist()} rad/s^2")
+    print_warnings(start["warnings"] + [NO_REFERENCE])
+    print(f"  {'method':<13}{'T [s]':>9}  flags")
+    for m in rows:
+        print(f"  {m['method']:<13}{m['duration']:9.4f}  {', '.join(m['flags'])}")
     return 0
