@@ -46,13 +46,25 @@ const char* to_string(Field field) noexcept {
     case Field::dn_dv: return "dn_dv";
     case Field::Mdot_path: return "Mdot_path";
     case Field::M_path_times: return "M_path_times";
+    case Field::path_s: return "path_s";
+    case Field::path_q: return "path_q";
+    case Field::path_dq_ds: return "path_dq_ds";
+    case Field::path_ddq_ds2: return "path_ddq_ds2";
+    case Field::s: return "s";
+    case Field::ds: return "ds";
+    case Field::dds: return "dds";
   }
   return "unknown";
 }
 
 const char* unit(Field field) noexcept {
   switch (field) {
-    case Field::q: case Field::q_min: case Field::q_max: return "rad";
+    case Field::q: case Field::q_min: case Field::q_max: case Field::path_q: return "rad";
+    case Field::path_s: case Field::s: return "path unit";
+    case Field::path_dq_ds: return "rad/path unit";
+    case Field::path_ddq_ds2: return "rad/path unit^2";
+    case Field::ds: return "path unit/s";
+    case Field::dds: return "path unit/s^2";
     case Field::dq: case Field::dq_max: return "rad/s";
     case Field::ddq: case Field::ddq_max: return "rad/s^2";
     case Field::dddq_max: return "rad/s^3";

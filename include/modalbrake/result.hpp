@@ -37,6 +37,13 @@ enum class Field : int {
   dn_dv,         ///< how the rate of n grows with the acceleration (DirectModel)
   Mdot_path,     ///< Mdot along the stop (DirectModel)
   M_path_times,  ///< when along the stop each mass matrix holds (DirectModel)
+  path_s,        ///< the path parameter of a path sample (JointPath)
+  path_q,        ///< q(s) at a path sample
+  path_dq_ds,    ///< dq/ds at a path sample
+  path_ddq_ds2,  ///< d^2q/ds^2 at a path sample
+  s,             ///< the path parameter at the trigger (PathState)
+  ds,            ///< ds/dt at the trigger
+  dds,           ///< d^2s/dt^2 at the trigger
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`

@@ -12,7 +12,8 @@ add_executable(modalbrake_tests
   test_small_lp.cpp
   test_critical.cpp
   test_model_pass.cpp
-  test_gate.cpp)
+  test_gate.cpp
+  test_path_stop.cpp)
 find_package(Threads REQUIRED)
 target_link_libraries(modalbrake_tests PRIVATE modalbrake GTest::gtest Threads::Threads)
 

@@ -11,8 +11,10 @@
 #define MODALBRAKE_NO_EXTERN_TEMPLATES  // instantiate here, with the malloc guard
 #include "modalbrake/instantiations.hpp"
 #include "modalbrake/model_pass.hpp"
+#include "modalbrake/path/path_stop.hpp"
 #include "modalbrake/prediction.hpp"
 #include "test_support.hpp"
+#include "path_support.hpp"
 #include "toy_model.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -189,6 +191,32 @@ void model_pass_without_allocation(int dofs) {
   }
 }
 
+/// The stop on a path and its samples, planned from the path's precomputed dynamics.
+template <int N>
+void path_stop_without_allocation(int dofs) {
+  std::mt19937 rng(options().seed + 3);
+  for (int trial = 0; trial < 10; ++trial) {
+    const RandomState s = random_state(rng, dofs);
+    const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(s.M).eigenvalues()[0];
+    ToyModel<N> model(Matrix<N>(s.M), lowest, rng);
+    const JointPath<N> path = random_curved_path(rng, dofs).sampled<N>(kMaxPathSamples);
+    PathDynamics<N> dynamics(dofs);
+    ASSERT_TRUE(dynamics.assign(path, model).ok());
+    PathStopPlanner<N> planner{JointLimits<N>(s.L)};
+    PathPlan<N> plan(dofs);
+    BrakeSample<N> x(dofs);
+    InputError e;
+    {
+      NoAllocation guard;
+      e = planner.plan(dynamics, PathState{0.2, 0.5, 0.0}, plan);
+      for (int k = 0; k <= 10; ++k) plan.sample(plan.duration * 0.1 * k, x);
+      EXPECT_EQ(g_allocations.load(), 0) << "allocation in the path stop";
+    }
+    ASSERT_TRUE(e.ok()) << message(e);
+    EXPECT_GT(plan.duration, 0.0);
+  }
+}
+
 TEST(NoAllocation, TheNetCatchesMalloc) {  // the counter would see an allocation
   g_allocations = 0;
   g_counting = true;
@@ -206,6 +234,8 @@ TEST(NoAllocation, PlanDynamic7) { plan_without_allocation<Dynamic>(7); }
 TEST(NoAllocation, PlanDynamic3) { plan_without_allocation<Dynamic>(3); }
 TEST(NoAllocation, ModelPassFixed7) { model_pass_without_allocation<7>(7); }
 TEST(NoAllocation, ModelPassDynamic3) { model_pass_without_allocation<Dynamic>(3); }
+TEST(NoAllocation, PathStopFixed7) { path_stop_without_allocation<7>(7); }
+TEST(NoAllocation, PathStopDynamic3) { path_stop_without_allocation<Dynamic>(3); }
 TEST(NoAllocation, Fixed3) { run_without_allocation<3>(3); }
 TEST(NoAllocation, Dynamic7) { run_without_allocation<Dynamic>(7); }
 TEST(NoAllocation, Dynamic3) { run_without_allocation<Dynamic>(3); }
