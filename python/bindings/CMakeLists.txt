@@ -11,7 +11,8 @@ nanobind_add_module(_core NB_STATIC
   bind_planner.cpp
   bind_direct.cpp
   bind_critical.cpp
-  bind_robot_model.cpp)
+  bind_robot_model.cpp
+  bind_path.cpp)
 # Robot.plan plans through the model pass on the C++ Pinocchio model: no extension without it.
 if(NOT TARGET modalbrake_pinocchio)
   message(FATAL_ERROR "The Python extension needs modalbrake::pinocchio: Pinocchio's CMake config "

@@ -76,5 +76,6 @@ void bind_planner(nanobind::module_& m);
 void bind_direct(nanobind::module_& m);
 void bind_critical(nanobind::module_& m);
 void bind_robot_model(nanobind::module_& m);
+void bind_path(nanobind::module_& m);
 
 }  // namespace modalbrake::python

@@ -12,4 +12,5 @@ NB_MODULE(_core, m) {
   modalbrake::python::bind_direct(m);
   modalbrake::python::bind_critical(m);
   modalbrake::python::bind_robot_model(m);
+  modalbrake::python::bind_path(m);
 }

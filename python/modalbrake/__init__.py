@@ -14,6 +14,8 @@ from .modal_limits import LIMITS_METHODS, ModalLimits, modal_decomposition, moda
 from .planner import FLAGS, METHODS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
 from .robot import Robot
+from .path import Path
+from .path_stop import PathStopPlanner, plan_on_path
 from . import robots, ssm  # mb.robots.load(name), mb.ssm.protective_separation_distance(...)
 from .braking_map import BrakingMap
 
@@ -23,6 +25,7 @@ __version__ = _core.__version__
 __all__ = [
     "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "LIMITS_METHODS", "METHODS", "ModalLimits", "ModalbrakeError",
-    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result", "Robot",
+    "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Path", "PathStopPlanner", "Payload", "Result",
+    "Robot", "plan_on_path",
     "TorqueBoundsError", "modal_decomposition", "modal_limits", "__version__",
 ]

@@ -30,6 +30,8 @@ FLAGS = {
     "position_limit_crossed": 1 << 3,
     "orthant_fallback": 1 << 4,
     "velocity_limit_exceeded": 1 << 5,
+    "path_ends_before_rest": 1 << 6,  # the stop on a path (modalbrake.path_stop)
+    "path_limit_exceeded": 1 << 7,
 }
 
 

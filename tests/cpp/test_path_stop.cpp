@@ -128,6 +128,7 @@ void expect_stops_on_path_within_limits(TorqueInterface interface, unsigned seed
     ASSERT_TRUE(e.ok()) << message(e);
     if (plan.has(kPathEndsBeforeRest)) continue;  // a long stop on a short random path
     ++planned;
+    EXPECT_FALSE(plan.has(kPositionLimitCrossed));
     EXPECT_FALSE(plan.has(kPathLimitExceeded)) << "peak " << plan.peak_ratio << " n " << n << " s0 " << x0.s
                                                 << " ds0 " << x0.ds << " knots " << plan.knots << " T " << plan.duration;
     ASSERT_GE(plan.knots, 2);
@@ -195,6 +196,27 @@ TEST(PathStop, APathTooShortEndsAtItsEndFlagged) {
   x0.s = 0.1;
   ASSERT_TRUE(planner.plan(dynamics, x0, plan).ok());
   EXPECT_FALSE(plan.has(kPathEndsBeforeRest));
+}
+
+TEST(PathStop, APositionLimitOnTheWayIsFlagged) {
+  std::mt19937 rng(options().seed + 8);
+  PathCase c = make_path_case(rng, 3, TorqueInterface::Actuator);
+  PathDynamics<Dynamic> dynamics(3);
+  ASSERT_TRUE(dynamics.assign(c.curve.sampled<Dynamic>(64), c.model).ok());
+  PathState x0{0.2, 0.0, 0.0};
+  x0.ds = path_speed(c.curve, dynamics, c.L, x0.s, 0.8);
+  PathPlan<Dynamic> plan(3);
+  ASSERT_TRUE(PathStopPlanner<Dynamic>(c.L).plan(dynamics, x0, plan).ok());
+  EXPECT_FALSE(plan.has(kPositionLimitCrossed));
+  // A limit between the trigger and rest, on the joint that moves most.
+  const Eigen::VectorXd travel = Eigen::VectorXd(plan.q_stop) - Eigen::VectorXd(plan.q0);
+  Index j;
+  travel.cwiseAbs().maxCoeff(&j);
+  JointLimits<Dynamic> L = c.L;
+  if (travel[j] > 0) L.q_max[j] = plan.q0[j] + 0.5 * travel[j];
+  else L.q_min[j] = plan.q0[j] + 0.5 * travel[j];
+  ASSERT_TRUE(PathStopPlanner<Dynamic>(L).plan(dynamics, x0, plan).ok());
+  EXPECT_TRUE(plan.has(kPositionLimitCrossed));
 }
 
 TEST(PathStop, RestNeedsNoPlan) {

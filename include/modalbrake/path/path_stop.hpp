@@ -271,8 +271,8 @@ class PathStopPlanner {
     for (int k = 0; k < p.knots; ++k) {
       const double h = k + 1 < p.knots ? p.t[k + 1] - p.t[k] : 0.0;
       const double j = h > 0.0 ? (p.a[k + 1] - p.a[k]) / h : 0.0;
-      const int inside = std::min(int(std::ceil(h / step_ - 1e-9)) - 1, kMaxVerifyPoints);
-      for (int i = 0; i <= std::max(inside, 0); ++i) {
+      const int inside = std::clamp(int(std::ceil(h / step_ - 1e-9)) - 1, 0, kMaxVerifyPoints);
+      for (int i = 0; i <= inside; ++i) {
         const State y = advance(knot(p, k), j, h * double(i) / double(inside + 1));
         load(y.s);
         peak = std::max(peak, c_.peak_ratio(limits_, y.v, y.a, j));

@@ -5,7 +5,8 @@ subcommand and sets ``run=function(args) -> exit code``. A new subcommand is a n
 module plus its name here.
 """
 
-COMMANDS = ["reproduce", "plan", "limits", "annexb", "map", "ssm_demo", "optimal"]
+COMMANDS = ["reproduce", "plan", "limits", "annexb", "map", "ssm_demo", "optimal", "path_demo"]
 
 #: The pip extras each subcommand needs beyond the default install (modalbrake/extras.py).
-EXTRAS_OF = {"reproduce": ["study"], "annexb": ["study"], "map": ["map"], "ssm_demo": ["study"], "optimal": ["study"]}
+EXTRAS_OF = {"reproduce": ["study"], "annexb": ["study"], "map": ["map"], "ssm_demo": ["study"], "optimal": ["study"],
+            "path_demo": ["study"]}

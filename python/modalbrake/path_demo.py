@@ -1,0 +1,231 @@
+"""The stop on a curved path in closed loop: the Panda's end effector follows a circular
+arc through three points (IK into joint waypoints, mb.Path through them) at a share of
+its speed limits, and brakes at several points of it. Each stop (``path``, ``critical``,
+``direct``, the paper's modal ``optimized``) is simulated on the full nonlinear dynamics
+(modalbrake.simulation) and measured: braking time, the end effector's largest distance
+from the path, and the ratios of torque and torque rate to their limits."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Dict, List, Sequence
+
+import numpy as np
+
+from .path import Path
+from .path_stop import PathStopPlanner
+from .planner import BrakePlanner
+from .robot import Robot
+from .simulation import simulate
+
+#: The stops compared, the path stop first.
+METHODS = ("path", "critical", "direct", "optimized")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The arc (centre offset from the ready pose's end effector, three points on it) and the runs."""
+
+    arc_points: tuple = ((0.0, -0.22, 0.0), (0.14, 0.0, -0.05), (0.0, 0.22, 0.0))  # [m] from the ready pose's EE
+    waypoints: int = 15
+    speed_shares: tuple = (0.6, 0.8, 1.0)      # of the largest path speed within the velocity limits
+    trigger_shares: tuple = (0.35, 0.5, 0.65)  # of the path length at the trigger
+    methods: tuple = METHODS
+    ramp_time: float = 0.5                     # smooth start of the reference motion [s]
+    dt: float = 1e-3
+
+
+def circle_through(a: np.ndarray, b: np.ndarray, c: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points of the circular arc from a through b to c (count, 3) [m]."""
+    u, v = b - a, c - a
+    w = np.cross(u, v)
+    centre = a + (np.dot(v, v) * np.cross(w, u) + np.dot(u, u) * np.cross(v, w)) / (2.0 * np.dot(w, w))
+    e1 = (a - centre) / np.linalg.norm(a - centre)
+    e2 = np.cross(w / np.linalg.norm(w), e1)
+    radius = np.linalg.norm(a - centre)
+
+    def angle(p):
+        return np.arctan2(np.dot(p - centre, e2), np.dot(p - centre, e1)) % (2 * np.pi)
+
+    phi = np.linspace(0.0, angle(c), count)
+    return centre + radius * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+
+
+def inverse_kinematics(robot: Robot, points: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+    """Joint positions reaching each point (damped least squares, each from the last; the
+    null space pulled toward q_start) (len(points), dofs) [rad]."""
+    q = q_start.copy()
+    out = []
+    for p in points:
+        for _ in range(100):
+            error = p - robot.ee_position(q)
+            if np.linalg.norm(error) < 1e-9:
+                break
+            J = robot.ee_jacobian(q)
+            J_pinv = J.T @ np.linalg.inv(J @ J.T + 1e-6 * np.eye(3))
+            q = q + J_pinv @ error + 0.1 * (np.eye(robot.dofs) - J_pinv @ J) @ (q_start - q)
+        out.append(q.copy())
+    return np.array(out)
+
+
+class PathReference:
+    """The motion along a path: s(t) ramps smoothly (half a cosine in speed) to ``speed``."""
+
+    def __init__(self, path: Path, speed: float, ramp_time: float):
+        self.path, self.speed, self.ramp = path, speed, ramp_time
+        self.t_end = ramp_time / 2 + (path.end - path.begin) / speed
+
+    def s_profile(self, t: float):
+        T, v = self.ramp, self.speed
+        if t < T:
+            x = np.pi * t / T
+            return (self.path.begin + v * (t / 2 - T / (2 * np.pi) * np.sin(x)), v * (1 - np.cos(x)) / 2,
+                    v * np.pi / (2 * T) * np.sin(x))
+        s = self.path.begin + v * (t - T / 2)
+        return min(s, self.path.end), (v if s < self.path.end else 0.0), 0.0
+
+    def time_at(self, s: float) -> float:
+        """When the cruise reaches s [s]."""
+        return self.ramp / 2 + (s - self.path.begin) / self.speed
+
+    def sample(self, t: float):
+        return self.path.state(*self.s_profile(t))
+
+
+def largest_path_speed(path: Path, robot: Robot, curvature_share: float = 0.5) -> float:
+    """The largest ds/dt at which every joint stays within its velocity limit all along the
+    path, and its acceleration q'' (ds/dt)^2 within ``curvature_share`` of its limit (the
+    rest is the brake's)."""
+    L = robot.limits
+    speed = L.dq_max / np.maximum(np.abs(path.dq_ds), 1e-12)
+    turning = np.sqrt(curvature_share * L.ddq_max / np.maximum(np.abs(path.ddq_ds2), 1e-12))
+    return float(min(speed.min(), turning.min()))
+
+
+def path_curve(path: Path, robot: Robot, count: int = 3000) -> np.ndarray:
+    """The end effector along the path, densely (count, 3) [m]."""
+    return np.array([robot.ee_position(path.evaluate(s)[0]) for s in np.linspace(path.begin, path.end, count)])
+
+
+def distance_to_curve(points: np.ndarray, curve: np.ndarray) -> np.ndarray:
+    """Each point's distance to the polyline ``curve`` [m]."""
+    a, b = curve[:-1], curve[1:]
+    d = b - a
+    x = np.clip(np.einsum("pkc,kc->pk", points[:, None, :] - a[None], d) / np.einsum("kc,kc->k", d, d), 0.0, 1.0)
+    nearest = a[None] + x[..., None] * d[None]
+    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+
+
+@dataclass
+class Record:
+    speed_share: float
+    trigger_share: float
+    method: str
+    braking_time: float        # trigger to rest, closed loop [s]
+    planned_duration: float    # [s]
+    deviation_mm: float        # largest end-effector distance from the path while braking [mm]
+    tau_ratio: float
+    dtau_ratio: float
+    flags: List[str] = field(default_factory=list)
+
+
+def brake_of(method: str, robot: Robot, path: Path):
+    """brake(robot, state) -> stop for ``simulate``."""
+    if method == "path":
+        planner = PathStopPlanner(robot.limits)
+        return lambda robot, state: planner.plan(state, path)
+    planner = BrakePlanner(robot.limits, method=method)
+    return lambda robot, state: robot.plan(planner, state)
+
+
+def build(scenario: Scenario, robot: Robot):
+    """The arc's joint path and its end-effector curve."""
+    q_ready = robot.neutral()
+    p_ready = robot.ee_position(q_ready)
+    a, b, c = (p_ready + np.asarray(p) for p in scenario.arc_points)
+    points = circle_through(a, b, c, scenario.waypoints)
+    waypoints = inverse_kinematics(robot, points, q_ready)
+    path = Path.from_waypoints(robot, waypoints)
+    return path, path_curve(path, robot), points
+
+
+def run(scenario: Scenario = Scenario(), robot: Robot = None) -> Dict:
+    """Every run of ``scenario``: the records, and the braking end-effector paths of each."""
+    robot = robot or Robot.panda()
+    path, curve, points = build(scenario, robot)
+    v_max = largest_path_speed(path, robot)
+    records, traces = [], []
+    for share in scenario.speed_shares:
+        reference = PathReference(path, share * v_max, scenario.ramp_time)
+        for where in scenario.trigger_shares:
+            t_trigger = reference.time_at(path.begin + where * (path.end - path.begin))
+            for method in scenario.methods:
+                run_ = simulate(robot, reference, brake_of(method, robot, path), t_trigger, dt=scenario.dt)
+                k0 = run_.trigger_index
+                braking = run_.ee_position[k0:]
+                m = run_.metrics
+                records.append(Record(share, where, method, m.braking_time, m.planned_duration,
+                                      1e3 * float(distance_to_curve(braking, curve).max()), m.tau_ratio,
+                                      m.dtau_ratio, list(m.flags)))
+                traces.append((share, where, method, braking))
+    return dict(records=records, traces=traces, curve=curve, arc=points, path=path, v_max=v_max)
+
+
+def table(records: Sequence[Record]) -> str:
+    """The records as a Markdown table."""
+    lines = ["| speed | trigger | method | braking time [s] | EE deviation [mm] | torque ratio | torque-rate ratio |",
+             "|---:|---:|---|---:|---:|---:|---:|"]
+    for r in records:
+        lines.append(f"| {r.speed_share:.0%} | {r.trigger_share:.0%} | {r.method} | {r.braking_time:.4f} | "
+                     f"{r.deviation_mm:.3f} | {r.tau_ratio:.4f} | {r.dtau_ratio:.4f} |")
+    return "\n".join(lines)
+
+
+def summary(records: Sequence[Record]) -> Dict:
+    """Per method: the largest deviation [mm], torque and torque-rate ratio, and the median braking time."""
+    out = {}
+    for method in dict.fromkeys(r.method for r in records):
+        rs = [r for r in records if r.method == method]
+        out[method] = dict(max_deviation_mm=max(r.deviation_mm for r in rs),
+                           median_braking_time=float(np.median([r.braking_time for r in rs])),
+                           max_tau_ratio=max(r.tau_ratio for r in rs), max_dtau_ratio=max(r.dtau_ratio for r in rs))
+    return out
+
+
+def as_json(result: Dict) -> Dict:
+    return dict(v_max=result["v_max"], records=[asdict(r) for r in result["records"]],
+                summary=summary(result["records"]))
+
+
+def draw(result: Dict, file) -> None:
+    """The path and each method's braking end-effector path (top view), and the deviations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    records = result["records"]
+    fig, (top, bars) = plt.subplots(1, 2, figsize=(12, 5))
+    curve = result["curve"]
+    top.plot(curve[:, 0], curve[:, 1], "k-", lw=3, alpha=0.3, label="path")
+    colours = dict(zip(METHODS, ("C0", "C3", "C1", "C2")))
+    shown = set()
+    for share, where, method, braking in result["traces"]:
+        top.plot(braking[:, 0], braking[:, 1], color=colours.get(method, "C4"),
+                 label=None if method in shown else method)
+        top.plot(braking[0, 0], braking[0, 1], "k.", ms=4)
+        shown.add(method)
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_aspect("equal")
+    top.set_title("end effector while braking (top view)")
+    top.legend()
+    methods = list(dict.fromkeys(r.method for r in records))
+    worst = [max(r.deviation_mm for r in records if r.method == m) for m in methods]
+    bars.bar(methods, worst, color=[colours.get(m, "C4") for m in methods])
+    bars.set_yscale("log")
+    bars.set_ylabel("largest EE deviation from the path [mm]")
+    bars.set_title("deviation from the path, all runs")
+    fig.tight_layout()
+    fig.savefig(file, dpi=120)
+    plt.close(fig)
