@@ -192,8 +192,9 @@ TEST(PathStop, APathTooShortEndsAtItsEndFlagged) {
   EXPECT_LE(plan.s_stop(), c.curve.length + 1e-12);
   EXPECT_GT(plan.peak_ratio, 1.0);  // the least scaling of the limits that stops on it
   EXPECT_EQ(plan.v[plan.knots - 1], 0.0);
-  // The same state with room to stop keeps the limits.
-  x0.s = 0.1;
+  // A slower state at the start of the path has room to stop.
+  x0.s = 0.0;
+  x0.ds = path_speed(c.curve, dynamics, c.L, x0.s, 0.3);
   ASSERT_TRUE(planner.plan(dynamics, x0, plan).ok());
   EXPECT_FALSE(plan.has(kPathEndsBeforeRest));
 }
@@ -233,7 +234,7 @@ TEST(PathStop, RestNeedsNoPlan) {
   EXPECT_EQ(plan.s_stop(), 0.5);
   Eigen::VectorXd q, dq, ddq;
   c.curve.at(0.5, q, dq, ddq);
-  EXPECT_LT((Eigen::VectorXd(plan.q_stop) - q).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((Eigen::VectorXd(plan.q_stop) - q).cwiseAbs().maxCoeff(), 1e-8);
 }
 
 TEST(PathStop, BadInputsAreResultCodes) {

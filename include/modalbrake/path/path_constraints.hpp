@@ -81,6 +81,22 @@ class PathConstraints {
     return out;
   }
 
+  /// The jerks j of a step of length h, from acceleration a0, that keep joint jerk and
+  /// torque rate within `scale` of their limits at its end, at speed v (the last load()),
+  /// where the acceleration is a0 + j h. Real-time safe.
+  [[nodiscard]] Interval step_jerk(const JointLimits<N>& L, double v, double a0, double h,
+                                   double scale) const noexcept {
+    Interval out;
+    const double v3 = v * v * v;
+    for (Index j = 0; j < L.dofs(); ++j) {
+      const double J = scale * L.dddq_max[j], R = scale * L.dtau_max[j];
+      const double k = 3.0 * point.ddq[j] * v, K = (rate.dA[j] + 2.0 * rate.B[j]) * v;
+      out.intersect(point.dq[j] + k * h, k * a0 + point.dddq[j] * v3, -J, J);
+      out.intersect(rate.A[j] + K * h, K * a0 + rate.dB[j] * v3 + rate.dC[j] * v, -R, R);
+    }
+    return out;
+  }
+
   /// The largest ratio of joint speed, acceleration, jerk, torque and torque rate to
   /// their limits at (v, a, j) (torque: to the bound on its side). Real-time safe.
   [[nodiscard]] double peak_ratio(const JointLimits<N>& L, double v, double a, double jk) const noexcept {

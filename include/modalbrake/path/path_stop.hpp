@@ -4,11 +4,12 @@
 /// precomputed dynamics (path_dynamics.hpp) without calling the robot model.
 ///
 /// Braking: d^2s/dt^2 follows the lowest value the limits allow at each step of a time
-/// grid (kTargetSteps steps over the estimated stop), at the steepest jerk the jerk and
+/// grid (kTargetSteps steps over the estimated stop by default), at the steepest jerk the jerk and
 /// torque-rate limits allow towards it. Exit: from a braking state the jerk rises at
 /// once to the largest the limits allow, until d^2s/dt^2 is back at zero; the speed left
 /// then, v - a^2 / (2 j) over the last step, falls as the switch comes later, and the
-/// switch is where it is zero (regula falsi, kSwitchIterations). The last step lands at
+/// switch is where it is zero: bracketed over the grid's knots, then kSwitchIterations of
+/// regula falsi. The last step lands at
 /// rest with the constant jerk a^2 / (2 v). The planned s(t) is then checked at every
 /// step's length (peak_ratio); above 1 it is planned again with the limits scaled by the
 /// excess, at most kAttempts times. Where the path is too short for an exit within the
@@ -33,11 +34,11 @@ struct PathState {
 template <int N>
 class PathStopPlanner {
  public:
-  static constexpr int kTargetSteps = 128;
+  static constexpr int kTargetSteps = 64;
   /// Braking grids tried until one fits the stop.
   static constexpr int kGridAttempts = 4;
   /// Root-finding steps of the switch from braking to the exit.
-  static constexpr int kSwitchIterations = 8;
+  static constexpr int kSwitchIterations = 6;
   /// The braking goes on until the exit would need this many times the largest jerk.
   static constexpr double kLookAhead = 2.0;
   /// Most points at which verify() looks inside one segment.
@@ -48,8 +49,10 @@ class PathStopPlanner {
   /// Share of each limit the braking leaves unused, for what the knots do not see.
   static constexpr double kMargin = 2e-4;
 
-  /// Copies the limits and allocates the workspace. Not real-time safe.
-  explicit PathStopPlanner(const JointLimits<N>& limits) : limits_(limits), c_(limits.dofs()) {}
+  /// Copies the limits and allocates the workspace; `target_steps`: the braking grid's
+  /// steps over the estimated stop (more: closer to the limits, slower). Not real-time safe.
+  explicit PathStopPlanner(const JointLimits<N>& limits, int target_steps = kTargetSteps)
+      : limits_(limits), c_(limits.dofs()), target_steps_(std::clamp(target_steps, 8, PathPlan<N>::kMaxKnots / 3)) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
@@ -112,18 +115,20 @@ class PathStopPlanner {
   /// after `x` and the landing at rest are appended to it.
   [[nodiscard]] double exit_speed(State x, double scale, PathPlan<N>* record) noexcept {
     const double h = step_;
+    load(x.s);  // then each step's end as first predicted, as brake_step does
     for (int i = 0; i < PathPlan<N>::kMaxKnots; ++i) {
       if (!(x.a < 0.0)) {
         if (record) land(x, *record);
         return x.v;
       }
-      load(x.s);
-      const double j = std::max(c_.jerk(limits_, x.v, x.a, scale).hi, 1e-12);
+      double j = std::max(c_.jerk(limits_, x.v, x.a, scale).hi, 1e-12);
       const bool last = -x.a <= j * h || x.v <= 0.0 || (record && record->knots + 2 >= PathPlan<N>::kMaxKnots);
       if (last) {
         if (record) land(x, *record);
         return x.v - x.a * x.a / (2.0 * j);
       }
+      load(advance(x, j, h).s);
+      j = std::max(std::min(j, c_.step_jerk(limits_, advance(x, j, h).v, x.a, h, scale).hi), 1e-12);
       x = advance(x, j, h);
       if (record) store(x, record->knots++, *record);
     }
@@ -145,7 +150,7 @@ class PathStopPlanner {
     const double j0 = J0.clamp((lowest(c_.acceleration(limits_, x.v, scale)) - x.a) / h);
     const State y = advance(x, j0, h);
     load(y.s);
-    Interval J = c_.jerk(limits_, y.v, y.a, scale);
+    Interval J = c_.step_jerk(limits_, y.v, x.a, h, scale);  // at the end, whatever jerk is taken
     J.lo = std::max(J.lo, J0.lo);
     J.hi = std::min(J.hi, J0.hi);
     return advance(x, J.clamp((lowest(c_.acceleration(limits_, y.v, scale)) - x.a) / h), h);
@@ -172,10 +177,10 @@ class PathStopPlanner {
       return Ending::Fits;
     }
     step_ = step_estimate(x0, scale);
-    int first = -1;
+    int first = -1, jerk_fits = -1;  // the first braking knot; the last whose exit jerk fits at its start
     bool ran_off = false;  // the braking reached the path's end
     for (int attempt = 0; attempt < kGridAttempts; ++attempt) {
-      first = -1;
+      first = jerk_fits = -1;
       out.knots = 1;
       State x{0.0, x0.s, x0.ds, x0.dds};
       bool more = true;
@@ -184,34 +189,59 @@ class PathStopPlanner {
       while (more && out.knots + 3 < PathPlan<N>::kMaxKnots) {
         if (x.a < 0.0 && x.v > 0.0) {
           if (first < 0) first = out.knots - 1;
-          if (x.a * x.a / (2.0 * x.v) > kLookAhead * c_.jerk(limits_, x.v, x.a, scale).hi) break;
+          const double needed = x.a * x.a / (2.0 * x.v), largest = c_.jerk(limits_, x.v, x.a, scale).hi;
+          if (needed <= largest) jerk_fits = out.knots - 1;
+          if (needed > kLookAhead * largest) break;
         }
         const State y = brake_step(x, step_, scale);
         ran_off = y.s > dyn_->path().end();
         more = y.v > 0.0 && !ran_off;
         if (more) store(x = y, out.knots++, out);
       }
-      // The grid fits the stop when the braking took about kTargetSteps steps.
+      // The grid fits the stop when the braking took about target_steps_ steps.
       const int steps = out.knots - 1;
       if (out.knots + 3 >= PathPlan<N>::kMaxKnots) {
         step_ *= 3.0;
-      } else if (3 * steps < kTargetSteps && !ran_off) {
-        step_ *= std::max(double(steps), 1.0) / double(kTargetSteps);
+      } else if (2 * steps < target_steps_ && !ran_off) {
+        step_ *= std::max(double(steps), 1.0) / double(target_steps_);
       } else {
         break;
       }
     }
     const int last = out.knots - 1;
     if (first < 0) first = last;
-    double t_lo = out.t[first], t_hi = out.t[last];
-    double f_lo = exit_speed(knot(out, first), scale, nullptr), f_hi = -1.0;
+    // The exit's leftover speed f: bracketed over the knots from where the braking's own
+    // jerk first ran short (searching out by doubling steps), then regula falsi in time.
+    auto f_at = [&](int k) { return exit_speed(knot(out, k), scale, nullptr); };
+    int lo = first, hi = -1;
+    double f_lo = f_at(first), f_hi = -1.0;
     Ending ending = Ending::Fits;
     if (f_lo < 0.0) {
-      t_hi = t_lo;
       ending = Ending::Limits;
-    } else if (last > first && (f_hi = exit_speed(knot(out, last), scale, nullptr)) >= 0.0) {
-      t_lo = t_hi;
-    } else if (last > first) {
+    } else {
+      const int guess = std::clamp(jerk_fits, first, last);
+      if (guess > first) {
+        const double f = f_at(guess);
+        (f >= 0.0 ? lo : hi) = guess;
+        (f >= 0.0 ? f_lo : f_hi) = f;
+      }
+      for (int step = 1; hi < 0 && lo < last; step *= 2) {  // forward from lo
+        const int k = std::min(lo + step, last);
+        const double f = f_at(k);
+        (f >= 0.0 ? lo : hi) = k;
+        (f >= 0.0 ? f_lo : f_hi) = f;
+      }
+      for (int step = 1; hi >= 0 && hi - lo > 1; step *= 2) {  // backward from hi
+        const int k = std::max(hi - step, lo + 1);
+        const double f = f_at(k);
+        (f >= 0.0 ? lo : hi) = k;
+        (f >= 0.0 ? f_lo : f_hi) = f;
+        if (f >= 0.0) break;
+      }
+    }
+    double t_lo = out.t[lo];
+    if (hi >= 0) {
+      double t_hi = out.t[hi];
       int side = 0;  // Illinois: halve the end that stays
       for (int r = 0; r < kSwitchIterations; ++r) {
         const double t_mid = t_lo + (t_hi - t_lo) * f_lo / (f_lo - f_hi);
@@ -251,19 +281,19 @@ class PathStopPlanner {
     p.a[k] = x.a;
   }
 
-  /// The braking step: the estimated stop over kTargetSteps.
+  /// The braking step: the estimated stop over target_steps_.
   [[nodiscard]] double step_estimate(const PathState& x0, double scale) noexcept {
     load(x0.s);
     const double decel = std::max(-c_.acceleration(limits_, x0.ds, scale).lo, 1e-9);
     const double jerk = std::max(-c_.jerk(limits_, x0.ds, x0.dds, scale).lo, 1e-9);
     const double ramp = std::min(decel / jerk, std::sqrt(x0.ds / jerk));
     const double T = x0.ds / decel + 2.0 * ramp + std::max(x0.dds, 0.0) / jerk;
-    return std::clamp(T / double(kTargetSteps), 1e-7, 1.0);
+    return std::clamp(T / double(target_steps_), 1e-7, 1.0);
   }
 
   /// The largest ratio of a limited quantity to its limit along `p`: at every knot, with
-  /// the jerk on either side of it, and inside every segment longer than the braking
-  /// step, once per step; sets kPositionLimitCrossed.
+  /// the jerk on either side of it, and inside every segment every half braking step;
+  /// sets kPositionLimitCrossed.
   [[nodiscard]] double verify(PathPlan<N>& p) noexcept {
     double peak = 0.0;
     unsigned flags = kPlanOk;
@@ -271,7 +301,7 @@ class PathStopPlanner {
     for (int k = 0; k < p.knots; ++k) {
       const double h = k + 1 < p.knots ? p.t[k + 1] - p.t[k] : 0.0;
       const double j = h > 0.0 ? (p.a[k + 1] - p.a[k]) / h : 0.0;
-      const int inside = std::clamp(int(std::ceil(h / step_ - 1e-9)) - 1, 0, kMaxVerifyPoints);
+      const int inside = std::clamp(int(std::ceil(2.0 * h / step_ - 1e-9)) - 1, 0, kMaxVerifyPoints);
       for (int i = 0; i <= inside; ++i) {
         const State y = advance(knot(p, k), j, h * double(i) / double(inside + 1));
         load(y.s);
@@ -323,6 +353,7 @@ class PathStopPlanner {
   JointLimits<N> limits_;
   PathConstraints<N> c_;
   const PathDynamics<N>* dyn_ = nullptr;
+  int target_steps_;
   double step_ = 1.0;  // the braking step of the last stop() [s]
 };
 
