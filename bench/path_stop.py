@@ -13,7 +13,9 @@ the median of --repeats), its duration and peak ratio to the limits; then TOPP-R
 (PyPI toppra) on the same segment, from the trigger's path speed to rest at the path
 stop's rest point, with the same velocity, acceleration and torque limits (it has no
 jerk or torque-rate limit): its computation time, its duration and its torque-rate
-ratio on a 5 kHz grid. Nothing asserts on time.
+ratio on a 5 kHz grid; and, for the first --optimal paths, the time-optimal stop on the
+path with every limit of the path stop (modalbrake.optimal.path_stop): T_opt / T.
+Nothing asserts on time.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--repeats", type=int, default=5, help="timed path-stop calls per trigger")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-toppra", action="store_true", help="leave TOPP-RA out")
+    p.add_argument("--optimal", type=int, default=50,
+                   help="of the paths, how many (the first) also get the time-optimal stop (IPOPT, ~1 s each)")
     args = p.parse_args()
     if min(args.paths, args.repeats) < 1:
         p.error("counts must be positive")
@@ -78,6 +82,7 @@ def main() -> int:
     args = parse_args()
     sys.path.insert(0, str(ROOT / "python"))
     import modalbrake as mb
+    from modalbrake.optimal.path_stop import solve_optimal_path_stop
     from modalbrake.path_demo import largest_path_speed
 
     robot = mb.Robot.panda()
@@ -95,6 +100,10 @@ def main() -> int:
             times.append(time.perf_counter() - started)
         row = dict(plan_us=1e6 * float(np.median(times)), T=plan.duration, peak=plan.core.peak_ratio,
                    flags=sorted(plan.flags))
+        if k < args.optimal:
+            best = solve_optimal_path_stop(path, robot, s0, ds0, warm=plan)
+            row.update(optimal_ratio=best.duration / plan.duration if best.success else float("nan"),
+                       optimal_check=max(best.verification.values()))
         if not args.no_toppra:
             wall, T_toppra, rate = toppra_stop(robot, path, s0, ds0, plan.core.s_stop)
             row.update(toppra_ms=1e3 * wall, T_toppra=T_toppra, toppra_dtau_ratio=rate)
@@ -115,6 +124,14 @@ def main() -> int:
     peak = np.array([r["peak"] for r in rows])
     print(f"path stop peak ratio to its limits (speed, acceleration, jerk, torque, torque rate along s(t)): "
           f"median {np.median(peak):.5f}, worst {peak.max():.5f}; flagged plans {flagged}")
+    optimal = np.array([r["optimal_ratio"] for r in rows if "optimal_ratio" in r])
+    if optimal.size:
+        ok = np.isfinite(optimal)
+        check = max(r["optimal_check"] for r in rows if "optimal_check" in r)
+        print(f"T_opt / T_path on {optimal.size} of them (the time-optimal stop on the path with the same limits, "
+              f"CasADi + IPOPT, {int((~ok).sum())} unsolved): median {np.median(optimal[ok]):.4f}, "
+              f"p5 {np.percentile(optimal[ok], 5):.4f}, min {optimal[ok].min():.4f}; "
+              f"its largest ratio to a limit on a 5 kHz grid {check:.4f}")
     if not args.no_toppra:
         ms = np.array([r["toppra_ms"] for r in rows])
         ratio = np.array([r["T_toppra"] / r["T"] for r in rows])

@@ -18,6 +18,12 @@ from .planner import BrakePlanner
 from .robot import Robot
 from .simulation import simulate
 
+
+def solve_optimal_path_stop(*args, **kwargs):
+    from .optimal.path_stop import solve_optimal_path_stop as solve  # CasADi, the study extra
+
+    return solve(*args, **kwargs)
+
 #: The stops compared, the path stop first.
 METHODS = ("path", "critical", "direct", "optimized")
 
@@ -126,6 +132,7 @@ class Record:
     deviation_mm: float        # largest end-effector distance from the path while braking [mm]
     tau_ratio: float
     dtau_ratio: float
+    optimal_ratio: float = float("nan")  # T_opt / planned duration (the path stop only)
     flags: List[str] = field(default_factory=list)
 
 
@@ -164,20 +171,26 @@ def run(scenario: Scenario = Scenario(), robot: Robot = None) -> Dict:
                 k0 = run_.trigger_index
                 braking = run_.ee_position[k0:]
                 m = run_.metrics
+                optimal = float("nan")
+                if method == "path":
+                    s, ds, dds = path.locate(run_.state.q, run_.state.dq, run_.state.ddq)
+                    best = solve_optimal_path_stop(path, robot, s, ds, dds, warm=run_.stop)
+                    optimal = best.duration / run_.stop.duration if best.success else float("nan")
                 records.append(Record(share, where, method, m.braking_time, m.planned_duration,
                                       1e3 * float(distance_to_curve(braking, curve).max()), m.tau_ratio,
-                                      m.dtau_ratio, list(m.flags)))
+                                      m.dtau_ratio, optimal, list(m.flags)))
                 traces.append((share, where, method, braking))
     return dict(records=records, traces=traces, curve=curve, arc=points, path=path, v_max=v_max)
 
 
 def table(records: Sequence[Record]) -> str:
     """The records as a Markdown table."""
-    lines = ["| speed | trigger | method | braking time [s] | EE deviation [mm] | torque ratio | torque-rate ratio |",
-             "|---:|---:|---|---:|---:|---:|---:|"]
+    lines = ["| speed | trigger | method | braking time [s] | EE deviation [mm] | torque ratio | torque-rate ratio "
+             "| T_opt / T |", "|---:|---:|---|---:|---:|---:|---:|---:|"]
     for r in records:
+        optimal = "" if np.isnan(r.optimal_ratio) else f"{r.optimal_ratio:.4f}"
         lines.append(f"| {r.speed_share:.0%} | {r.trigger_share:.0%} | {r.method} | {r.braking_time:.4f} | "
-                     f"{r.deviation_mm:.3f} | {r.tau_ratio:.4f} | {r.dtau_ratio:.4f} |")
+                     f"{r.deviation_mm:.3f} | {r.tau_ratio:.4f} | {r.dtau_ratio:.4f} | {optimal} |")
     return "\n".join(lines)
 
 
@@ -186,7 +199,9 @@ def summary(records: Sequence[Record]) -> Dict:
     out = {}
     for method in dict.fromkeys(r.method for r in records):
         rs = [r for r in records if r.method == method]
+        optimal = [r.optimal_ratio for r in rs if not np.isnan(r.optimal_ratio)]
         out[method] = dict(max_deviation_mm=max(r.deviation_mm for r in rs),
+                           min_optimal_ratio=min(optimal) if optimal else None,
                            median_braking_time=float(np.median([r.braking_time for r in rs])),
                            max_tau_ratio=max(r.tau_ratio for r in rs), max_dtau_ratio=max(r.dtau_ratio for r in rs))
     return out

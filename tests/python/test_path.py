@@ -108,3 +108,15 @@ def test_path_demo_quick_writes_its_table_and_the_path_stop_stays_on_the_path(tm
     summary = json.loads((tmp_path / "path_demo.json").read_text())["summary"]
     assert summary["path"]["max_deviation_mm"] <= 1.0
     assert summary["critical"]["max_deviation_mm"] > 5 * summary["path"]["max_deviation_mm"]
+
+
+def test_the_path_stop_is_within_three_percent_of_the_time_optimal_stop_on_the_path(panda7, arc):
+    from modalbrake.optimal import solve_optimal_path_stop
+
+    v = path_demo.largest_path_speed(arc, panda7)
+    s0 = 0.4 * arc.end
+    plan = mb.PathStopPlanner(panda7.limits).plan_from(arc, s0, 0.9 * v)
+    best = solve_optimal_path_stop(arc, panda7, s0, 0.9 * v, warm=plan)
+    assert best.success
+    assert max(best.verification.values()) <= 1.001  # the reference keeps the same limits
+    assert 0.97 <= best.duration / plan.duration <= 1.0 + 1e-6

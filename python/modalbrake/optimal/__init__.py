@@ -17,10 +17,11 @@ require(["study"], "modalbrake.optimal (the time-optimal reference)")
 
 from .batch import solve_many  # noqa: E402
 from .nlp import OptimalBraking  # noqa: E402
+from .path_stop import OptimalPathStop, solve_optimal_path_stop  # noqa: E402
 from .stop import OptimalSolveError, OptimalStop  # noqa: E402
 from .symbolic_dynamics import SymbolicDynamics  # noqa: E402
 from .trajectory import JerkTrajectory  # noqa: E402
 from .verification import Verification  # noqa: E402
 
-__all__ = ["JerkTrajectory", "OptimalBraking", "OptimalSolveError", "OptimalStop", "SymbolicDynamics",
-           "Verification", "solve_many"]
+__all__ = ["JerkTrajectory", "OptimalBraking", "OptimalPathStop", "OptimalSolveError", "OptimalStop",
+           "SymbolicDynamics", "Verification", "solve_many", "solve_optimal_path_stop"]
