@@ -180,7 +180,7 @@ def run(scenario: Scenario = Scenario(), robot: Robot = None) -> Dict:
                                       1e3 * float(distance_to_curve(braking, curve).max()), m.tau_ratio,
                                       m.dtau_ratio, optimal, list(m.flags)))
                 traces.append((share, where, method, braking))
-    return dict(records=records, traces=traces, curve=curve, arc=points, path=path, v_max=v_max)
+    return dict(records=records, traces=traces, curve=curve, arc=points, path=path, v_max=v_max, dt=scenario.dt)
 
 
 def table(records: Sequence[Record]) -> str:
@@ -213,7 +213,8 @@ def as_json(result: Dict) -> Dict:
 
 
 def draw(result: Dict, file) -> None:
-    """The path and each method's braking end-effector path (top view), and the deviations."""
+    """Each method's distance from the path over the stop at the fastest speed and the
+    middle trigger, and every method's largest deviation over all runs."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -222,18 +223,18 @@ def draw(result: Dict, file) -> None:
     records = result["records"]
     fig, (top, bars) = plt.subplots(1, 2, figsize=(12, 5))
     curve = result["curve"]
-    top.plot(curve[:, 0], curve[:, 1], "k-", lw=3, alpha=0.3, label="path")
     colours = dict(zip(METHODS, ("C0", "C3", "C1", "C2")))
-    shown = set()
+    fastest = max(share for share, *_ in result["traces"])
+    wheres = sorted({where for share, where, *_ in result["traces"]})
+    middle = wheres[len(wheres) // 2]
     for share, where, method, braking in result["traces"]:
-        top.plot(braking[:, 0], braking[:, 1], color=colours.get(method, "C4"),
-                 label=None if method in shown else method)
-        top.plot(braking[0, 0], braking[0, 1], "k.", ms=4)
-        shown.add(method)
-    top.set_xlabel("x [m]")
-    top.set_ylabel("y [m]")
-    top.set_aspect("equal")
-    top.set_title("end effector while braking (top view)")
+        if share == fastest and where == middle:
+            t = 1e3 * np.arange(len(braking)) * result.get("dt", 1e-3)
+            top.plot(t, 1e3 * distance_to_curve(braking, curve), color=colours.get(method, "C4"), label=method)
+    top.set_yscale("symlog", linthresh=1e-2)
+    top.set_xlabel("time since the trigger [ms]")
+    top.set_ylabel("end effector's distance from the path [mm]")
+    top.set_title(f"{fastest:.0%} of the path's speed, trigger at {middle:.0%} of it")
     top.legend()
     methods = list(dict.fromkeys(r.method for r in records))
     worst = [max(r.deviation_mm for r in records if r.method == m) for m in methods]
