@@ -8,8 +8,9 @@ One command (see bench/README.md)::
 Seeded random paths (the natural cubic spline through five joint waypoints around the
 ready pose, mb.Path) and trigger points (a third to a half along it, at 60-100 % of the
 largest speed its velocity limits and half its acceleration limits allow). For each:
-the path stop planned through the binding (PathStopPlanner.plan_from, timed per call,
-the median of --repeats), its duration and peak ratio to the limits; then TOPP-RA
+the path stop timed in C++ (PathStopPlanner<Dynamic>::plan into a plan allocated before,
+the median of --repeats calls) and through the binding (PathStopPlanner.plan_from), its
+duration and peak ratio to the limits; then TOPP-RA
 (PyPI toppra) on the same segment, from the trigger's path speed to rest at the path
 stop's rest point, with the same velocity, acceleration and torque limits (it has no
 jerk or torque-rate limit): its computation time, its duration and its torque-rate
@@ -98,8 +99,9 @@ def main() -> int:
             started = time.perf_counter()
             plan = planner.plan_from(path, s0, ds0)
             times.append(time.perf_counter() - started)
-        row = dict(plan_us=1e6 * float(np.median(times)), T=plan.duration, peak=plan.core.peak_ratio,
-                   flags=sorted(plan.flags))
+        core = planner._core.time_plans(path.core, s0, ds0, 0.0, args.repeats)
+        row = dict(plan_us=1e6 * float(np.median(times)), core_us=1e6 * float(np.median(core)), T=plan.duration,
+                   peak=plan.core.peak_ratio, flags=sorted(plan.flags))
         if k < args.optimal:
             best = solve_optimal_path_stop(path, robot, s0, ds0, warm=plan)
             row.update(optimal_ratio=best.duration / plan.duration if best.success else float("nan"),
@@ -119,7 +121,10 @@ def main() -> int:
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     us = np.array([r["plan_us"] for r in rows])
     flagged = sum(1 for r in rows if r["flags"])
-    print(f"path stop plan time (through the binding, median of {args.repeats} calls each): "
+    core = np.array([r["core_us"] for r in rows])
+    print(f"path stop plan time in C++ (PathStopPlanner<Dynamic>::plan, median of {args.repeats} calls each): "
+          f"median {np.median(core):.1f} us, p95 {np.percentile(core, 95):.1f} us, worst {core.max():.1f} us")
+    print(f"path stop plan time through the binding (its plan allocated per call): "
           f"median {np.median(us):.1f} us, p95 {np.percentile(us, 95):.1f} us, worst {us.max():.1f} us")
     peak = np.array([r["peak"] for r in rows])
     print(f"path stop peak ratio to its limits (speed, acceleration, jerk, torque, torque rate along s(t)): "

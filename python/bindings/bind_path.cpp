@@ -1,7 +1,11 @@
 // The stop on a path (path/): the path's dynamics precomputed with the Pinocchio model,
 // its planner and its plan.
+#include <chrono>
+#include <vector>
+
 #include <nanobind/eigen/dense.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 #include <nanobind/stl/tuple.h>
 
 #include "bind_sampling.hpp"
@@ -137,7 +141,22 @@ void bind_path(nb::module_& m) {
             return out;
           },
           "dynamics"_a, "s"_a, "ds"_a, "dds"_a = 0.0,
-          "The stop from (s, ds/dt, d2s/dt2) on the path of `dynamics`.");
+          "The stop from (s, ds/dt, d2s/dt2) on the path of `dynamics`.")
+      .def(
+          "time_plans",
+          [](Planner& planner, const Dynamics& dynamics, double s, double ds, double dds, int repeats) {
+            Plan out(planner.limits().dofs());
+            std::vector<double> seconds;
+            for (int r = 0; r < repeats; ++r) {
+              const auto started = std::chrono::steady_clock::now();
+              const InputError e = planner.plan(dynamics, PathState{s, ds, dds}, out);
+              seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+              raise_if_error(e);
+            }
+            return seconds;
+          },
+          "dynamics"_a, "s"_a, "ds"_a, "dds"_a, "repeats"_a,
+          "Wall time [s] of each of `repeats` plan() calls in C++, into one plan allocated before (bench/).");
 }
 
 }  // namespace modalbrake::python
