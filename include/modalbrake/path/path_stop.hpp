@@ -20,16 +20,10 @@
 
 #include "modalbrake/path/path_constraints.hpp"
 #include "modalbrake/path/path_plan.hpp"
-#include "modalbrake/plan_checks.hpp"
+#include "modalbrake/path/path_plan_check.hpp"
+#include "modalbrake/path/path_state.hpp"
 
 namespace modalbrake {
-
-/// The state on the path at the trigger.
-struct PathState {
-  double s = 0.0;    ///< path parameter, within the path
-  double ds = 0.0;   ///< ds/dt >= 0 [path unit/s]
-  double dds = 0.0;  ///< d^2s/dt^2 [path unit/s^2]
-};
 
 template <int N>
 class PathStopPlanner {
@@ -90,18 +84,7 @@ class PathStopPlanner {
       return make_error(Result::ErrorWrongSize, Field::path_q, -1, -1,
                         double(dynamics.dofs() != n ? dynamics.dofs() : out.dofs()), double(n));
     if (auto e = validate(limits_); !e) return e;
-    if (dynamics.path().samples < 2)
-      return make_error(Result::ErrorWrongSize, Field::path_s, -1, -1, double(dynamics.path().samples), 2.0);
-    for (auto [x, f] : {std::pair{x0.s, Field::s}, {x0.ds, Field::ds}, {x0.dds, Field::dds}})
-      if (!std::isfinite(x)) return make_error(Result::ErrorNotFinite, f, -1, -1, x, 0.0);
-    const JointPath<N>& p = dynamics.path();
-    if (x0.s < p.begin() || x0.s > p.end())
-      return make_error(Result::ErrorOutOfRange, Field::s, -1, -1, x0.s, x0.s < p.begin() ? p.begin() : p.end());
-    if (x0.ds < 0.0) return make_error(Result::ErrorOutOfRange, Field::ds, -1, -1, x0.ds, 0.0);
-    if (x0.ds > kMaxVelocity) return make_error(Result::ErrorOutOfRange, Field::ds, -1, -1, x0.ds, kMaxVelocity);
-    if (std::abs(x0.dds) > kMaxAcceleration)
-      return make_error(Result::ErrorOutOfRange, Field::dds, -1, -1, x0.dds, kMaxAcceleration);
-    return {};
+    return validate(x0, dynamics.path());
   }
 
   void load(double s) noexcept { c_.load(*dyn_, limits_.torque_interface, s); }
@@ -291,29 +274,10 @@ class PathStopPlanner {
     return std::clamp(T / double(target_steps_), 1e-7, 1.0);
   }
 
-  /// The largest ratio of a limited quantity to its limit along `p`: at every knot, with
-  /// the jerk on either side of it, and inside every segment every half braking step;
-  /// sets kPositionLimitCrossed.
+  /// peak_ratio and kPositionLimitCrossed of `p` (path_plan_check.hpp); returns the peak.
   [[nodiscard]] double verify(PathPlan<N>& p) noexcept {
-    double peak = 0.0;
-    unsigned flags = kPlanOk;
-    double j_before = 0.0;
-    for (int k = 0; k < p.knots; ++k) {
-      const double h = k + 1 < p.knots ? p.t[k + 1] - p.t[k] : 0.0;
-      const double j = h > 0.0 ? (p.a[k + 1] - p.a[k]) / h : 0.0;
-      const int inside = std::clamp(int(std::ceil(2.0 * h / step_ - 1e-9)) - 1, 0, kMaxVerifyPoints);
-      for (int i = 0; i <= inside; ++i) {
-        const State y = advance(knot(p, k), j, h * double(i) / double(inside + 1));
-        load(y.s);
-        peak = std::max(peak, c_.peak_ratio(limits_, y.v, y.a, j));
-        if (i == 0 && k > 0) peak = std::max(peak, c_.peak_ratio(limits_, y.v, y.a, j_before));
-        if (!within_position_limits(c_.point.q, limits_)) flags |= kPositionLimitCrossed;
-      }
-      j_before = j;
-    }
-    p.flags = flags;
-    p.peak_ratio = peak;
-    return peak;
+    check_path_plan(p, *dyn_, limits_, 0.5 * step_, kMaxVerifyPoints, c_);
+    return p.peak_ratio;
   }
 
   /// Where no exit ends on the path: the limits scaled up until one does, by bisection.
