@@ -30,6 +30,16 @@ def test_the_spline_passes_through_the_waypoints_with_continuous_curvature(panda
     np.testing.assert_allclose(path.evaluate(knots[-1])[2], 0.0, atol=1e-9)  # natural end
 
 
+def test_a_sampled_trajectory_is_a_path_in_its_own_time(panda7):
+    t = np.linspace(0.0, 1.0, 300)
+    q = panda7.neutral() + 0.2 * np.sin(np.outer(t, np.arange(1, 8)))
+    path = mb.Path.from_trajectory(panda7, t, q)
+    assert path.s.size == mb.path.MAX_SAMPLES and path.begin == 0.0 and path.end == 1.0
+    for k in (10, 150, 290):  # between the kept samples too
+        np.testing.assert_allclose(path.evaluate(t[k])[0], q[k], atol=2e-5)
+    np.testing.assert_allclose(path.evaluate(0.5)[1], 0.2 * np.arange(1, 8) * np.cos(0.5 * np.arange(1, 8)), atol=2e-3)
+
+
 def test_a_state_on_the_path_is_located(arc):
     for s, ds, dds in ((0.2, 0.7, -3.0), (0.6, 1.1, 0.5)):
         s_found, ds_found, dds_found = arc.locate(*arc.state(s, ds, dds))
