@@ -28,7 +28,7 @@ namespace modalbrake {
 template <int N>
 class PathStopPlanner {
  public:
-  static constexpr int kTargetSteps = 64;
+  static constexpr int kTargetSteps = 48;
   /// Braking grids tried until one fits the stop.
   static constexpr int kGridAttempts = 4;
   /// Root-finding steps of the switch from braking to the exit.
@@ -37,7 +37,7 @@ class PathStopPlanner {
   static constexpr double kLookAhead = 2.0;
   /// Most points at which verify() looks inside one segment.
   static constexpr int kMaxVerifyPoints = 64;
-  static constexpr int kAttempts = 3;
+  static constexpr int kAttempts = 4;
   /// Steps of the least scaling of the limits that lets a stop end on a short path.
   static constexpr int kPathEndSteps = 8;
   /// Share of each limit the braking leaves unused, for what the knots do not see.
