@@ -32,6 +32,7 @@ enum PlanFlag : unsigned {
   kModelLimitExceeded = 1u << 8,           ///< with the model, the bounded torque or the rated torque rate at the
                                            ///< plan's knots beyond its limit by more than kUnsettledTolerance
                                            ///< (a critical stop whose model passes did not settle: ModelPass)
+  // Bits 6 and 7 are the path stop's (path/path_plan.hpp); 9 and 10 the Python start policy's.
 };
 
 /// Output of one modal stop and its samples. Allocates at construction only.

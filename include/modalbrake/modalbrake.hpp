@@ -20,3 +20,4 @@
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/critical_stop.hpp"
 #include "modalbrake/prediction.hpp"
+#include "modalbrake/path/path_stop.hpp"

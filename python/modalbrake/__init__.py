@@ -16,6 +16,8 @@ from .prediction import Prediction, predict
 from .robot import Robot
 from . import catalogue  # mb.catalogue.load(name)
 from .safety import ssm  # mb.ssm.protective_separation_distance(...)
+from .path import Path
+from .path_stop import PathStopPlanner, plan_on_path
 
 Result = _core.Result
 __version__ = _core.__version__
@@ -33,6 +35,7 @@ def __getattr__(name: str):
 __all__ = [
     "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "MODAL_METHODS", "METHODS", "ModalLimits",
-    "ModalbrakeError", "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Payload", "Result",
-    "Robot", "TorqueBoundsError", "catalogue", "modal_decomposition", "modal_limits", "ssm", "__version__",
+    "ModalbrakeError", "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Path", "PathStopPlanner",
+    "Payload", "Result", "Robot", "TorqueBoundsError", "catalogue", "modal_decomposition", "modal_limits",
+    "plan_on_path", "ssm", "__version__",
 ]

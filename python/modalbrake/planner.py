@@ -34,6 +34,8 @@ FLAGS = {
     "position_limit_crossed": 1 << 3,
     "orthant_fallback": 1 << 4,
     "velocity_limit_exceeded": 1 << 5,
+    "path_ends_before_rest": 1 << 6,  # the stop on a path (modalbrake.path_stop)
+    "path_limit_exceeded": 1 << 7,
     "model_limit_exceeded": 1 << 8,
     "start_outside_position_limits": 1 << 9,
     "start_above_torque_limit": 1 << 10,
