@@ -530,9 +530,12 @@ def test_indefinite_mass_matrices_are_refused(call, count, seed):
 @pytest.mark.parametrize("call", MASS_MATRIX_CALLS)
 def test_mass_matrices_singular_to_working_precision_are_refused_by_every_method(call, count, seed):
     """Smallest eigenvalue at most 1e-13 of the largest (down to slightly negative): the
-    same refusal for every method as for the modal decomposition (m_min > 1e-12 m_max)."""
+    same refusal for every method as for the modal decomposition (m_min > 1e-12 m_max).
+    A single joint's 1 x 1 matrix has one eigenvalue, its own largest: it cannot be
+    singular relative to itself, so the cases have two joints or more."""
     @given(st.data(), cases())
     def check(data, case):
+        assume(case.dofs > 1)
         m = eigenvalue_sets(-1e-16, 1e-13)
         M = data.draw(mass_matrices(case.dofs, eigenvalues=m(case.dofs)))
         e = refusal(call_with_mass_matrix(M, case, call))
