@@ -70,7 +70,7 @@ def time_calls(call, items, repeats: int) -> np.ndarray:
 def main() -> None:
     args = parse_args()
     import modalbrake as mb
-    from modalbrake.robot import example_robot_data_file
+    from modalbrake.urdf_source import example_robot_data_file
     import ruckig
 
     phase = begin("model-checked stop", f"Ruckig {ruckig_version()}",

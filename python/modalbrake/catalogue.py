@@ -36,7 +36,8 @@ import numpy as np
 
 from .limits import Limits
 from .payload import Payload
-from .robot import PANDA_READY, Robot, example_robot_data_file
+from .robot import PANDA_READY, Robot
+from .urdf_source import example_robot_data_file
 
 PI = np.pi
 

@@ -9,20 +9,22 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ._core import Result
 from .errors import InvalidInputError
-from .limits import Limits
+from .limit_fields import LIMIT_UNITS
 from .text_number import finite_number
+from .urdf_source import arm_joints, urdf_model
 
 if TYPE_CHECKING:
     import pinocchio as pin
 
-    from .robot import Robot, UrdfSource
+    from .robot import Robot
+    from .urdf_source import UrdfSource
 
 #: A joint limits file: a path, or the YAML text itself.
 YamlSource = Union[str, "os.PathLike[str]"]
@@ -47,8 +49,9 @@ _NOT_FINITE, _NOT_POSITIVE = Result.ErrorNotFinite.value, Result.ErrorNonPositiv
 
 
 def limits_from_yaml(source: YamlSource, joints: Union[Sequence[str], "Robot", None], urdf: Optional["UrdfSource"],
-                     node: Optional[str], given: Mapping[str, Optional[ArrayLike]]) -> Limits:
-    """The :class:`Limits` of ``joints`` read from ``source``; see :meth:`Limits.from_yaml`."""
+                     node: Optional[str], given: Mapping[str, Optional[ArrayLike]]) -> Dict[str, Any]:
+    """The :class:`~modalbrake.Limits` fields of ``joints`` read from ``source`` (keyword
+    arguments of Limits); see :meth:`modalbrake.Limits.from_yaml`."""
     table = _joint_table(_load_yaml(source), node)
     names, numbers, model = _joints(joints, urdf)
     explicit = {name: _per_joint(value, name, len(names)) for name, value in given.items() if value is not None}
@@ -73,7 +76,7 @@ def limits_from_yaml(source: YamlSource, joints: Union[Sequence[str], "Robot", N
                 raise joint.error(_missing(entry, field, model is not None), field)
             values[field].append(value)
     tau_min = explicit.get("tau_min")
-    return Limits(**values, tau_min=tau_min)
+    return dict(values, tau_min=tau_min)
 
 
 class _Joint:
@@ -131,12 +134,11 @@ def _joints(joints: Union[Sequence[str], "Robot", None],
             urdf: Optional["UrdfSource"]) -> Tuple[List[str], List[int], Optional["pin.Model"]]:
     """Names of the requested joints, the numbers the caller knows them by, and the model
     whose URDF limits fill what the file lacks (None: no model)."""
-    from .robot import Robot, arm_joints, urdf_model
-
-    if isinstance(joints, Robot):
+    if hasattr(joints, "moving_joints"):  # a Robot (its module imports Limits, hence no import of it here)
+        robot = cast("Robot", joints)
         if urdf is not None:
             raise ValueError("give joints as a Robot or a urdf, not both: the Robot's model is its URDF")
-        return list(joints.joint_names), list(joints.moving_joints), joints.model
+        return list(robot.joint_names), list(robot.moving_joints), robot.model
     model = None if urdf is None else urdf_model(urdf)
     if joints is None:
         if model is None:
@@ -188,7 +190,7 @@ def _flagged(joint: _Joint, entry: Dict[str, Any], flag: str, key: str, field: s
         number = finite_number(raw)
     elif isinstance(raw, (int, float)) and not isinstance(raw, bool) and math.isfinite(raw):
         number = float(raw)
-    unit = Limits.unit(field)
+    unit = LIMIT_UNITS[field]
     if number is None:
         raise joint.error(f"{key} = {raw!r} is not a finite number [{unit}]", key, _NOT_FINITE)
     if positive and not number > 0:
@@ -211,7 +213,7 @@ def _model_limits(model: "pin.Model", name: str) -> Dict[str, float]:
 
 def _missing(entry: Dict[str, Any], field: str, has_model: bool) -> str:
     """Why a field has no value for a joint, and which argument gives it."""
-    what = f"no {_WHAT[field]} {field} [{Limits.unit(field)}]"
+    what = f"no {_WHAT[field]} {field} [{LIMIT_UNITS[field]}]"
     if field not in _FILE_KEYS:
         return f"{what}: joint limits files hold none; pass {field}="
     flag, _ = _FILE_KEYS[field]

@@ -10,10 +10,12 @@ from numpy.typing import ArrayLike
 
 from . import _core
 from .errors import InvalidInputError
+from .limit_fields import LIMIT_UNITS
 
 if TYPE_CHECKING:
     from .joint_limits_file import YamlSource
-    from .robot import Robot, UrdfSource
+    from .robot import Robot
+    from .urdf_source import UrdfSource
 
 #: Franka Emika Panda limits from the FCI documentation (docs/limits.md#panda), joints 1-7.
 _PANDA = dict(
@@ -29,8 +31,7 @@ _PANDA = dict(
 #: Which torque tau_min/tau_max bound and whose rate dtau_max bounds (docs/limits.md#torque-interface).
 TORQUE_INTERFACES = ("actuator", "without_gravity", "compensated")
 
-_UNITS = dict(q_min="rad", q_max="rad", dq_max="rad/s", ddq_max="rad/s^2", dddq_max="rad/s^3",
-              tau_min="Nm", tau_max="Nm", dtau_max="Nm/s")
+_UNITS = LIMIT_UNITS
 
 
 @dataclass(frozen=True)
@@ -133,7 +134,7 @@ class Limits:
 
         given = dict(q_min=q_min, q_max=q_max, dq_max=dq_max, ddq_max=ddq_max, dddq_max=dddq_max, tau_max=tau_max,
                      dtau_max=dtau_max, tau_min=tau_min)
-        return limits_from_yaml(source, joints, urdf, node, given)
+        return Limits(**limits_from_yaml(source, joints, urdf, node, given))
 
     def subset(self, indices: Sequence[int]) -> "Limits":
         """The limits of the joints at 0-based ``indices`` (e.g. the moving joints)."""

@@ -10,13 +10,8 @@ and columns. All vectors are moving-joint vectors of size ``dofs``, SI units
 
 from __future__ import annotations
 
-import os
-import site
-import sys
-import sysconfig
 import threading
-from pathlib import Path
-from typing import TYPE_CHECKING, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Optional, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -26,7 +21,8 @@ from . import _core
 from .errors import InvalidInputError
 from .limits import Limits
 from .payload import Payload
-from .urdf_values import check_urdf_values
+from .urdf_source import UrdfSource, arm_joints, example_robot_data_file, urdf_text
+from .validation import finite_vector
 
 if TYPE_CHECKING:
     from .planner import BrakePlan, BrakePlanner, BrakeState
@@ -34,53 +30,6 @@ if TYPE_CHECKING:
 
 #: Panda ready pose q0 [rad], joints 1-7 (docs/limits.md#panda); the default locked configuration.
 PANDA_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
-
-_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "dddq": "rad/s^3", "tau": "Nm", "locked_configuration": "rad"}
-
-
-def example_robot_data_file(relative: str) -> Path:
-    """Path of a file shipped by the ``example-robot-data`` package.
-
-    ``relative`` is taken below ``cmeel.prefix/share/example-robot-data/robots`` in
-    site-packages, e.g. ``"panda_description/urdf/panda.urdf"``. Raises
-    FileNotFoundError if the package (or the file) is not installed.
-    """
-    roots = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages(),
-             site.getusersitepackages(), *sys.path]
-    for root in roots:
-        candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / relative
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(f"example-robot-data file {relative!r} not found in site-packages; "
-                            "install it with `pip install example-robot-data`")
-
-
-#: A URDF: a file path, or the XML text itself (as ROS holds it in ``robot_description``).
-UrdfSource = Union[str, "os.PathLike[str]"]
-
-
-def is_urdf_xml(source: UrdfSource) -> bool:
-    """Whether ``source`` is URDF text rather than a path: a str that starts with '<'
-    after whitespace or contains '<robot'."""
-    return isinstance(source, str) and (source.lstrip().startswith("<") or "<robot" in source)
-
-
-def urdf_text(source: UrdfSource) -> str:
-    """The XML text of a URDF file or URDF text, its numbers checked
-    (:func:`~modalbrake.urdf_values.check_urdf_values`)."""
-    xml = str(source) if is_urdf_xml(source) else Path(source).read_text()
-    check_urdf_values(xml)
-    return xml
-
-
-def urdf_model(source: UrdfSource) -> pin.Model:
-    """The Pinocchio model of a URDF file or URDF text, its numbers checked first."""
-    return pin.buildModelFromXML(urdf_text(source))
-
-
-def arm_joints(model: pin.Model) -> list:
-    """The 1-based joint numbers of ``model``'s arm: every joint whose name does not contain "finger"."""
-    return [j for j in range(1, model.njoints) if "finger" not in model.names[j]]
 
 
 class Robot:
@@ -115,7 +64,7 @@ class Robot:
         if locked_configuration is None:
             q_locked = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
         else:
-            q_locked = _vector(locked_configuration, "locked_configuration", model.nq).copy()
+            q_locked = finite_vector(locked_configuration, "locked_configuration", model.nq).copy()
         q_locked.setflags(write=False)
 
         self.moving_joints = moving
@@ -222,7 +171,7 @@ class Robot:
             raise ValueError(f"Robot.panda moves arm joints 1-7 only (the fingers are locked), "
                              f"got moving_joints={list(moving_joints)}")
         q_locked = np.zeros(model.nq)
-        q_locked[:7] = PANDA_READY if locked_configuration is None else _vector(
+        q_locked[:7] = PANDA_READY if locked_configuration is None else finite_vector(
             locked_configuration, "locked_configuration", 7)
         ee_frame = "panda_hand_tcp" if model.existFrame("panda_hand_tcp") else "panda_link8"
         return cls(model, Limits.panda(), moving_joints, q_locked, ee_frame, "panda", payload, urdf)
@@ -257,7 +206,7 @@ class Robot:
     def full_configuration(self, q: ArrayLike) -> np.ndarray:
         """``q_locked`` with the moving joints set to ``q`` (size dofs) [rad]; full-model size."""
         full = self.q_locked.copy()
-        full[self._q_index] = _vector(q, "q", self.dofs)
+        full[self._q_index] = finite_vector(q, "q", self.dofs)
         return full
 
     def mass_matrix(self, q: ArrayLike) -> np.ndarray:
@@ -265,7 +214,7 @@ class Robot:
 
         CRBA (Pinocchio) computes the upper triangle; the lower one is mirrored from it.
         """
-        M = pin.crba(self.model, self.data, _vector(q, "q", self.dofs))
+        M = pin.crba(self.model, self.data, finite_vector(q, "q", self.dofs))
         return np.triu(M) + np.triu(M, 1).T
 
     def mass_matrix_dot(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
@@ -273,40 +222,40 @@ class Robot:
 
         Equals C + C^T for Pinocchio's Coriolis matrix C (Mdot - 2C is skew-symmetric).
         """
-        C = pin.computeCoriolisMatrix(self.model, self.data, _vector(q, "q", self.dofs),
-                                      _vector(dq, "dq", self.dofs))
+        C = pin.computeCoriolisMatrix(self.model, self.data, finite_vector(q, "q", self.dofs),
+                                      finite_vector(dq, "dq", self.dofs))
         return C + C.T
 
     def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """Coriolis, centrifugal and gravity torques n = C(q, dq) dq + g(q) (size dofs) [Nm]."""
-        return np.array(pin.nonLinearEffects(self.model, self.data, _vector(q, "q", self.dofs),
-                                             _vector(dq, "dq", self.dofs)))
+        return np.array(pin.nonLinearEffects(self.model, self.data, finite_vector(q, "q", self.dofs),
+                                             finite_vector(dq, "dq", self.dofs)))
 
     def nonlinear_effects_rate(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """Time derivative of n(q, dq) along a motion with acceleration ddq (size dofs)
         [Nm/s]: dn/dq dq + dn/d(dq) ddq."""
         dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
-        return dn_dq @ dq + dn_dv @ _vector(ddq, "ddq", self.dofs)
+        return dn_dq @ dq + dn_dv @ finite_vector(ddq, "ddq", self.dofs)
 
     def nonlinear_effects_derivatives(self, q: ArrayLike, dq: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         """(dn/dq [Nm/rad], dn/d(dq) [Nm s/rad]) of n(q, dq) (dofs x dofs each): Pinocchio's
         RNEA derivatives at zero acceleration."""
-        q, dq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs)
+        q, dq = finite_vector(q, "q", self.dofs), finite_vector(dq, "dq", self.dofs)
         dn_dq, dn_dv, _ = pin.computeRNEADerivatives(self.model, self.data, q, dq, np.zeros(self.dofs))
         return np.array(dn_dq), np.array(dn_dv)
 
     def gravity(self, q: ArrayLike) -> np.ndarray:
         """Gravity torques g(q) (size dofs) [Nm]."""
-        return np.array(pin.computeGeneralizedGravity(self.model, self.data, _vector(q, "q", self.dofs)))
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, finite_vector(q, "q", self.dofs)))
 
     def torque_rate(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, dddq: ArrayLike) -> np.ndarray:
         """The rate of the torque whose rate the limits bound (``limits.torque_interface``,
         docs/limits.md#torque-interface) along a motion (size dofs) [Nm/s]: d/dt (M(q) ddq)
         = M dddq + Mdot ddq, plus the rate of n for "actuator", plus the rate of n less
         dg/dq dq (the command without gravity) for "without_gravity"."""
-        q, dq = _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs)
-        ddq = _vector(ddq, "ddq", self.dofs)
-        rate = self.mass_matrix(q) @ _vector(dddq, "dddq", self.dofs) + self.mass_matrix_dot(q, dq) @ ddq
+        q, dq = finite_vector(q, "q", self.dofs), finite_vector(dq, "dq", self.dofs)
+        ddq = finite_vector(ddq, "ddq", self.dofs)
+        rate = self.mass_matrix(q) @ finite_vector(dddq, "dddq", self.dofs) + self.mass_matrix_dot(q, dq) @ ddq
         interface = self._limits.torque_interface
         if interface != "compensated":
             rate += self.nonlinear_effects_rate(q, dq, ddq)
@@ -316,16 +265,16 @@ class Robot:
 
     def gravity_derivative(self, q: ArrayLike) -> np.ndarray:
         """dg/dq (dofs x dofs) [Nm/rad]: the rate of gravity along a motion is dg/dq dq."""
-        return np.array(pin.computeGeneralizedGravityDerivatives(self.model, self.data, _vector(q, "q", self.dofs)))
+        return np.array(pin.computeGeneralizedGravityDerivatives(self.model, self.data, finite_vector(q, "q", self.dofs)))
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """Joint torques tau = M(q) ddq + C(q, dq) dq + g(q) (size dofs) [Nm] (RNEA)."""
-        return np.array(pin.rnea(self.model, self.data, _vector(q, "q", self.dofs), _vector(dq, "dq", self.dofs),
-                                 _vector(ddq, "ddq", self.dofs)))
+        return np.array(pin.rnea(self.model, self.data, finite_vector(q, "q", self.dofs), finite_vector(dq, "dq", self.dofs),
+                                 finite_vector(ddq, "ddq", self.dofs)))
 
     def ee_position(self, q: ArrayLike) -> np.ndarray:
         """World position of the end-effector frame (size 3) [m]."""
-        pin.forwardKinematics(self.model, self.data, _vector(q, "q", self.dofs))
+        pin.forwardKinematics(self.model, self.data, finite_vector(q, "q", self.dofs))
         return np.array(pin.updateFramePlacement(self.model, self.data, self._ee_id).translation)
 
     def ee_jacobian(self, q: ArrayLike) -> np.ndarray:
@@ -333,7 +282,7 @@ class Robot:
 
         Expressed in LOCAL_WORLD_ALIGNED: the frame origin's velocity in world axes is J_v dq.
         """
-        return self._ee_jacobian(_vector(q, "q", self.dofs))
+        return self._ee_jacobian(finite_vector(q, "q", self.dofs))
 
     def _ee_jacobian(self, q: np.ndarray) -> np.ndarray:
         """ee_jacobian of a checked q; also updates the frame placement data.oMf."""
@@ -342,7 +291,7 @@ class Robot:
 
     def ee_velocity(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """World velocity of the end-effector frame origin, J_v(q) dq (size 3) [m/s]."""
-        return self.ee_jacobian(q) @ _vector(dq, "dq", self.dofs)
+        return self.ee_jacobian(q) @ finite_vector(dq, "dq", self.dofs)
 
     def ee_trajectory(self, qs: ArrayLike, dqs: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         """:meth:`ee_position` and :meth:`ee_velocity` along a joint trajectory: ``qs``,
@@ -368,9 +317,9 @@ class Robot:
         """The :class:`~modalbrake.BrakeState` at (q, dq, ddq): M, Mdot and n from the model."""
         from .planner import BrakeState
 
-        q = _vector(q, "q", self.dofs)
-        dq = _vector(dq, "dq", self.dofs)
-        ddq = np.zeros(self.dofs) if ddq is None else _vector(ddq, "ddq", self.dofs)
+        q = finite_vector(q, "q", self.dofs)
+        dq = finite_vector(dq, "dq", self.dofs)
+        ddq = np.zeros(self.dofs) if ddq is None else finite_vector(ddq, "ddq", self.dofs)
         return BrakeState(q=q, dq=dq, ddq=ddq, M=self.mass_matrix(q), Mdot=self.mass_matrix_dot(q, dq),
                           n=self.nonlinear_effects(q, dq))
 
@@ -419,21 +368,6 @@ def model_instants(plan) -> list:
     ModelPass::instants): for a direct stop its ramp ends and rest, for a knot plan its
     first three inner knots and rest."""
     return list(_core.CoreModelPass.instants(plan.core))
-
-
-def _vector(value: ArrayLike, name: str, size: int) -> np.ndarray:
-    """``value`` as a float vector of ``size`` finite entries, else InvalidInputError naming it."""
-    x = np.ascontiguousarray(value, dtype=float)
-    if x.shape != (size,):
-        found = f"size {x.size}, expected {size}" if x.ndim == 1 else f"shape {x.shape}, expected ({size},)"
-        raise InvalidInputError(f"{name} has {found}", code=-101, field=name, value=float(x.size),
-                                bound=float(size))
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        i = int(bad[0])
-        raise InvalidInputError(f"{name}[{i}] = {x[i]:g} must be finite [{_UNITS.get(name, '')}]", code=-100,
-                                field=name, index=i, value=float(x[i]))
-    return x
 
 
 def _check_moving_joints(model: pin.Model, moving: tuple) -> None:

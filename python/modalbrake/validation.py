@@ -19,7 +19,7 @@ def positive_int(value, name: str) -> int:
 
 
 #: Units of the state vectors, for the messages of :func:`finite_vector`.
-STATE_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "n": "Nm", "tau": "Nm", "locked_configuration": "rad"}
+STATE_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "dddq": "rad/s^3", "n": "Nm", "tau": "Nm", "locked_configuration": "rad"}
 
 
 def finite_vector(value, name: str, size: int) -> np.ndarray:

@@ -17,7 +17,7 @@ CORE = "modalbrake._core"
 #: the file reader, which builds a Limits and reads the joints of a Robot: the edge goes
 #: once the reader returns the field values and takes the URDF helpers from a module
 #: below robot.py.
-KNOWN_CYCLE_EDGES = {("modalbrake.limits", "modalbrake.joint_limits_file")}
+KNOWN_CYCLE_EDGES: set = set()
 
 
 def module_names() -> dict:

@@ -9,7 +9,8 @@ import modalbrake as mb
 from modalbrake import map as bm
 from modalbrake.map.figures import slice_figure, slice_values
 from modalbrake.cli import main
-from modalbrake.robot import PANDA_READY, example_robot_data_file
+from modalbrake.robot import PANDA_READY
+from modalbrake.urdf_source import example_robot_data_file
 
 SPEC = bm.RobotRecipe.panda([1, 2, 4])
 SETTINGS = dict(samples=20, speed=1.0, dt=0.05)  # a coarse path grid keeps the test fast

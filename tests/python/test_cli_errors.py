@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from modalbrake import Limits
-from modalbrake.robot import example_robot_data_file
+from modalbrake.urdf_source import example_robot_data_file
 
 PANDA_URDF = str(example_robot_data_file("panda_description/urdf/panda.urdf"))
 

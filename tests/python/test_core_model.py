@@ -8,7 +8,7 @@ import pytest
 
 import modalbrake as mb
 from modalbrake import _core, catalogue
-from modalbrake.robot import example_robot_data_file
+from modalbrake.urdf_source import example_robot_data_file
 
 TOLERANCE = 1e-12
 

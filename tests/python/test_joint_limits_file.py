@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from modalbrake import InvalidInputError, Limits, Robot
-from modalbrake.robot import example_robot_data_file
+from modalbrake.urdf_source import example_robot_data_file
 
 UR5_URDF = example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",

@@ -18,7 +18,8 @@ import pytest
 
 import modalbrake as mb
 from modalbrake.optimal import OptimalBraking, OptimalSolveError, OptimalStop, SymbolicDynamics, solve_many
-from modalbrake.robot import PANDA_READY, example_robot_data_file
+from modalbrake.robot import PANDA_READY
+from modalbrake.urdf_source import example_robot_data_file
 
 N = 24
 EXACT_TOL = 1e-7      # limits held everywhere by construction

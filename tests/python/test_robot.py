@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from modalbrake import InvalidInputError, Limits, Result, Robot
-from modalbrake.robot import PANDA_READY, example_robot_data_file
+from modalbrake.robot import PANDA_READY
+from modalbrake.urdf_source import example_robot_data_file
 
 #: The FCI table (docs/limits.md#panda), written out independently of Limits.panda().
 FCI = dict(

@@ -154,7 +154,8 @@ def test_unflagged_plans_keep_torque_velocity_and_acceleration_limits(cruise_run
 
 def test_saturation_is_counted_not_hidden():
     """Weak motors (a third of the torque) under a plan made for the nominal limits: clipped, counted."""
-    from modalbrake.robot import PANDA_READY, example_robot_data_file
+    from modalbrake.robot import PANDA_READY
+    from modalbrake.urdf_source import example_robot_data_file
 
     q_locked = np.zeros(9)
     q_locked[:7] = PANDA_READY
@@ -229,7 +230,8 @@ def test_position_limit_split_stops_inside_in_closed_loop(cruise_runs, panda3):
     within the feedback's ~1e-5 rad, and every other limit as the unsplit stop does."""
     import dataclasses
 
-    from modalbrake.robot import PANDA_READY, example_robot_data_file
+    from modalbrake.robot import PANDA_READY
+    from modalbrake.urdf_source import example_robot_data_file
 
     unsplit = cruise_runs["direct"]
     q0, rest = unsplit.state.q[0], unsplit.stop.stop_positions[0]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from modalbrake import InvalidInputError, Limits, Robot
-from modalbrake.robot import example_robot_data_file, is_urdf_xml
+from modalbrake.urdf_source import example_robot_data_file, is_urdf_xml
 
 PANDA_URDF = example_robot_data_file("panda_description/urdf/panda.urdf")
 
