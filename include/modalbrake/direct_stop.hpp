@@ -178,7 +178,7 @@ class DirectPlanner {
     unsigned flags = start_flags(in, limits_);
     out.position_range(q_lo_, q_hi_);
     for (Index j = 0; j < limits_.dofs(); ++j)
-      if (!range_inside(j)) flags |= kPositionLimitCrossed;
+      if (!range_inside(q_lo_, q_hi_, j)) flags |= kPositionLimitCrossed;
     for (int g = 0; g < out.groups; ++g)
       if (first_ramp_speeds_up(out.group[g], in.dq)) flags |= kVelocityLimitExceeded;
     out.flags = flags;
@@ -190,7 +190,7 @@ class DirectPlanner {
     const Index n = limits_.dofs();
     // The crossing joints: beyond a limit anywhere along the stop (exact range).
     out.position_range(q_lo_, q_hi_);
-    for (Index j = 0; j < n; ++j) crossing_[j] = range_inside(j) ? 0.0 : 1.0;
+    for (Index j = 0; j < n; ++j) crossing_[j] = range_inside(q_lo_, q_hi_, j) ? 0.0 : 1.0;
     bool others_move = false;
     for (Index j = 0; j < n; ++j) others_move |= crossing_[j] == 0.0 && (in.dq[j] != 0.0 || in.ddq[j] != 0.0);
     if (!others_move) return;  // nothing to take the limits from
@@ -261,13 +261,13 @@ class DirectPlanner {
     q_hi_ = q0;
     group.add_displacement_range(q_lo_, q_hi_);
     for (Index j = 0; j < limits_.dofs(); ++j)
-      if (!range_inside(j)) return false;
+      if (!range_inside(q_lo_, q_hi_, j)) return false;
     return true;
   }
 
-  /// Whether joint j's range [q_lo_, q_hi_] lies within its position limits.
-  [[nodiscard]] bool range_inside(Index j) const noexcept {
-    return q_lo_[j] >= limits_.q_min[j] && q_hi_[j] <= limits_.q_max[j];
+  /// Whether joint j's range [q_lo, q_hi] lies within its position limits.
+  [[nodiscard]] bool range_inside(const Vector<N>& q_lo, const Vector<N>& q_hi, Index j) const noexcept {
+    return q_lo[j] >= limits_.q_min[j] && q_hi[j] <= limits_.q_max[j];
   }
 
   /// Whether some joint's speed peaks inside the first ramp above its bound (a joint

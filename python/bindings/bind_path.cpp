@@ -96,30 +96,8 @@ void bind_path(nb::module_& m) {
                         p.profile(t, s, v, a, j);
                         return std::make_tuple(s, v, a, j);
                       },
-                      "t"_a, "(s, ds/dt, d2s/dt2, d3s/dt3) at t [s] after the trigger.")
-                  .def(
-                      "sample",
-                      [](const Plan& p, double t) {
-                        BrakeSample<Dynamic> x(p.dofs());
-                        p.sample(t, x);
-                        return std::make_tuple(x.q, x.dq, x.ddq, x.dddq, x.tau);
-                      },
-                      "t"_a, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau is zero (the model's).")
-                  .def(
-                      "sample_many",
-                      [](const Plan& p, const Eigen::VectorXd& ts) {
-                        const Index n = p.dofs(), k = ts.size();
-                        Samples q(k, n), dq(k, n), ddq(k, n), dddq(k, n), tau(k, n);
-                        BrakeSample<Dynamic> x(n);
-                        for (Index r = 0; r < k; ++r) {
-                          p.sample(ts[r], x);
-                          q.row(r) = x.q.transpose(); dq.row(r) = x.dq.transpose(); ddq.row(r) = x.ddq.transpose();
-                          dddq.row(r) = x.dddq.transpose(); tau.row(r) = x.tau.transpose();
-                        }
-                        return std::make_tuple(q, dq, ddq, dddq, tau);
-                      },
-                      "ts"_a, "sample() at every time in ts: arrays of shape (len(ts), dofs).");
-  (void)plan;
+                      "t"_a, "(s, ds/dt, d2s/dt2, d3s/dt3) at t [s] after the trigger.");
+  def_sampling<Plan>(plan, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau is zero (the model's).");
 
   nb::class_<Planner>(m, "CorePathStopPlanner", "Plans stops on a path (path_stop.hpp).")
       .def(

@@ -80,16 +80,11 @@ inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const ModelArguments& 
   return model;
 }
 
-/// Adds the stop protocol to the binding of a plan class: its trigger-to-rest fields,
-/// `sample(t)` and `sample_many(ts)`.
+/// Adds `sample(t)` and `sample_many(ts)` to the binding of any plan class with
+/// `dofs()` and `sample(t, BrakeSample&)`; `sample_doc` says what its tau is.
 template <class Plan, class Class>
-void def_stop_protocol(Class& cls) {
+void def_sampling(Class& cls, const char* sample_doc) {
   using namespace nanobind::literals;
-  cls.def_ro("duration", &Plan::duration, "trigger to rest [s]")
-      .def_ro("flags", &Plan::flags, "PlanFlag bits")
-      .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
-      .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
-      .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]");
   cls.def(
          "sample",
          [](const Plan& p, double t) {
@@ -97,7 +92,7 @@ void def_stop_protocol(Class& cls) {
            p.sample(t, x);
            return std::make_tuple(x.q, x.dq, x.ddq, x.dddq, x.tau);
          },
-         "t"_a, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau = M(q0) ddq [Nm].")
+         "t"_a, sample_doc)
       .def(
           "sample_many",
           [](const Plan& p, const Eigen::VectorXd& ts) {
@@ -112,6 +107,18 @@ void def_stop_protocol(Class& cls) {
             return std::make_tuple(q, dq, ddq, dddq, tau);
           },
           "ts"_a, "sample() at every time in ts: arrays of shape (len(ts), dofs).");
+}
+
+/// Adds the stop protocol to the binding of a plan class: its trigger-to-rest fields,
+/// `sample(t)` and `sample_many(ts)`.
+template <class Plan, class Class>
+void def_stop_protocol(Class& cls) {
+  cls.def_ro("duration", &Plan::duration, "trigger to rest [s]")
+      .def_ro("flags", &Plan::flags, "PlanFlag bits")
+      .def_ro("q0", &Plan::q0, "position at the trigger [rad]")
+      .def_ro("q_stop", &Plan::q_stop, "predicted rest position [rad]")
+      .def_ro("M", &Plan::M, "mass matrix at the trigger [kg m^2]");
+  def_sampling<Plan>(cls, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau = M(q0) ddq [Nm].");
 }
 
 /// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name`: constructed from

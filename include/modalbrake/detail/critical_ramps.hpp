@@ -90,19 +90,19 @@ class RampLps {
     }
     const double t_c = std::abs(f.a_c - a[f.c]) / L.dddq_max[f.c];
     if ((found = closest(f, phase, t_c, a))) return t_c;
-    if (!set_box(f, phase, 0.0, a)) return kInf;
+    if (!set_box(f, phase, 0.0, a, box_)) return kInf;
     if (!lp_.reset(count_rows(f, phase, -1.0) + free, free + 1)) return kInf;
     // t from t_c on: the simplex starts nearer the optimum than from t = 0.
     Index r = 0;
     ramp_rows(f, phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
-      add_row(f, r++, g, h, d, scale, free, t_c);
+      add_row(f, box_, r++, g, h, d, scale, free, t_c);
     });
     assert(r == count_rows(f, phase, -1.0));
-    add_upper_rows(f, r);
+    add_upper_rows(f, box_, r);
     lp_.c(free) = -1.0;  // maximise -t
     if (lp_.solve() != LpStatus::Optimal) return kInf;
     const double t = t_c + lp_.x()[free] * f.t_ref;
-    read_solution(f, a);
+    read_solution(f, box_, a);
     if ((found = closest(f, phase, t, a))) return t;
     // The LP takes the D a term at f.target, so its t can be a little short for the exact
     // rows: then a ramp longer by the search's tolerance on the stop (about
@@ -119,18 +119,18 @@ class RampLps {
   bool closest(const CriticalFrame<N>& f, Phase phase, double t, Vector<N>& a) noexcept {
     const JointLimits<N>& L = f.limits;
     const Index free = L.dofs() - 1;
-    if (!(t > 0.0) || !set_box(f, phase, t, a)) return false;
+    if (!(t > 0.0) || !set_box(f, phase, t, a, box_)) return false;
     if (!lp_.reset(count_rows(f, phase, t) + free, free)) return false;
     Index r = 0;
     ramp_rows(f, phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
-      add_row(f, r++, g, h, d, scale, -1, t);
+      add_row(f, box_, r++, g, h, d, scale, -1, t);
     });
     assert(r == count_rows(f, phase, t));
-    add_upper_rows(f, r);
+    add_upper_rows(f, box_, r);
     for (Index j = 0; j < L.dofs(); ++j)
       if (j != f.c) lp_.c(column(f.c, j)) = -1.0 / L.ddq_max[j];  // the distance grows with y_j
     if (lp_.solve() != LpStatus::Optimal) return false;
-    read_solution(f, a);
+    read_solution(f, box_, a);
     return true;
   }
 
@@ -211,11 +211,11 @@ class RampLps {
     }
   }
 
-  /// The box [lower, upper] of the others' a in the LPs of `phase` into box_: the
+  /// The box [lower, upper] of the others' a in the LPs of `phase` into `box`: the
   /// acceleration limits, and a held-back joint's sign. With t > 0 also the jerk over a ramp of t
   /// (and c's own, which no a can change), and, from the side of `a` (the last
   /// solution), f.target (see closest()). False if it is empty.
-  bool set_box(const CriticalFrame<N>& f, Phase phase, double t, const Vector<N>& a) noexcept {
+  static bool set_box(const CriticalFrame<N>& f, Phase phase, double t, const Vector<N>& a, LpBox<N>& box) noexcept {
     const JointLimits<N>& L = f.limits;
     const BrakeInput<N>& in = f.in;
     for (Index j = 0; j < L.dofs(); ++j) {
@@ -234,17 +234,17 @@ class RampLps {
         }
       }
       if (j != f.c && !(lo <= hi)) return false;
-      box_.lower[j] = lo;
-      box_.upper[j] = hi;
+      box.lower[j] = lo;
+      box.upper[j] = hi;
       // The LPs' origin (y = 0): the box's corner nearest f.target once t is known, where
       // closest() is optimal if it is feasible, so it pivots only for the rows that bind;
       // for the shortest ramp the corner nearest the ramp's start (the others move
       // little in a short ramp).
       const bool from_above = t > 0.0 ? a[j] < f.target[j] : start > 0.5 * (lo + hi);
-      box_.origin[j] = from_above ? hi : lo;
-      box_.sign[j] = from_above ? -1.0 : 1.0;
+      box.origin[j] = from_above ? hi : lo;
+      box.sign[j] = from_above ? -1.0 : 1.0;
     }
-    box_.origin[f.c] = f.a_c;  // fixed (add_row)
+    box.origin[f.c] = f.a_c;  // fixed (add_row)
     return true;
   }
 
@@ -252,16 +252,16 @@ class RampLps {
   [[nodiscard]] static Index column(Index c, Index j) noexcept { return j == c ? -1 : (j < c ? j : j - 1); }
 
   /// Adds row g'a + h t <= d to lp_ in the variables y_j >= 0 of a_j = origin_j +
-  /// sign_j y_j (box_) and t = t_known, plus t_ref * x[t_column] if t_column >= 0.
-  void add_row(const CriticalFrame<N>& f, Index r, const Vector<N>& g, double h, double d, double scale,
+  /// sign_j y_j (`box`) and t = t_known, plus t_ref * x[t_column] if t_column >= 0.
+  void add_row(const CriticalFrame<N>& f, const LpBox<N>& box, Index r, const Vector<N>& g, double h, double d, double scale,
                Index t_column, double t_known) noexcept {
     const Index n = f.limits.dofs();
     const double inv = 1.0 / scale;
     double* coefficients = lp_.row(r);
     for (Index j = 0, col = 0; j < n; ++j)
-      if (j != f.c) coefficients[col++] = g[j] * box_.sign[j] * inv;
+      if (j != f.c) coefficients[col++] = g[j] * box.sign[j] * inv;
     if (t_column >= 0) coefficients[t_column] = h * f.t_ref * inv;
-    lp_.b(r) = (d - g.dot(box_.origin) - h * t_known) * inv;  // origin_c = a_c
+    lp_.b(r) = (d - g.dot(box.origin) - h * t_known) * inv;  // origin_c = a_c
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -278,22 +278,22 @@ class RampLps {
 
   /// y_j <= upper_j - lower_j for the others (y_j >= 0 is the box's other side), from
   /// row r on.
-  void add_upper_rows(const CriticalFrame<N>& f, Index& r) noexcept {
+  void add_upper_rows(const CriticalFrame<N>& f, const LpBox<N>& box, Index& r) noexcept {
     for (Index j = 0; j < f.limits.dofs(); ++j) {
       if (j == f.c) continue;
       lp_.a(r, column(f.c, j)) = 1.0 / f.limits.ddq_max[j];
-      lp_.b(r++) = (box_.upper[j] - box_.lower[j]) / f.limits.ddq_max[j];
+      lp_.b(r++) = (box.upper[j] - box.lower[j]) / f.limits.ddq_max[j];
     }
   }
 
   /// a from the LP's solution (a_c = f.a_c).
-  void read_solution(const CriticalFrame<N>& f, Vector<N>& a) const noexcept {
+  void read_solution(const CriticalFrame<N>& f, const LpBox<N>& box, Vector<N>& a) const noexcept {
     for (Index j = 0; j < f.limits.dofs(); ++j)
-      a[j] = j == f.c ? f.a_c : box_.origin[j] + box_.sign[j] * lp_.x()[column(f.c, j)];
+      a[j] = j == f.c ? f.a_c : box.origin[j] + box.sign[j] * lp_.x()[column(f.c, j)];
   }
 
   SmallLp lp_;
-  LpBox<N> box_;  // the current LP's (set_box)
+  LpBox<N> box_;  // the box of the LP in lp_ (workspace: set_box writes it, the rows and the solution read it)
   Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;
 };
 

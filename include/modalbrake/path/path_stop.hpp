@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "modalbrake/detail/path_knots.hpp"
 #include "modalbrake/path/path_constraints.hpp"
 #include "modalbrake/path/path_plan.hpp"
 #include "modalbrake/path/path_plan_check.hpp"
@@ -73,9 +74,7 @@ class PathStopPlanner {
   }
 
  private:
-  struct State {
-    double t, s, v, a;
-  };
+  using State = detail::PathKnot;
 
   [[nodiscard]] InputError check(const PathDynamics<N>& dynamics, const PathState& x0,
                                  const PathPlan<N>& out) const noexcept {
@@ -89,10 +88,6 @@ class PathStopPlanner {
 
   void load(double s) noexcept { c_.load(*dyn_, limits_.torque_interface, s); }
 
-  static State advance(const State& x, double j, double h) noexcept {
-    return {x.t + h, x.s + h * (x.v + h * (0.5 * x.a + j * h / 6.0)), x.v + h * (x.a + 0.5 * j * h), x.a + j * h};
-  }
-
   /// The exit from `x` at the largest jerk the limits allow: the speed left when
   /// d^2s/dt^2 is back at zero (negative: the speed it lacks). With `record`, its knots
   /// after `x` and the landing at rest are appended to it.
@@ -101,29 +96,21 @@ class PathStopPlanner {
     load(x.s);  // then each step's end as first predicted, as brake_step does
     for (int i = 0; i < PathPlan<N>::kMaxKnots; ++i) {
       if (!(x.a < 0.0)) {
-        if (record) land(x, *record);
+        if (record) detail::land(x, *record);
         return x.v;
       }
       double j = std::max(c_.jerk(limits_, x.v, x.a, scale).hi, 1e-12);
       const bool last = -x.a <= j * h || x.v <= 0.0 || (record && record->knots + 2 >= PathPlan<N>::kMaxKnots);
       if (last) {
-        if (record) land(x, *record);
+        if (record) detail::land(x, *record);
         return x.v - x.a * x.a / (2.0 * j);
       }
-      load(advance(x, j, h).s);
-      j = std::max(std::min(j, c_.step_jerk(limits_, advance(x, j, h).v, x.a, h, scale).hi), 1e-12);
-      x = advance(x, j, h);
-      if (record) store(x, record->knots++, *record);
+      load(detail::advance(x, j, h).s);
+      j = std::max(std::min(j, c_.step_jerk(limits_, detail::advance(x, j, h).v, x.a, h, scale).hi), 1e-12);
+      x = detail::advance(x, j, h);
+      if (record) detail::store(x, record->knots++, *record);
     }
     return x.v;
-  }
-
-  /// Appends the landing at rest from `x` with constant jerk a^2 / (2 v).
-  void land(const State& x, PathPlan<N>& out) const noexcept {
-    const bool braking = x.a < 0.0 && x.v > 0.0;
-    const double tau = braking ? 2.0 * x.v / -x.a : 0.0;
-    store(State{x.t + tau, x.s + (braking ? 2.0 * x.v * x.v / (-3.0 * x.a) : 0.0), 0.0, 0.0}, out.knots++, out);
-    out.duration = out.t[out.knots - 1];
   }
 
   /// The braking step of length h from `x` (loaded at x.s); leaves the constraints
@@ -131,12 +118,12 @@ class PathStopPlanner {
   [[nodiscard]] State brake_step(const State& x, double h, double scale) noexcept {
     const Interval J0 = c_.jerk(limits_, x.v, x.a, scale);
     const double j0 = J0.clamp((lowest(c_.acceleration(limits_, x.v, scale)) - x.a) / h);
-    const State y = advance(x, j0, h);
+    const State y = detail::advance(x, j0, h);
     load(y.s);
     Interval J = c_.step_jerk(limits_, y.v, x.a, h, scale);  // at the end, whatever jerk is taken
     J.lo = std::max(J.lo, J0.lo);
     J.hi = std::min(J.hi, J0.hi);
-    return advance(x, J.clamp((lowest(c_.acceleration(limits_, y.v, scale)) - x.a) / h), h);
+    return detail::advance(x, J.clamp((lowest(c_.acceleration(limits_, y.v, scale)) - x.a) / h), h);
   }
 
   /// The braking's target acceleration: the lowest the limits allow; where they conflict
@@ -179,7 +166,7 @@ class PathStopPlanner {
         const State y = brake_step(x, step_, scale);
         ran_off = y.s > dyn_->path().end();
         more = y.v > 0.0 && !ran_off;
-        if (more) store(x = y, out.knots++, out);
+        if (more) detail::store(x = y, out.knots++, out);
       }
       // The grid fits the stop when the braking took about target_steps_ steps.
       const int steps = out.knots - 1;
@@ -195,7 +182,7 @@ class PathStopPlanner {
     if (first < 0) first = last;
     // The exit's leftover speed f: bracketed over the knots from where the braking's own
     // jerk first ran short (searching out by doubling steps), then regula falsi in time.
-    auto f_at = [&](int k) { return exit_speed(knot(out, k), scale, nullptr); };
+    auto f_at = [&](int k) { return exit_speed(detail::knot(out, k), scale, nullptr); };
     int lo = first, hi = -1;
     double f_lo = f_at(first), f_hi = -1.0;
     Ending ending = Ending::Fits;
@@ -228,7 +215,7 @@ class PathStopPlanner {
       int side = 0;  // Illinois: halve the end that stays
       for (int r = 0; r < kSwitchIterations; ++r) {
         const double t_mid = t_lo + (t_hi - t_lo) * f_lo / (f_lo - f_hi);
-        const double f = exit_speed(state_at(out, last, t_mid), scale, nullptr);
+        const double f = exit_speed(detail::state_at(out, last, t_mid), scale, nullptr);
         if (f >= 0.0) {
           t_lo = t_mid, f_lo = f;
           if (side == 1) f_hi *= 0.5;
@@ -240,28 +227,12 @@ class PathStopPlanner {
         }
       }
     }
-    const State x = state_at(out, last, t_lo);
+    const State x = detail::state_at(out, last, t_lo);
     out.knots = out.segment_of(t_lo, last) + 1;
-    if (x.t > out.t[out.knots - 1]) store(x, out.knots++, out);
+    if (x.t > out.t[out.knots - 1]) detail::store(x, out.knots++, out);
     (void)exit_speed(x, scale, &out);
     if (ran_off || out.s_stop() > dyn_->path().end()) ending = Ending::PathEnd;
     return ending;
-  }
-
-  /// The braking state at `time` on the knots 0..last of `p`.
-  [[nodiscard]] static State state_at(const PathPlan<N>& p, int last, double time) noexcept {
-    const int k = p.segment_of(time, last);
-    if (k >= last) return knot(p, last);
-    const double j = (p.a[k + 1] - p.a[k]) / (p.t[k + 1] - p.t[k]);
-    return advance(knot(p, k), j, time - p.t[k]);
-  }
-
-  [[nodiscard]] static State knot(const PathPlan<N>& p, int k) noexcept { return {p.t[k], p.s[k], p.v[k], p.a[k]}; }
-  static void store(const State& x, int k, PathPlan<N>& p) noexcept {
-    p.t[k] = x.t;
-    p.s[k] = x.s;
-    p.v[k] = x.v;
-    p.a[k] = x.a;
   }
 
   /// The braking step: the estimated stop over target_steps_.
