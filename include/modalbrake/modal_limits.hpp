@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <utility>
 
 #include "modalbrake/box_volume.hpp"
 #include "modalbrake/limits.hpp"
@@ -104,6 +105,35 @@ class ModalLimitsCalculator {
   [[nodiscard]] InputError compute(const ModalDecomposition<N>& modal, const JointLimits<N>& limits,
                                    LimitsMethod method, const LimitsState<N>& state,
                                    ModalLimits<N>& out, bool optimize_velocity = true) noexcept {
+    return compute_boxes(modal, limits, method, state, out, optimize_velocity, nullptr);
+  }
+
+  /// The symmetric boxes of `given` (e.g. a braking map's, computed at a nearby
+  /// configuration) scaled down to hold at `modal` and `state`: the velocity, acceleration
+  /// and jerk box each by the largest k <= 1 that the Conservative rows allow, into `out`,
+  /// and the three k into `scale`. Validates every input first. Real-time safe.
+  [[nodiscard]] InputError fit(const ModalDecomposition<N>& modal, const JointLimits<N>& limits,
+                               const LimitsState<N>& state, const ModalLimits<N>& given, ModalLimits<N>& out,
+                               double scale[3]) noexcept {
+    const Index n = modal.dofs();
+    for (auto [box, field] : {std::pair{&given.dq_max, Field::dq_max}, {&given.ddq_max, Field::ddq_max},
+                              {&given.dddq_max, Field::dddq_max}}) {
+      if (auto e = check_size(*box, n, field); !e) return e;
+      if (auto e = usable(*box, field); !e) return e;
+    }
+    if (auto e = compute_boxes(modal, limits, LimitsMethod::Conservative, state, out, false, &given); !e) return e;
+    scale[0] = factor(out.dq_max, given.dq_max);
+    scale[1] = factor(out.ddq_max, given.ddq_max);
+    scale[2] = factor(out.dddq_max, given.dddq_max);
+    return {};
+  }
+
+ private:
+  /// compute(), with Conservative boxes scaled from `given`'s where it is not null (fit())
+  /// and from the joint limits where it is.
+  [[nodiscard]] InputError compute_boxes(const ModalDecomposition<N>& modal, const JointLimits<N>& limits,
+                                         LimitsMethod method, const LimitsState<N>& state, ModalLimits<N>& out,
+                                         bool optimize_velocity, const ModalLimits<N>* given) noexcept {
     const Index n = modal.dofs();
     if (auto e = validate(limits); !e) return e;
     if (auto e = check_size(limits.dq_max, n, Field::dq_max); !e) return e;
@@ -127,7 +157,8 @@ class ModalLimitsCalculator {
     box_.A().topRows(n) = absQ_;
     box_.c().head(n) = limits.dq_max;
     const LimitsMethod velocity_method = optimize_velocity ? method : LimitsMethod::Conservative;
-    if (auto e = choose_box(velocity_method, n, limits.dq_max, Field::dq_max, out.dq_max, out); !e)
+    if (auto e = choose_box(velocity_method, n, given ? given->dq_max : limits.dq_max, Field::dq_max, out.dq_max, out);
+        !e)
       return e;
 
     // Acceleration (and torque).
@@ -138,7 +169,9 @@ class ModalLimitsCalculator {
       box_.c().head(n) = hi_.cwiseMin(-lo_);
       box_.A().middleRows(n, n) = absQ_;
       box_.c().segment(n, n) = limits.ddq_max;
-      if (auto e = choose_box(method, 2 * n, limits.ddq_max, Field::ddq_max, out.ddq_max, out); !e)
+      if (auto e = choose_box(method, 2 * n, given ? given->ddq_max : limits.ddq_max, Field::ddq_max, out.ddq_max,
+                              out);
+          !e)
         return e;
       out.ddq_min = -out.ddq_max;
     }
@@ -155,7 +188,9 @@ class ModalLimitsCalculator {
     box_.c().head(n) = limits.dtau_max - mdot_ddq_;
     box_.A().middleRows(n, n) = absQ_;
     box_.c().segment(n, n) = limits.dddq_max;
-    if (auto e = choose_box(method, 2 * n, limits.dddq_max, Field::dddq_max, out.dddq_max, out); !e)
+    if (auto e = choose_box(method, 2 * n, given ? given->dddq_max : limits.dddq_max, Field::dddq_max, out.dddq_max,
+                            out);
+        !e)
       return e;
 
     out.tau_min = m.cwiseProduct(out.ddq_min);
@@ -163,7 +198,13 @@ class ModalLimitsCalculator {
     return {};
   }
 
- private:
+  /// k of the box b = k L that scale_box gave: read along L's largest entry, where it is exact.
+  static double factor(const VectorN& b, const VectorN& L) noexcept {
+    Index largest = 0;
+    L.maxCoeff(&largest);
+    return b[largest] / L[largest];
+  }
+
   /// The box for the rows already in box_: uniform scaling of `L` (Conservative) or
   /// volume-maximal.
   /// `field` names the limit the box is for, in the report if no usable box exists.

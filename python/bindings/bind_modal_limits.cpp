@@ -108,6 +108,30 @@ void bind_modal_limits(nb::module_& m) {
       "M"_a, "limits"_a, "method"_a = "conservative", "Mdot"_a = nb::none(), "dq"_a = nb::none(),
       "ddq"_a = nb::none(), "n"_a = nb::none(),
       "(limits, Q, m) for mass matrix M and joint limits (see modalbrake.modal_limits).");
+
+  m.def(
+      "fit_modal_limits",
+      [](const Eigen::MatrixXd& M, const Limits& limits, const Eigen::VectorXd& dq_max, const Eigen::VectorXd& ddq_max,
+         const Eigen::VectorXd& dddq_max, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n) {
+        const Index dofs = M.rows();
+        ModalDecomposition<Dynamic> modal(dofs);
+        raise_if_error(check_size(limits.dq_max, dofs, Field::dq_max));
+        raise_if_error(modal.compute(to_core(M, dofs, Field::M)));
+        LimitsState<Dynamic> state(dofs);
+        state.Mdot = to_core(Mdot, dofs, Field::Mdot);
+        state.n = to_core(n, dofs, Field::n);
+        ModalLimits<Dynamic> given(dofs), out(dofs);
+        given.dq_max = to_core(dq_max, dofs, Field::dq_max);
+        given.ddq_max = to_core(ddq_max, dofs, Field::ddq_max);
+        given.dddq_max = to_core(dddq_max, dofs, Field::dddq_max);
+        ModalLimitsCalculator<Dynamic> calculator(dofs);
+        double scale[3];
+        raise_if_error(calculator.fit(modal, limits, state, given, out, scale));
+        return std::make_tuple(out.dq_max, out.ddq_max, out.dddq_max, std::make_tuple(scale[0], scale[1], scale[2]));
+      },
+      "M"_a, "limits"_a, "dq_max"_a, "ddq_max"_a, "dddq_max"_a, "Mdot"_a, "n"_a,
+      "(dq_max, ddq_max, dddq_max, (k_v, k_a, k_j)): the symmetric modal boxes given, each scaled by the largest "
+      "k <= 1 with which it holds at M, Mdot, n (ModalLimitsCalculator::fit).");
 }
 
 }  // namespace modalbrake::python

@@ -210,5 +210,57 @@ TEST(ModalLimits, FixedSizeEqualsDynamic) {
   }
 }
 
+TEST(ModalLimits, FitScalesGivenBoxesIntoTheRowsAndKeepsThoseThatFit) {
+  std::mt19937 rng(options().seed + 7);
+  const int count = std::max(1, options().count / 10);
+  for (int trial = 0; trial < count; ++trial) {
+    const int dofs = 1 + trial % 7;
+    const Case c = random_case(rng, dofs);
+    const Computed optimized = compute(c, LimitsMethod::Optimized);
+    ASSERT_TRUE(optimized.error.ok()) << message(optimized.error);
+    LimitsState<Dynamic> state(dofs);
+    state.Mdot = c.Mdot;
+    state.n = c.n;
+    ModalLimitsCalculator<Dynamic> calc(dofs);
+    // A box that holds here is kept as it is.
+    ModalLimits<Dynamic> out(dofs);
+    double k[3];
+    ASSERT_TRUE(calc.fit(optimized.modal, c.L, state, optimized.limits, out, k).ok());
+    for (double ki : k) EXPECT_NEAR(ki, 1.0, 1e-9);
+    EXPECT_LT((out.dq_max - optimized.limits.dq_max).norm(), 1e-9 * optimized.limits.dq_max.norm());
+    // Three times too large: scaled down to the rows' boundary, along its own direction.
+    ModalLimits<Dynamic> large = optimized.limits;
+    large.dq_max *= 3.0;
+    large.ddq_max *= 3.0;
+    large.dddq_max *= 3.0;
+    ASSERT_TRUE(calc.fit(optimized.modal, c.L, state, large, out, k).ok());
+    EXPECT_LE(k[0], 1.0 / 3.0 + 1e-9);
+    EXPECT_LE(k[1], 1.0 / 3.0 + 1e-9);
+    EXPECT_LT((out.dq_max - k[0] * large.dq_max).norm(), 1e-12 * large.dq_max.norm());
+    EXPECT_LT((out.ddq_max - k[1] * large.ddq_max).norm(), 1e-12 * large.ddq_max.norm());
+    Computed fitted{optimized.modal, out, {}};
+    fitted.limits.ddq_min = -out.ddq_max;
+    expect_feasible(c, fitted, LimitsMethod::Conservative);
+    // At least one row binds: 1 % more would not fit.
+    const MatrixX absQ = optimized.modal.Q().cwiseAbs();
+    EXPECT_GT((absQ * (1.01 * out.dq_max)).cwiseQuotient(c.L.dq_max).maxCoeff(), 1.0);
+  }
+}
+
+TEST(ModalLimits, FitRefusesABoxThatIsNotPositive) {
+  std::mt19937 rng(options().seed);
+  const Case c = random_case(rng, 3);
+  const Computed r = compute(c, LimitsMethod::Conservative);
+  LimitsState<Dynamic> state(3);
+  ModalLimits<Dynamic> given = r.limits, out(3);
+  given.ddq_max[1] = 0.0;
+  ModalLimitsCalculator<Dynamic> calc(3);
+  double k[3];
+  const InputError e = calc.fit(r.modal, c.L, state, given, out, k);
+  EXPECT_EQ(e.code, Result::ErrorNumerical);
+  EXPECT_EQ(e.field, Field::ddq_max);
+  EXPECT_EQ(e.index, 1);
+}
+
 }  // namespace
 }  // namespace modalbrake::test

@@ -12,7 +12,7 @@ from .._core import Result
 from ..errors import InfeasibleLimitsError, InvalidInputError
 from ..modal_limits import ModalLimits, modal_decomposition
 from ..validation import check_finite, positive_int
-from .boxes import SYMMETRIC_METHODS, feasible_boxes
+from .boxes import SYMMETRIC_METHODS, feasible_modal_box
 from .columns import BOXES
 from .file import FORMAT, FORMAT_VERSION, content_sha256, info_json, read_map, write_map
 from .recipe import LIMIT_FIELDS, RobotRecipe, payload_tuple
@@ -252,14 +252,13 @@ class BrakingMap:
             dq = checked_configuration(dq, robot, "dq")
             Mdot, nle = robot.mass_matrix_dot(q, dq)[None], robot.nonlinear_effects(q, dq)[None]
         n = robot.dofs
-        stored = np.stack([self._combine(self._boxes[method], rows, w, mode, np.min)[0].reshape(3, n)
-                           for method in SYMMETRIC_METHODS])
-        boxes, factors = feasible_boxes(Q, m, robot.limits, stored, Mdot, nle)
         limits, scale = {}, {}
-        for method, (b_v, b_a, b_j), k in zip(SYMMETRIC_METHODS, boxes, factors):
+        for method in SYMMETRIC_METHODS:
+            stored = self._combine(self._boxes[method], rows, w, mode, np.min)[0].reshape(3, n)
+            b_v, b_a, b_j, k = feasible_modal_box(M, robot.limits, *stored, Mdot, nle)
             limits[method] = ModalLimits(method=method, Q=Q, m=m, dq_max=b_v, ddq_min=-b_a, ddq_max=b_a,
                                          dddq_max=b_j, tau_min=-m * b_a, tau_max=m * b_a, iterations=0)
-            scale[method] = tuple(k.tolist())
+            scale[method] = k
         return MapQuery(q=q, mode=mode, neighbours=rows[0], weights=w[0], distance=float(distance[0]),
                         values=values, limits=limits, scale=scale)
 
