@@ -25,6 +25,8 @@ constexpr double kMaxJerk = 1e8;           ///< dddq_max [rad/s^3]: kMaxAccelera
 constexpr double kMaxTorque = 1e6;         ///< |n|, |tau_min|, tau_max [Nm]: a hundred tonnes at 1 m
 constexpr double kMaxTorqueRate = 1e9;     ///< dtau_max [Nm/s]: kMaxTorque in 1 ms
 constexpr double kMaxInertia = 1e6;        ///< |M_ij| [kg m^2]: a hundred tonnes at 1 m
+constexpr double kMinInertia = 1e-9;       ///< smallest eigenvalue of M [kg m^2]: far below any joint's
+                                           ///< rotor inertia (1e-5 and up), far above underflow
 constexpr double kMaxInertiaRate = 1e8;    ///< |Mdot_ij|, |dn_dv_ij| [kg m^2/s]: kMaxInertia in 10 ms
 constexpr double kMaxDuration = 1e6;       ///< model instants along a stop [s]: eleven days
 /// Smallest velocity, acceleration, jerk, torque and torque-rate limit [SI]: a millionth

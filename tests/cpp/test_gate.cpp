@@ -233,13 +233,27 @@ TEST(Gate, SingularMassMatricesAreRefusedAlikeByEveryMethod) {
     for (Method m : {Method::Direct, Method::Critical})
       expect_refused(run(m, s.L, trigger_input(s), &model), Result::ErrorNotPositiveDefinite, Field::M_path, name(m));
   }
-  eigenvalues[6] = 1e-11 * 2.0;  // above the tolerance: every method plans
+  eigenvalues[6] = 1e-9 * 2.0;  // above the tolerance and kMinInertia: every method plans
   BrakeInput<Dynamic> in = trigger_input(s);
   in.M = with_eigenvalues(eigenvalues, 6);
   for (Method method : kMethods) {
     const Outcome o = run(method, s.L, in);
     EXPECT_TRUE(o.error.ok()) << name(method) << ": " << message(o.error);
   }
+}
+
+TEST(Gate, MassMatricesBelowTheSmallestInertiaAreRefusedByEveryMethod) {
+  // Well conditioned, but with less inertia than any joint has: refused, not planned
+  // with accelerations that M ddq turns into nothing.
+  const RandomState s = state(5);
+  for (double scale : {1e-38, 1e-12, 0.5 * kMinInertia}) {
+    BrakeInput<Dynamic> in = trigger_input(s);
+    in.M = MatrixX::Identity(7, 7) * scale;
+    for (Method m : kMethods) expect_refused(run(m, s.L, in), Result::ErrorNotPositiveDefinite, Field::M, name(m));
+  }
+  BrakeInput<Dynamic> in = trigger_input(s);
+  in.M = MatrixX::Identity(7, 7) * (2.0 * kMinInertia);
+  EXPECT_TRUE(run(Method::Direct, s.L, in).error.ok());
 }
 
 TEST(Gate, ModelCountBeyondCapacityIsRefusedBeforeAnyPathIsRead) {

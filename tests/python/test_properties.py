@@ -544,6 +544,20 @@ def test_mass_matrices_singular_to_working_precision_are_refused_by_every_method
     run(check, count, seed, 15)
 
 
+@pytest.mark.parametrize("call", MASS_MATRIX_CALLS)
+def test_mass_matrices_below_the_smallest_inertia_are_refused_by_every_method(call, count, seed):
+    """Well conditioned, one joint or more, but an eigenvalue below 1e-9 kg m^2 (no joint has
+    so little inertia): refused naming M, as a singular matrix is."""
+    @given(st.data(), cases(), st.floats(1e-300, 0.99e-9))
+    def check(data, case, smallest):
+        m = 1.0 + 9.0 * data.draw(unit(case.dofs))
+        M = np.diag(m / np.max(m) * smallest)
+        e = refusal(call_with_mass_matrix(M, case, call))
+        assert e.field == "M", str(e)
+
+    run(check, count, seed, 15)
+
+
 # --- a velocity below the rest threshold ---------------------------------------------------------
 
 @pytest.mark.parametrize("method", mb.METHODS)

@@ -130,24 +130,33 @@ def test_not_symmetric():
         assert isinstance(e, InvalidInputError)
 
 
-@pytest.mark.parametrize("eigenvalue, shown", [(-0.5, "-0.5"), (0.0, "0"), (1e-12, "1e-12")],
+@pytest.mark.parametrize("eigenvalue, shown", [(-0.5, "-0.5"), (0.0, "0"), (1e-9, "1e-09")],
                          ids=["negative", "zero", "below-1e-12-relative"])
 def test_not_positive_definite(eigenvalue, shown):
-    """The smallest eigenvalue must exceed 1e-12 times the largest (here 3 kg m^2): refused for a
-    diagonal M (exact eigenvalues, exact message) and the same M rotated (eigenvalues to 1e-15)."""
-    message = f"M is not positive definite: eigenvalue m[0] = {shown} must be > 3e-12 [kg m^2]"
-    eigenvalues = np.array([1.0, eigenvalue, 3.0])
+    """The smallest eigenvalue must exceed 1e-12 times the largest (here 3000 kg m^2): refused
+    for a diagonal M (exact eigenvalues, exact message) and the same M rotated (eigenvalues to
+    1e-12 of the largest)."""
+    message = f"M is not positive definite: eigenvalue m[0] = {shown} must be > 3e-09 [kg m^2]"
+    eigenvalues = np.array([1000.0, eigenvalue, 3000.0])
     for method in mb.MODAL_METHODS:
         raises(lambda: mb.modal_limits(np.diag(eigenvalues), limits(), method),
                NotPositiveDefiniteError, Result.ErrorNotPositiveDefinite, "M",
-               0, value=eigenvalue, bound=3e-12, message=message)
+               0, value=eigenvalue, bound=3e-9, message=message)
     R = np.linalg.qr(np.arange(9.0).reshape(3, 3) + np.eye(3))[0]
     M = (R * eigenvalues) @ R.T
     M = 0.5 * (M + M.T)
     e = raises(lambda: mb.modal_decomposition(M), NotPositiveDefiniteError, Result.ErrorNotPositiveDefinite, "M", 0)
-    assert e.value == pytest.approx(eigenvalue, abs=1e-15) and e.bound == pytest.approx(3e-12, rel=1e-12)
-    eigenvalues[1] = 1e-11  # > 3e-12: accepted
+    assert e.value == pytest.approx(eigenvalue, abs=1e-12) and e.bound == pytest.approx(3e-9, rel=1e-12)
+    eigenvalues[1] = 1e-8  # > 3e-9: accepted
     assert np.all(mb.modal_limits((R * eigenvalues) @ R.T, limits()).dq_max > 0)
+
+
+def test_a_mass_matrix_with_less_inertia_than_any_joint_is_refused():
+    """Well conditioned but below 1e-9 kg m^2 (kMinInertia): refused with that bound, however
+    small its largest eigenvalue (a 1 x 1 matrix too)."""
+    for M in (np.diag([4e-10, 5e-10, 6e-10]), np.array([[1e-38]])):
+        e = raises(lambda: mb.modal_decomposition(M), NotPositiveDefiniteError, Result.ErrorNotPositiveDefinite, "M", 0)
+        assert e.value == pytest.approx(M.min() if M.size == 1 else 4e-10) and e.bound == 1e-9
 
 
 # --- limits --------------------------------------------------------------------------------------
