@@ -29,9 +29,9 @@ enum PlanFlag : unsigned {
                                            ///< of a modal stop, anywhere along a direct stop (exact range)
   kOrthantFallback = 1u << 4,              ///< orthant box infeasible here; optimized used instead
   kVelocityLimitExceeded = 1u << 5,        ///< a joint's speed along the stop rises above max(dq_max_j, |dq0_j|)
-  kModelLimitExceeded = 1u << 8,           ///< with the model, the bounded torque or the rated torque rate at the
-                                           ///< plan's knots beyond its limit by more than kUnsettledTolerance
-                                           ///< (a critical stop whose model passes did not settle: ModelPass)
+  kModelLimitExceeded = 1u << 8,           ///< with the model, the bounded torque or the rated torque rate beyond
+                                           ///< its limit by more than kModelLimitTolerance (a critical stop whose
+                                           ///< model passes did not settle, or beyond the limits: ModelPass)
   // Bits 6 and 7 are the path stop's (path/path_plan.hpp); 9 and 10 the Python start policy's.
 };
 

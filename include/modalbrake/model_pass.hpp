@@ -43,10 +43,11 @@ constexpr double kRateMargin = 1e-3;
 /// critical-joint stop and of the plan it was planned from may be for it to be kept.
 constexpr double kInstantTolerance = 1e-3;
 constexpr double kRestPositionTolerance = 1e-3;
-/// How far beyond its limits, with the model at its knots, an unsettled critical-joint
-/// stop may go before the direct stop with the model is planned to compare: the
-/// instants of an unsettled plan come from the other plan of the pair.
-constexpr double kUnsettledTolerance = 1e-3;
+/// How far beyond its limits, with the model, a critical-joint stop may go unflagged
+/// (kModelLimitExceeded): the share its torque-rate rows keep free (kRateMargin). An
+/// unsettled stop beyond it at its knots is compared with the direct stop with the model
+/// (the instants of an unsettled plan come from the other plan of the pair).
+constexpr double kModelLimitTolerance = kRateMargin;
 
 /// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
 /// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
@@ -72,6 +73,11 @@ class ModelPass {
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
   /// pass, the settling passes and the direct stop's two.
   static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
+  /// Points inside each segment at which a stop beyond the limits is checked.
+  static constexpr int kCheckPoints = 4;
+  /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
+  static constexpr unsigned kBeyondLimitsFlags =
+      kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
 
   /// Allocates every workspace for `dofs` joints. Not real-time safe.
   explicit ModelPass(Index dofs)
@@ -97,12 +103,22 @@ class ModelPass {
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
   /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
   /// two where an unsettled pair keeps neither plan within the limits at its knots.
+  /// A stop that the trigger state takes beyond the velocity or acceleration limits
+  /// (kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit)
+  /// is checked with the model at kCheckPoints points of each segment too, and flagged
+  /// kModelLimitExceeded where it goes beyond kModelLimitTolerance: there the rate of n
+  /// peaks between the instants the rows hold it at.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
     calls_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
-    return plan_critical(planner, in, model, out);
+    if (auto e = plan_critical(planner, in, model, out); !e) return e;
+    if (!(out.flags & kBeyondLimitsFlags) || (out.flags & kModelLimitExceeded)) return {};
+    double ratio = 0.0;
+    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints); !e) return e;
+    if (ratio > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
+    return {};
   }
 
   /// Where the model is evaluated along a direct stop (the top of this file), into `t`
@@ -154,15 +170,19 @@ class ModelPass {
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
-  /// of the stop), into `ratio`. Real-time safe.
+  /// of the stop) and at `interior` evenly spaced points inside each, into `ratio`.
+  /// Real-time safe.
   template <class Model>
-  [[nodiscard]] InputError ratio_at_knots(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                          double& ratio) noexcept {
+  [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                            double& ratio, int interior = 0) noexcept {
     ratio = 0.0;
     const double eps = 1e-9 * p.duration;
-    for (int end = 0; end < 2; ++end) {
+    for (int point = 0; point < interior + 2; ++point) {
       for (int k = 0; k + 1 < p.knots; ++k) {
-        p.sample(end == 0 ? p.t[k] + eps : p.t[k + 1] - eps, sample_);
+        const double t = point == 0   ? p.t[k] + eps
+                         : point == 1 ? p.t[k + 1] - eps
+                                      : p.t[k] + (p.t[k + 1] - p.t[k]) * double(point - 1) / double(interior + 1);
+        p.sample(t, sample_);
         if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
         const bool carries_n = bound_carries_n(limits.torque_interface);
         for (Index j = 0; j < dofs(); ++j) {
@@ -242,19 +262,19 @@ class ModelPass {
       }
     }
     double ratio_plan = 0.0, ratio_made_from = 0.0;
-    if (auto e = ratio_at_knots(*plan, planner.limits(), model, ratio_plan); !e) return e;
-    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
+    if (auto e = ratio_with_model(*plan, planner.limits(), model, ratio_plan); !e) return e;
+    if (auto e = ratio_with_model(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
     const double ratio = std::min(ratio_plan, ratio_made_from);
     out = ratio_plan < ratio_made_from ? *plan : *made_from;
-    if (ratio <= 1.0 + kUnsettledTolerance) return {};
+    if (ratio <= 1.0 + kModelLimitTolerance) return {};
     // Neither keeps the limits at its own knots: the direct stop with the model, whose
     // one pass holds the rate of n everywhere, where it does better.
     if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
     made_from->assign(direct_[1], in.dq, sample_);
     double ratio_direct = 0.0;
-    if (auto e = ratio_at_knots(*made_from, planner.limits(), model, ratio_direct); !e) return e;
+    if (auto e = ratio_with_model(*made_from, planner.limits(), model, ratio_direct); !e) return e;
     if (ratio_direct < ratio) out = *made_from;
-    if (std::min(ratio, ratio_direct) > 1.0 + kUnsettledTolerance) out.flags |= kModelLimitExceeded;
+    if (std::min(ratio, ratio_direct) > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
   }
 

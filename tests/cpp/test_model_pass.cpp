@@ -89,8 +89,8 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
     settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     double with_model = 0.0, without = 0.0;
-    ASSERT_TRUE(pass.ratio_at_knots(out, planner.limits(), c.model, with_model).ok());
-    ASSERT_TRUE(pass.ratio_at_knots(frozen, planner.limits(), c.model, without).ok());
+    ASSERT_TRUE(pass.ratio_with_model(out, planner.limits(), c.model, with_model).ok());
+    ASSERT_TRUE(pass.ratio_with_model(frozen, planner.limits(), c.model, without).ok());
     // The rate keeps kRateMargin free; the torque holds at the model instants, which lie
     // within kInstantTolerance of the stop from the knots once settled.
     EXPECT_LE(with_model, 1.0 + 1e-4) << "trial " << trial;

@@ -98,9 +98,10 @@ def test_rating_the_command_without_gravity_changes_the_stop(rng):
 
 def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
     """7 joints at their velocity limit, accelerating along it: the hardest states for the
-    model passes (they may not settle). A stop whose rated torque rate, with the model,
-    goes more than 2 % beyond dtau_max carries model_limit_exceeded. The seed is fixed:
-    its 150 states hold two such stops."""
+    model passes (the rate of n peaks between the instants they hold it at). A stop whose
+    rated torque rate, with the model, goes more than 0.1 % beyond dtau_max carries
+    model_limit_exceeded, and one that carries it does go beyond dtau_max. The seed is
+    fixed: its 150 states hold a few such stops."""
     rng = np.random.default_rng(3)
     robot = mb.Robot.panda().with_limits(mb.Limits.panda("actuator"))
     L = robot.limits
@@ -112,11 +113,14 @@ def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
         state = robot.state(q, sign * L.dq_max, sign * rng.uniform(0.5, 1.0, robot.dofs) * L.ddq_max)
         plan = robot.plan(planner, state)
         knots = np.asarray(plan.core.knot_times)
-        t = np.clip(np.concatenate([np.linspace(0.0, plan.duration, 101), knots + 1e-9, knots - 1e-9]), 0.0,
+        t = np.clip(np.concatenate([np.linspace(0.0, plan.duration, 401), knots + 1e-9, knots - 1e-9]), 0.0,
                     plan.duration)
         s = plan.sample_many(t)
         rate = max(np.max(np.abs(robot.torque_rate(*x)) / L.dtau_max) for x in zip(s.q, s.dq, s.ddq, s.dddq))
         assert "velocity_limit_exceeded" in plan.flags
-        flagged += "model_limit_exceeded" in plan.flags
-        assert rate <= 1.02 or "model_limit_exceeded" in plan.flags, f"rate {rate:.4f} of dtau_max, not flagged"
-    assert 0 < flagged < 10  # the family has such stops; the flag marks those few, not the family
+        if "model_limit_exceeded" in plan.flags:
+            flagged += 1
+            assert rate > 1.0, f"flagged, but the rate is {rate:.5f} of dtau_max"
+        else:
+            assert rate <= 1.001, f"rate {rate:.5f} of dtau_max, not flagged"
+    assert 0 < flagged < 15  # the family has such stops; the flag marks those few, not the family
