@@ -156,3 +156,8 @@ def test_figure_axes_fit_the_data_and_mark_the_limit_where_it_is_near():
     assert 19.0 < lo < 20.0 and 25.0 < hi < 26.0
     assert not far.lines and "+87 / -87 Nm off scale" in far.texts[0].get_text()
     plt.close(fig)
+    fig, uneven = plt.subplots()
+    fit_to_limit(uneven, np.array([-30.0, 40.0]), 50.0, "Nm", lower=-200.0)  # an asymmetric torque bound
+    assert [line.get_ydata()[0] for line in uneven.lines] == [50.0] and uneven.get_ylim()[1] > 50.0
+    assert "-200 Nm off scale" in uneven.texts[0].get_text()
+    plt.close(fig)

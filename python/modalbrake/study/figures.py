@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -53,16 +54,18 @@ def method_lines(methods) -> dict:
 _TRIGGER = dict(color="0.45", ls=(0, (4, 2, 1, 2)), lw=1.0, label="brake trigger")
 
 
-def fit_to_limit(ax, values, limit: float, unit: str) -> None:
-    """Y axis fitted to ``values``; each of the limits +-limit drawn where it is near the
-    data (the axis then reaches it), else named at the bottom edge as off scale."""
-    lo, hi = (float(np.nanmin(values)), float(np.nanmax(values))) if np.size(values) else (-limit, limit)
-    span = max(hi - lo, 1e-6 * limit)
+def fit_to_limit(ax, values, limit: float, unit: str, lower: Optional[float] = None) -> None:
+    """Y axis fitted to ``values``; each of the limits ``limit`` and ``lower`` (default
+    -limit) drawn where it is near the data (the axis then reaches it; the line's gid is
+    "limit"), else named at the bottom edge as off scale."""
+    lower = -limit if lower is None else lower
+    lo, hi = (float(np.nanmin(values)), float(np.nanmax(values))) if np.size(values) else (lower, limit)
+    span = max(hi - lo, 1e-6 * (limit - lower))
     lo, hi = lo - 0.08 * span, hi + 0.08 * span
     off_scale = []
-    for bound in (limit, -limit):
+    for bound in (limit, lower):
         if lo - 0.6 * span <= bound <= hi + 0.6 * span:
-            ax.axhline(bound, color="red", ls="--", lw=0.8)
+            ax.axhline(bound, color="red", ls="--", lw=0.8, gid="limit")
             lo, hi = min(lo, bound - 0.04 * span), max(hi, bound + 0.04 * span)
         else:
             off_scale.append(f"{bound:+g}")
