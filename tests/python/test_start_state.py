@@ -3,6 +3,7 @@ every command that takes a state: a state that is not one is refused (one line, 
 before any work); a state beyond a limit is planned, flagged and warned about."""
 
 import json
+import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -188,7 +189,74 @@ def test_plan_plot_writes_a_png_of_the_stops(tmp_path):
     from matplotlib.image import imread
 
     height, width = imread(str(out)).shape[:2]
-    assert width > height > 400  # the three rows of panels: joint speeds, accelerations, end-effector speed
+    assert height > width > 800  # five rows of panels over three joints: speeds, accelerations, torques, rates, EE
+
+
+def limits_shown(ax) -> set:
+    """The limits an axis of the plan figure shows: its limit lines' values and those it
+    names off scale (fit_to_limit)."""
+    drawn = {float(line.get_ydata()[0]) for line in ax.lines if line.get_gid() == "limit"}
+    named = {float(v) for text in ax.texts for v in re.findall(r"[+-]\d[\d.e+-]*", text.get_text())}
+    return drawn | named
+
+
+def method_line(ax, method: str):
+    (line,) = [line for line in ax.lines if line.get_label() == method]
+    return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+
+
+def test_plan_plot_draws_torques_and_rates_on_the_model_against_their_limits_and_the_ee_path(tmp_path, monkeypatch,
+                                                                                              capsys):
+    """The figure of plan --plot, through the command: per joint the speed, acceleration,
+    bounded torque and rate of the rate-limited torque (the Panda's: tau_J and d/dt (tau_J -
+    g)) with the model along the stop against their limits, and the EE path from the
+    forward kinematics of q0 to that of the rest."""
+    pytest.importorskip("matplotlib")
+    from modalbrake import cli, plan_figure
+
+    drawn = []
+    real = plan_figure.plan_figure
+    monkeypatch.setattr(plan_figure, "plan_figure", lambda *a: drawn.append(real(*a)) or drawn[-1])
+    out = tmp_path / "stop.png"
+    assert cli.main(["plan", "--ddq", "100,0,0", "--plot", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out and out.stat().st_size > 10_000
+    (fig, axes), = drawn
+    q0, dq0, ddq0 = ROBOT.neutral(), 0.5 * LIMITS.dq_max, np.array([100.0, 0.0, 0.0])  # the command's state
+    for key, (upper, lower) in dict(dq=(LIMITS.dq_max, -LIMITS.dq_max), ddq=(LIMITS.ddq_max, -LIMITS.ddq_max),
+                                    tau=(LIMITS.tau_max, LIMITS.tau_min),
+                                    dtau=(LIMITS.dtau_max, -LIMITS.dtau_max)).items():
+        assert len(axes[key]) == ROBOT.dofs
+        for j, ax in enumerate(axes[key]):
+            assert limits_shown(ax) == {upper[j], lower[j]}, (key, j)
+            assert [line.get_label() for line in ax.lines][:len(mb.METHODS)] == list(mb.METHODS)
+    # The conservative stop swings joint 2 to -700 Nm: both torque limits are drawn, as lines.
+    assert {float(l.get_ydata()[0]) for l in axes["tau"][1].lines if l.get_gid() == "limit"} == {87.0, -87.0}
+
+    plan = ROBOT.plan(mb.BrakePlanner(LIMITS, "critical"), ROBOT.state(q0, dq0, ddq0))
+    t, _ = method_line(axes["tau"][0], "critical")
+    assert t[0] == 0.0 and t[-1] == pytest.approx(plan.duration) and np.diff(t).max() <= 1e-3
+    s = plan.sample_many(t)
+    tau_J = np.array([ROBOT.inverse_dynamics(*x) for x in zip(s.q, s.dq, s.ddq)])
+    n = np.array([ROBOT.nonlinear_effects(q, dq) for q, dq in zip(s.q, s.dq)])
+    g = np.array([ROBOT.gravity(q) for q in s.q])
+    command_rate = np.gradient(LIMITS.rate_limited_torque(tau_J, n, g), t, axis=0)  # the FCI's: tau_J - g
+    for j in range(ROBOT.dofs):
+        np.testing.assert_allclose(method_line(axes["tau"][j], "critical")[1], tau_J[:, j], atol=1e-9)
+        rate = method_line(axes["dtau"][j], "critical")[1]
+        # A finite difference on the figure's grid: exact but at the plan's knots (a jump in jerk).
+        assert np.percentile(np.abs(rate - command_rate[:, j]), 90) < 1e-4 * LIMITS.dtau_max[j]
+    legend = [text.get_text() for text in fig.legends[0].get_texts()]
+    assert len(legend) == len(mb.METHODS) and legend[-1].startswith("critical: stop ")
+    peak = max(np.abs(method_line(ax, "critical")[1]).max() / LIMITS.dtau_max[j] for j, ax in enumerate(axes["dtau"]))
+    assert f"dtau {peak:.2f}" in legend[-1]
+
+    start, rest = ROBOT.ee_position(q0), ROBOT.ee_position(plan.stop_positions)
+    for key, (a, b) in (("ee_xy", (0, 1)), ("ee_xz", (0, 2))):
+        x, y = method_line(axes[key], "critical")
+        assert (x[0], y[0]) == pytest.approx((start[a], start[b]), abs=1e-12)
+        assert (x[-1], y[-1]) == pytest.approx((rest[a], rest[b]), abs=1e-9)
+        marker = [line for line in axes[key].lines if line.get_label() == "start (trigger)"][0]
+        assert (marker.get_xdata()[0], marker.get_ydata()[0]) == pytest.approx((start[a], start[b]), abs=1e-12)
 
 
 def test_plan_plot_needs_the_study_extra_and_says_so(monkeypatch, capsys, tmp_path):

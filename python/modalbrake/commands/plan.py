@@ -20,8 +20,9 @@ def add_parser(sub) -> None:
     add_state_arguments(p, method=True)
     p.add_argument("--dt", type=positive_float, default=1e-3, help="prediction grid [s] (1e-3)")
     p.add_argument("--plot", type=output_file, metavar="FILE.png",
-                   help="also draw the planned stops (joint speeds, accelerations, end-effector speed against "
-                        "the limits) to this PNG; needs the [study] extra")
+                   help="also draw the planned stops to this PNG: joint speeds, accelerations, torques and torque "
+                        "rates (on the robot's model along each stop) against the limits, the end-effector path "
+                        "and speed; needs the [study] extra")
     p.set_defaults(run=run)
 
 
