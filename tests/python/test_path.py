@@ -114,9 +114,24 @@ def test_path_demo_quick_writes_its_table_and_the_path_stop_stays_on_the_path(tm
         assert (tmp_path / name).stat().st_size > 0
     import json
 
-    summary = json.loads((tmp_path / "path_demo.json").read_text())["summary"]
+    summary = json.loads((tmp_path / "path_demo.json").read_text())["summary"]["long"]
     assert summary["path"]["max_deviation_mm"] <= 1.0
     assert summary["critical"]["max_deviation_mm"] > 5 * summary["path"]["max_deviation_mm"]
+
+
+def test_every_trigger_of_the_path_demo_falls_in_the_cruise_at_the_speed_it_is_labelled_with(panda7):
+    scenario = path_demo.Scenario()
+    for arc in scenario.arcs:
+        path, _, _ = path_demo.build(scenario, panda7, arc)
+        v = path_demo.largest_path_speed(path, panda7)
+        for share in scenario.speed_shares:
+            reference = path_demo.PathReference(path, share * v, scenario.ramp_time)
+            for where in scenario.trigger_shares:
+                t = reference.time_at(path.begin + where * (path.end - path.begin))
+                assert reference.s_profile(t)[1] == share * v
+    reference = path_demo.PathReference(path, v, scenario.ramp_time)
+    with pytest.raises(ValueError, match="ramp"):  # the ramp ends 0.5 * v * ramp_time along the path
+        reference.time_at(path.begin + 0.49 * v * scenario.ramp_time)
 
 
 def test_the_path_stop_is_within_three_percent_of_the_time_optimal_stop_on_the_path(panda7, arc):

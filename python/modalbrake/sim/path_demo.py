@@ -1,6 +1,6 @@
-"""The stop on a curved path in closed loop: the Panda's end effector follows a circular
-arc through three points (IK into joint waypoints, mb.Path through them) at a share of
-its speed limits, and brakes at several points of it. Each stop (``path``, ``critical``,
+"""The stop on a curved path in closed loop: the Panda's end effector follows circular
+arcs through three points (IK into joint waypoints, mb.Path through them) at a share of
+its speed limits, and brakes at several points of them. Each stop (``path``, ``critical``,
 ``direct``, the paper's modal ``optimized``) is simulated on the full nonlinear dynamics
 (modalbrake.simulation) and measured: braking time, the end effector's largest distance
 from the path, and the ratios of torque and torque rate to their limits."""
@@ -29,15 +29,31 @@ METHODS = ("path", "critical", "direct", "optimized")
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """The arc (centre offset from the ready pose's end effector, three points on it) and the runs."""
+class Arc:
+    """A circular arc through three points, offsets from the ready pose's end effector [m]."""
 
-    arc_points: tuple = ((0.0, -0.22, 0.0), (0.14, 0.0, -0.05), (0.0, 0.22, 0.0))  # [m] from the ready pose's EE
+    name: str
+    points: tuple
+
+
+#: The path's curvature caps its speed (q'' (ds/dt)^2 within the acceleration limits), and a
+#: stop off the path leaves it by about its own length squared over the radius: on the tight
+#: arc the speed stays low and the stops short, so every stop stays near the path; the long,
+#: flat arc runs near the joint velocity limits, its stops are longer and cut the corner.
+TIGHT_ARC = Arc("tight", ((0.0, -0.22, 0.0), (0.14, 0.0, -0.05), (0.0, 0.22, 0.0)))
+LONG_ARC = Arc("long", ((0.0, -0.40, 0.0), (0.10, 0.0, -0.05), (0.0, 0.40, 0.0)))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The arcs and the runs on each."""
+
+    arcs: tuple = (TIGHT_ARC, LONG_ARC)
     waypoints: int = 15
-    speed_shares: tuple = (0.6, 0.8, 1.0)      # of the largest path speed within the velocity limits
+    speed_shares: tuple = (0.6, 0.8, 1.0)      # of largest_path_speed
     trigger_shares: tuple = (0.35, 0.5, 0.65)  # of the path length at the trigger
     methods: tuple = METHODS
-    ramp_time: float = 0.5                     # smooth start of the reference motion [s]
+    ramp_time: float = 0.35                    # smooth start of the reference motion, over before any trigger [s]
     dt: float = 1e-3
 
 
@@ -91,7 +107,12 @@ class PathReference:
         return min(s, self.path.end), (v if s < self.path.end else 0.0), 0.0
 
     def time_at(self, s: float) -> float:
-        """When the cruise reaches s [s]."""
+        """When the cruise reaches s [s]. An s the ramp reaches raises: the motion is
+        slower there than ``speed``."""
+        cruise = self.path.begin + self.speed * self.ramp / 2
+        if s < cruise:
+            raise ValueError(f"s = {s:.4g} falls in the ramp (the cruise at {self.speed:.4g} starts at "
+                             f"s = {cruise:.4g}): trigger later or shorten the ramp")
         return self.ramp / 2 + (s - self.path.begin) / self.speed
 
     def sample(self, t: float):
@@ -106,6 +127,11 @@ def largest_path_speed(path: Path, robot: Robot, curvature_share: float = 0.5) -
     speed = L.dq_max / np.maximum(np.abs(path.dq_ds), 1e-12)
     turning = np.sqrt(curvature_share * L.ddq_max / np.maximum(np.abs(path.ddq_ds2), 1e-12))
     return float(min(speed.min(), turning.min()))
+
+
+def peak_ee_speed(path: Path, robot: Robot, speed: float) -> float:
+    """The end effector's largest speed along the path at ds/dt = ``speed`` [m/s]."""
+    return speed * max(float(np.linalg.norm(robot.ee_jacobian(q) @ dq_ds)) for q, dq_ds in zip(path.q, path.dq_ds))
 
 
 def path_curve(path: Path, robot: Robot, count: int = 3000) -> np.ndarray:
@@ -124,6 +150,7 @@ def distance_to_curve(points: np.ndarray, curve: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Record:
+    arc: str
     speed_share: float
     trigger_share: float
     method: str
@@ -145,11 +172,13 @@ def brake_of(method: str, robot: Robot, path: Path):
     return lambda robot, state: robot.plan(planner, state)
 
 
-def build(scenario: Scenario, robot: Robot):
-    """The arc's joint path and its end-effector curve."""
+def build(scenario: Scenario, robot: Robot, arc: Arc = None):
+    """The joint path of ``arc`` (the scenario's first by default), its end-effector curve
+    and the IK's points on the arc."""
+    arc = arc or scenario.arcs[0]
     q_ready = robot.neutral()
     p_ready = robot.ee_position(q_ready)
-    a, b, c = (p_ready + np.asarray(p) for p in scenario.arc_points)
+    a, b, c = (p_ready + np.asarray(p) for p in arc.points)
     points = circle_through(a, b, c, scenario.waypoints)
     waypoints = inverse_kinematics(robot, points, q_ready)
     path = Path.from_waypoints(robot, waypoints)
@@ -157,91 +186,136 @@ def build(scenario: Scenario, robot: Robot):
 
 
 def run(scenario: Scenario = Scenario(), robot: Robot = None) -> Dict:
-    """Every run of ``scenario``: the records, and the braking end-effector paths of each."""
+    """Every run of ``scenario``: the records, the braking end-effector paths of each, and
+    per arc its path, end-effector curve, largest path speed and peak end-effector speed."""
     robot = robot or Robot.panda()
-    path, curve, points = build(scenario, robot)
-    v_max = largest_path_speed(path, robot)
-    records, traces = [], []
-    for share in scenario.speed_shares:
-        reference = PathReference(path, share * v_max, scenario.ramp_time)
-        for where in scenario.trigger_shares:
-            t_trigger = reference.time_at(path.begin + where * (path.end - path.begin))
-            for method in scenario.methods:
-                run_ = simulate(robot, reference, brake_of(method, robot, path), t_trigger, dt=scenario.dt)
-                k0 = run_.trigger_index
-                braking = run_.ee_position[k0:]
-                m = run_.metrics
-                optimal = float("nan")
-                if method == "path":
-                    s, ds, dds = path.locate(run_.state.q, run_.state.dq, run_.state.ddq)
-                    best = solve_optimal_path_stop(path, robot, s, ds, dds, warm=run_.stop)
-                    optimal = best.duration / run_.stop.duration if best.success else float("nan")
-                records.append(Record(share, where, method, m.braking_time, m.planned_duration,
-                                      1e3 * float(distance_to_curve(braking, curve).max()), m.tau_ratio,
-                                      m.dtau_ratio, optimal, list(m.flags)))
-                traces.append((share, where, method, braking))
-    return dict(records=records, traces=traces, curve=curve, arc=points, path=path, v_max=v_max, dt=scenario.dt)
+    records, traces, arcs = [], [], {}
+    for arc in scenario.arcs:
+        path, curve, points = build(scenario, robot, arc)
+        v_max = largest_path_speed(path, robot)
+        arcs[arc.name] = dict(path=path, curve=curve, points=points, v_max=v_max,
+                              peak_ee_speed=peak_ee_speed(path, robot, v_max))
+        for share in scenario.speed_shares:
+            reference = PathReference(path, share * v_max, scenario.ramp_time)
+            for where in scenario.trigger_shares:
+                t_trigger = reference.time_at(path.begin + where * (path.end - path.begin))
+                for method in scenario.methods:
+                    run_ = simulate(robot, reference, brake_of(method, robot, path), t_trigger, dt=scenario.dt)
+                    braking = run_.ee_position[run_.trigger_index:]
+                    m = run_.metrics
+                    optimal = float("nan")
+                    if method == "path":
+                        s, ds, dds = path.locate(run_.state.q, run_.state.dq, run_.state.ddq)
+                        best = solve_optimal_path_stop(path, robot, s, ds, dds, warm=run_.stop)
+                        optimal = best.duration / run_.stop.duration if best.success else float("nan")
+                    records.append(Record(arc.name, share, where, method, m.braking_time, m.planned_duration,
+                                          1e3 * float(distance_to_curve(braking, curve).max()), m.tau_ratio,
+                                          m.dtau_ratio, optimal, list(m.flags)))
+                    traces.append((arc.name, share, where, method, braking))
+    return dict(records=records, traces=traces, arcs=arcs, dt=scenario.dt)
 
 
 def table(records: Sequence[Record]) -> str:
     """The records as a Markdown table."""
-    lines = ["| speed | trigger | method | braking time [s] | EE deviation [mm] | torque ratio | torque-rate ratio "
-             "| T_opt / T |", "|---:|---:|---|---:|---:|---:|---:|---:|"]
+    lines = ["| arc | speed | trigger | method | braking time [s] | EE deviation [mm] | torque ratio "
+             "| torque-rate ratio | T_opt / T |", "|---|---:|---:|---|---:|---:|---:|---:|---:|"]
     for r in records:
         optimal = "" if np.isnan(r.optimal_ratio) else f"{r.optimal_ratio:.4f}"
-        lines.append(f"| {r.speed_share:.0%} | {r.trigger_share:.0%} | {r.method} | {r.braking_time:.4f} | "
+        lines.append(f"| {r.arc} | {r.speed_share:.0%} | {r.trigger_share:.0%} | {r.method} | {r.braking_time:.4f} | "
                      f"{r.deviation_mm:.3f} | {r.tau_ratio:.4f} | {r.dtau_ratio:.4f} | {optimal} |")
     return "\n".join(lines)
 
 
 def summary(records: Sequence[Record]) -> Dict:
-    """Per method: the largest deviation [mm], torque and torque-rate ratio, and the median braking time."""
+    """Per arc and method: the largest deviation [mm], torque and torque-rate ratio, the
+    median braking time and the range of T_opt / T."""
     out = {}
-    for method in dict.fromkeys(r.method for r in records):
-        rs = [r for r in records if r.method == method]
-        optimal = [r.optimal_ratio for r in rs if not np.isnan(r.optimal_ratio)]
-        out[method] = dict(max_deviation_mm=max(r.deviation_mm for r in rs),
-                           min_optimal_ratio=min(optimal) if optimal else None,
-                           median_braking_time=float(np.median([r.braking_time for r in rs])),
-                           max_tau_ratio=max(r.tau_ratio for r in rs), max_dtau_ratio=max(r.dtau_ratio for r in rs))
+    for arc in dict.fromkeys(r.arc for r in records):
+        out[arc] = {}
+        for method in dict.fromkeys(r.method for r in records if r.arc == arc):
+            rs = [r for r in records if r.arc == arc and r.method == method]
+            optimal = [r.optimal_ratio for r in rs if not np.isnan(r.optimal_ratio)]
+            out[arc][method] = dict(max_deviation_mm=max(r.deviation_mm for r in rs),
+                                    min_optimal_ratio=min(optimal) if optimal else None,
+                                    max_optimal_ratio=max(optimal) if optimal else None,
+                                    median_braking_time=float(np.median([r.braking_time for r in rs])),
+                                    max_tau_ratio=max(r.tau_ratio for r in rs),
+                                    max_dtau_ratio=max(r.dtau_ratio for r in rs))
     return out
 
 
 def as_json(result: Dict) -> Dict:
-    return dict(v_max=result["v_max"], records=[asdict(r) for r in result["records"]],
-                summary=summary(result["records"]))
+    arcs = {name: dict(v_max=a["v_max"], peak_ee_speed=a["peak_ee_speed"]) for name, a in result["arcs"].items()}
+    return dict(arcs=arcs, records=[asdict(r) for r in result["records"]], summary=summary(result["records"]))
 
 
 def draw(result: Dict, file) -> None:
-    """Each method's distance from the path over the stop at the fastest speed and the
-    middle trigger, and every method's largest deviation over all runs."""
+    """On the arc where some stop leaves the path the most, at the fastest speed and the
+    middle trigger: each method's distance from the path over the stop, and the braking
+    end effector in the arc's plane; and every method's largest deviation on each arc."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     records = result["records"]
-    fig, (top, bars) = plt.subplots(1, 2, figsize=(12, 5))
-    curve = result["curve"]
+    shown = max(records, key=lambda r: r.deviation_mm).arc
+    curve = result["arcs"][shown]["curve"]
     colours = dict(zip(METHODS, ("C0", "C3", "C1", "C2")))
-    fastest = max(share for share, *_ in result["traces"])
-    wheres = sorted({where for share, where, *_ in result["traces"]})
+    fastest = max(share for arc, share, *_ in result["traces"] if arc == shown)
+    wheres = sorted({where for arc, share, where, *_ in result["traces"] if arc == shown})
     middle = wheres[len(wheres) // 2]
-    for share, where, method, braking in result["traces"]:
-        if share == fastest and where == middle:
-            t = 1e3 * np.arange(len(braking)) * result.get("dt", 1e-3)
-            top.plot(t, 1e3 * distance_to_curve(braking, curve), color=colours.get(method, "C4"), label=method)
-    top.set_yscale("symlog", linthresh=1e-2)
-    top.set_xlabel("time since the trigger [ms]")
-    top.set_ylabel("end effector's distance from the path [mm]")
-    top.set_title(f"{fastest:.0%} of the path's speed, trigger at {middle:.0%} of it")
-    top.legend()
+    # The arc's plane: along its chord, and across it toward the middle point.
+    a, b, c = result["arcs"][shown]["points"][[0, len(result["arcs"][shown]["points"]) // 2, -1]]
+    along = (c - a) / np.linalg.norm(c - a)
+    across = (b - a) - np.dot(b - a, along) * along
+    across /= np.linalg.norm(across)
+    fig, (distance, plane, bars) = plt.subplots(1, 3, figsize=(16, 5))
+    traces = [(method, braking) for arc, share, where, method, braking in result["traces"]
+              if arc == shown and share == fastest and where == middle]
+    origin = traces[0][1][0]
+
+    def in_plane(points):
+        return 1e3 * (points - origin) @ along, 1e3 * (points - origin) @ across
+
+    for method, braking in traces:
+        colour = colours.get(method, "C4")
+        t = 1e3 * np.arange(len(braking)) * result.get("dt", 1e-3)
+        distance.plot(t, 1e3 * distance_to_curve(braking, curve), color=colour, label=method)
+        plane.plot(*in_plane(braking), color=colour, label=method)
+    # The window spans the first stop's travel (the path stop's, when it ran), so that the
+    # longer stops leave it rather than shrink the shorter ones to dots.
+    first = np.array(in_plane(traces[0][1])).T
+    span = first[:, 0].max() - first[:, 0].min()
+    left, right = first[:, 0].min() - 0.25 * span, first[:, 0].max() + 0.25 * span
+    inside = np.concatenate([p[(p[:, 0] >= left) & (p[:, 0] <= right)]
+                             for p in [np.array(in_plane(b)).T for _, b in traces] + [np.array(in_plane(curve)).T]])
+    plane.plot(*in_plane(curve), color="0.5", lw=4, alpha=0.4, zorder=0, label="the path")
+    height = inside[:, 1].max() - inside[:, 1].min()
+    plane.set_xlim(left, right)
+    plane.set_ylim(inside[:, 1].min() - 0.1 * height, inside[:, 1].max() + 0.1 * height)
+    distance.set_yscale("symlog", linthresh=1e-2)
+    distance.set_xlabel("time since the trigger [ms]")
+    distance.set_ylabel("end effector's distance from the path [mm]")
+    distance.set_title(f"{shown} arc, {fastest:.0%} of its speed, trigger at {middle:.0%} of it")
+    distance.legend()
+    plane.set_xlabel("along the arc's chord from the trigger [mm]")
+    plane.set_ylabel("across it, toward the arc's middle point [mm] (scales differ)")
+    plane.set_title("the braking end effector in the arc's plane")
+    plane.legend(fontsize="small")
+    arcs = list(dict.fromkeys(r.arc for r in records))
     methods = list(dict.fromkeys(r.method for r in records))
-    worst = [max(r.deviation_mm for r in records if r.method == m) for m in methods]
-    bars.bar(methods, worst, color=[colours.get(m, "C4") for m in methods])
+    width = 0.8 / len(methods)
+    for k, method in enumerate(methods):
+        worst = [max((r.deviation_mm for r in records if r.arc == arc and r.method == method), default=np.nan)
+                 for arc in arcs]
+        bars.bar(np.arange(len(arcs)) + (k - (len(methods) - 1) / 2) * width, worst, width,
+                 color=colours.get(method, "C4"), label=method)
+    bars.set_xticks(np.arange(len(arcs)), [f"{arc} arc" for arc in arcs])
     bars.set_yscale("log")
     bars.set_ylabel("largest EE deviation from the path [mm]")
     bars.set_title("deviation from the path, all runs")
+    bars.legend(fontsize="small")
     fig.tight_layout()
     fig.savefig(file, dpi=120)
     plt.close(fig)
