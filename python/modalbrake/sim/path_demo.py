@@ -37,9 +37,9 @@ class Arc:
 
 
 #: The path's curvature caps its speed (q'' (ds/dt)^2 within the acceleration limits), and a
-#: stop off the path leaves it by about its own length squared over the radius: on the tight
-#: arc the speed stays low and the stops short, so every stop stays near the path; the long,
-#: flat arc runs near the joint velocity limits, its stops are longer and cut the corner.
+#: stop off the path leaves it by the order of its length squared over the arc's radius: the
+#: tight arc is run slowly, its stops are short and stay near it; the long, flat arc is run
+#: faster, closer to the joint velocity limits, and the stops off the path leave it further.
 TIGHT_ARC = Arc("tight", ((0.0, -0.22, 0.0), (0.14, 0.0, -0.05), (0.0, 0.22, 0.0)))
 LONG_ARC = Arc("long", ((0.0, -0.40, 0.0), (0.10, 0.0, -0.05), (0.0, 0.40, 0.0)))
 
