@@ -29,6 +29,7 @@
 #include "modalbrake/critical_stop.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
+#include "modalbrake/model_instants.hpp"
 #include "modalbrake/model/robot_model.hpp"
 
 namespace modalbrake {
@@ -39,10 +40,6 @@ namespace modalbrake {
 /// rides the torque-rate limit for most of its ramps; without it the study's closed loop
 /// reached 1.000002 of it.
 constexpr double kRateMargin = 1e-3;
-/// How far apart the model instants (share of the stop) and rest positions [rad] of a
-/// critical-joint stop and of the plan it was planned from may be for it to be kept.
-constexpr double kInstantTolerance = 1e-3;
-constexpr double kRestPositionTolerance = 1e-3;
 /// How far beyond its limits, with the model, a critical-joint stop may go unflagged
 /// (kModelLimitExceeded): the share its torque-rate rows keep free (kRateMargin). An
 /// unsettled stop beyond it at its knots is compared with the direct stop with the model
@@ -67,7 +64,6 @@ void rate_beyond_Mddq(const ModelState<N>& at, TorqueInterface torque, Vector<N>
 template <int N>
 class ModelPass {
  public:
-  static constexpr int kMaxInstants = DirectModel<N>::kMaxMassMatrices;
   /// Passes of the critical-joint stop after its first model pass.
   static constexpr int kMaxSettlingPasses = 3;
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
@@ -121,52 +117,6 @@ class ModelPass {
     return {};
   }
 
-  /// Where the model is evaluated along a direct stop (the top of this file), into `t`
-  /// [s]; returns how many (4). One group: the plateau's ends and middle (gravity is not
-  /// linear along a long plateau) and rest.
-  static int instants(const DirectPlan<N>& p, double t[kMaxInstants]) noexcept {
-    const DirectRamps<N>& a = p.group[0];
-    if (p.groups == 1) {
-      t[0] = a.r1;
-      t[1] = a.r1 + 0.5 * a.h;
-      t[2] = a.r1 + a.h;
-      t[3] = p.duration;
-      return 4;
-    }
-    const DirectRamps<N>& b = p.group[1];
-    t[0] = std::max(a.r1, b.r1);
-    t[1] = a.r1 + a.h;
-    t[2] = b.r1 + b.h;
-    t[3] = p.duration;
-    return 4;
-  }
-
-  /// Where the model is evaluated along a knot plan: its first three inner knots and
-  /// rest, into `t` [s]; with two inner knots (a direct stop's shape) the middle of the
-  /// plateau between them too. Returns how many.
-  static int instants(const KnotPlan<N>& p, double t[kMaxInstants]) noexcept {
-    const int inner = std::clamp(p.knots - 2, 0, kMaxInstants - 1);
-    int count = 0;
-    for (int k = 0; k < inner; ++k) {
-      t[count++] = p.t[k + 1];
-      if (inner == 2 && k == 0) t[count++] = 0.5 * (p.t[1] + p.t[2]);
-    }
-    t[count] = p.duration;
-    return count + 1;
-  }
-
-  /// Whether two critical stops have the same kind, model instants and rest position
-  /// (within kInstantTolerance of `plan`'s duration and kRestPositionTolerance).
-  static bool same_model_points(const KnotPlan<N>& plan, const KnotPlan<N>& other) noexcept {
-    double a[kMaxInstants], b[kMaxInstants];
-    const int na = instants(plan, a), nb = instants(other, b);
-    if (plan.critical != other.critical || na != nb) return false;
-    double apart = 0.0;
-    for (int k = 0; k < na; ++k) apart = std::max(apart, std::abs(a[k] - b[k]));
-    return apart <= kInstantTolerance * plan.duration &&
-           (plan.q_stop - other.q_stop).cwiseAbs().maxCoeff() <= kRestPositionTolerance;
-  }
-
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
@@ -212,8 +162,8 @@ class ModelPass {
       return {};
     }
     if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
-    double t[kMaxInstants];
-    const int count = instants(frozen, t);
+    double t[kMaxModelInstants];
+    const int count = model_instants(frozen, t);
     for (int k = 0; k < count; ++k) {
       frozen.sample(t[k], sample_);
       if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
@@ -299,7 +249,7 @@ class ModelPass {
   [[nodiscard]] InputError critical_pass(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                          const KnotPlan<N>& from, KnotPlan<N>& plan) noexcept {
     DirectModel<N>& m = critical_model_;
-    const int count = instants(from, m.t);
+    const int count = model_instants(from, m.t);
     for (int k = 0; k < count; ++k) {
       from.sample(m.t[k], sample_);
       if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;

@@ -114,15 +114,15 @@ void bind_robot_model(nb::module_& m) {
                   .def_static(
                       "instants",
                       [](const KnotPlan<Dynamic>& p) {
-                        double t[Pass::kMaxInstants];
-                        return std::vector<double>(t, t + Pass::instants(p, t));
+                        double t[kMaxModelInstants];
+                        return std::vector<double>(t, t + model_instants(p, t));
                       },
                       "plan"_a, "where the model is evaluated along a knot plan [s]")
                   .def_static(
                       "instants",
                       [](const DirectPlan<Dynamic>& p) {
-                        double t[Pass::kMaxInstants];
-                        return std::vector<double>(t, t + Pass::instants(p, t));
+                        double t[kMaxModelInstants];
+                        return std::vector<double>(t, t + model_instants(p, t));
                       },
                       "plan"_a, "where the model is evaluated along a direct stop [s]");
   def_pass_plan<DirectPlanner<Dynamic>, DirectPlan<Dynamic>>(pass);

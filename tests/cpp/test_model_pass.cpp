@@ -49,7 +49,7 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     DirectModel<Dynamic> model(n);
     double t[4];
-    const int count = ModelPass<Dynamic>::instants(frozen, t);
+    const int count = model_instants(frozen, t);
     BrakeSample<Dynamic> x(n);
     ModelState<Dynamic> at(n), trigger(n);
     for (int k = 0; k < count; ++k) {
@@ -107,17 +107,17 @@ TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {
   KnotPlan<Dynamic> a(7);
   ASSERT_TRUE(planner.plan(c.in, a).ok());
   KnotPlan<Dynamic> b = a;
-  EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
+  EXPECT_TRUE(same_model_points(a, b));
   b.q_stop[3] += 0.9 * kRestPositionTolerance;
-  EXPECT_TRUE(ModelPass<Dynamic>::same_model_points(a, b));
+  EXPECT_TRUE(same_model_points(a, b));
   b.q_stop[3] += 0.2 * kRestPositionTolerance;
-  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+  EXPECT_FALSE(same_model_points(a, b));
   b = a;
   b.t[1] += 1.1 * kInstantTolerance * a.duration;
-  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+  EXPECT_FALSE(same_model_points(a, b));
   b = a;
   b.critical = !a.critical;
-  EXPECT_FALSE(ModelPass<Dynamic>::same_model_points(a, b));
+  EXPECT_FALSE(same_model_points(a, b));
 }
 
 TEST(ModelPass, InstantsAreTheFirstThreeInnerKnotsAndRest) {
@@ -126,13 +126,13 @@ TEST(ModelPass, InstantsAreTheFirstThreeInnerKnotsAndRest) {
   for (int k = 0; k < 6; ++k) p.t[k] = 0.1 * k;
   p.duration = 0.5;
   double t[4];
-  ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 4);
+  ASSERT_EQ(model_instants(p, t), 4);
   EXPECT_EQ(t[0], p.t[1]);
   EXPECT_EQ(t[2], p.t[3]);
   EXPECT_EQ(t[3], p.duration);
   p.knots = 3;
   p.duration = p.t[2];
-  ASSERT_EQ(ModelPass<Dynamic>::instants(p, t), 2);
+  ASSERT_EQ(model_instants(p, t), 2);
   EXPECT_EQ(t[0], p.t[1]);
   EXPECT_EQ(t[1], p.duration);
 }
