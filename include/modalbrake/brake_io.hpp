@@ -32,6 +32,8 @@ enum PlanFlag : unsigned {
   kModelLimitExceeded = 1u << 8,           ///< with the model, the bounded torque or the rated torque rate beyond
                                            ///< its limit by more than kModelLimitTolerance (a critical stop whose
                                            ///< model passes did not settle, or beyond the limits: ModelPass)
+  kWorkBudgetExhausted = 1u << 11,         ///< the critical-joint search spent its budget (critical_budget.hpp): the
+                                           ///< plan is the best stop found by then, or the direct stop
   // Bits 6 and 7 are the path stop's (path/path_plan.hpp); 9 and 10 the Python start policy's.
 };
 

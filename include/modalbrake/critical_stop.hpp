@@ -16,8 +16,10 @@
 /// exact check at the knots (critical_check). The direct stop is planned too, and kept
 /// where it is shorter, where the critical-joint stop crosses a position or speed limit
 /// that the direct stop does not, or where no critical-joint stop was found. Every plan
-/// is a KnotPlan.
+/// is a KnotPlan. The search's LPs spend a budget fixed at construction
+/// (critical_budget.hpp), so a plan's worst case is bounded.
 #include "modalbrake/brake_io.hpp"
+#include "modalbrake/critical_budget.hpp"
 #include "modalbrake/detail/critical_frame.hpp"
 #include "modalbrake/detail/critical_middle.hpp"
 #include "modalbrake/detail/critical_search.hpp"
@@ -41,15 +43,19 @@ class CriticalPlanner {
   /// Fixed-point steps of the middle's ramps.
   static constexpr int kMiddleIterations = detail::CriticalMiddle<N>::kIterations;
 
-  /// Allocates every workspace for `limits.dofs()` joints. Not real-time safe.
-  explicit CriticalPlanner(const JointLimits<N>& limits)
+  /// Allocates every workspace for `limits.dofs()` joints; `budget`: the work each plan
+  /// may do (critical_budget.hpp). Not real-time safe.
+  explicit CriticalPlanner(const JointLimits<N>& limits, const CriticalBudget& budget = {})
       : limits_(limits), limits_check_(validate(limits)), direct_(limits), frozen_(limits.dofs()),
         fallback_model_(limits.dofs()), mass_check_(limits.dofs()), trigger_(limits.dofs()),
-        direct_plan_(limits.dofs()), search_(limits.dofs()), sample_(limits.dofs()) {}
+        direct_plan_(limits.dofs()), search_(limits.dofs(), budget), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
   /// The direct stop's planner this planner falls back to (same limits).
   [[nodiscard]] DirectPlanner<N>& direct_planner() noexcept { return direct_; }
+  /// LP solves and simplex pivots the last plan spent of its budget.
+  [[nodiscard]] int last_lp_solves() const noexcept { return search_.lp_solves(); }
+  [[nodiscard]] int last_pivots() const noexcept { return search_.pivots(); }
 
   /// Plans the stop from `raw` into `out`, M frozen at the trigger. Real-time safe: no
   /// allocation, no exception. The limits, the state (admit_trigger) and the model
@@ -85,6 +91,7 @@ class CriticalPlanner {
     if (auto e = direct_.plan(in, *fallback, direct_plan_); !e) return e;
     out.assign(direct_plan_, in.dq, sample_);
     if (search_.plan(limits_, in, model) && better(search_.candidate(), out)) out = search_.candidate();
+    if (search_.budget_exhausted()) out.flags |= kWorkBudgetExhausted;
     if (!out.finite_and_at_rest()) return make_error(Result::ErrorNumerical, Field::dq, -1, -1, 0.0, 0.0);
     return {};
   }

@@ -31,7 +31,22 @@ void bind_critical(nb::module_& m) {
                   .def_prop_ro("method", [](const Plan&) { return std::string("critical"); });
   def_stop_protocol<Plan>(plan);
 
-  def_joint_space_planner<Planner, Plan>(m, "CoreCriticalPlanner", "Plans critical-joint stops (real-time core).", "critical");
+  using Shared = SharedPlanner<Planner>;
+  const CriticalBudget defaults;
+  m.attr("CRITICAL_BUDGET") = nb::make_tuple(defaults.lp_solves, defaults.pivots);
+  def_joint_space_planner<Planner, Plan>(m, "CoreCriticalPlanner", "Plans critical-joint stops (real-time core).",
+                                         "critical")
+      .def(
+          "__init__",
+          [](Shared* self, const JointLimits<Dynamic>& limits, int lp_solves, int pivots) {
+            new (self) Shared(limits, CriticalBudget{lp_solves, pivots});
+          },
+          "limits"_a, "lp_solves"_a = defaults.lp_solves, "pivots"_a = defaults.pivots,
+          "With the work budget of each plan: LP solves and simplex pivots (critical_budget.hpp).")
+      .def_prop_ro("last_lp_solves", [](const Shared& p) { return p.planner().last_lp_solves(); },
+                   "LP solves the last plan spent")
+      .def_prop_ro("last_pivots", [](const Shared& p) { return p.planner().last_pivots(); },
+                   "simplex pivots the last plan spent");
 }
 
 }  // namespace modalbrake::python

@@ -121,16 +121,17 @@ void def_stop_protocol(Class& cls) {
   def_sampling<Plan>(cls, "(q, dq, ddq, dddq, tau) at t [s] after the trigger; tau = M(q0) ddq [Nm].");
 }
 
-/// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name`: constructed from
-/// the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
+/// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name` and returns its
+/// class: constructed from the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
 /// M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path, dn_dv, dn_dv_path,
 /// Mdot_path) -> Plan, the model arguments as in DirectModel.
 template <class Core, class Plan>
-void def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc, const char* method) {
+nanobind::class_<SharedPlanner<Core>> def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc,
+                                                              const char* method) {
   namespace nb = nanobind;
   using namespace nanobind::literals;
   using Planner = SharedPlanner<Core>;
-  nb::class_<Planner>(m, name, doc)
+  return nb::class_<Planner>(m, name, doc)
       .def(nb::init<const JointLimits<Eigen::Dynamic>&>(), "limits"_a)
       .def_prop_ro("method", [method](const Planner&) { return std::string(method); })
       .def(

@@ -12,11 +12,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
+from .errors import InvalidInputError
 from .limits import Limits
 from .modal_limits import MODAL_METHODS
 from .start_state import admit, admit_torque, excesses, flags, torque_inside
 from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
-from .validation import optional_vector as _optional_vector
+from .validation import optional_vector as _optional_vector, positive_int as _positive_int
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
 #: direct joint-space stop and the critical-joint stop (near time-optimal).
@@ -37,9 +38,21 @@ FLAGS = {
     "path_ends_before_rest": 1 << 6,  # the stop on a path (modalbrake.path_stop)
     "path_limit_exceeded": 1 << 7,
     "model_limit_exceeded": 1 << 8,
+    "work_budget_exhausted": 1 << 11,
     "start_outside_position_limits": 1 << 9,
     "start_above_torque_limit": 1 << 10,
 }
+
+
+def _budget(work_budget) -> Tuple[int, int]:
+    """``work_budget`` as (LP solves, pivots), each an integer >= 1."""
+    try:
+        lp_solves, pivots = work_budget
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"work_budget = {work_budget!r} must be (LP solves, simplex pivots)",
+                                field="work_budget") from None
+    return (_positive_int(lp_solves, "work_budget[0] (LP solves)"),
+            _positive_int(pivots, "work_budget[1] (simplex pivots)"))
 
 
 @dataclass(frozen=True)
@@ -63,7 +76,6 @@ class BrakeState:
     def __post_init__(self) -> None:
         if self.tau is None:
             return
-        from .errors import InvalidInputError
         from .validation import finite_vector as _vector  # the size and finiteness checks of every state vector
         if self.n is not None:
             raise InvalidInputError("give n (= C dq + g) or tau (the joint torque), not both", code=-101, field="tau")
@@ -159,19 +171,25 @@ class BrakePlanner:
     against the motion, within 1-3 % of the time-optimal stop (include/modalbrake/direct_stop.hpp);
     or ``"critical"``, the critical joint held at its acceleration limit while the others
     shorten its ramps, closer still, with the direct stop as its fallback
-    (include/modalbrake/critical_stop.hpp).
+    (include/modalbrake/critical_stop.hpp). ``work_budget`` (critical only): (LP solves,
+    simplex pivots) each plan may spend, default the core's (include/modalbrake/critical_budget.hpp);
+    a plan that spends it is the best found by then and carries ``work_budget_exhausted``.
     """
 
-    def __init__(self, limits: Limits, method: str = "conservative") -> None:
+    def __init__(self, limits: Limits, method: str = "conservative",
+                 work_budget: Optional[Tuple[int, int]] = None) -> None:
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+        if work_budget is not None and method != "critical":
+            raise ValueError(f"work_budget is the critical stop's (its LP search), not {method!r}'s")
         self.limits = limits
         self.method = method
         self._core: Union[_core.CoreModalPlanner, _core.CoreDirectPlanner, _core.CoreCriticalPlanner]
         if method == "direct":
             self._core = _core.CoreDirectPlanner(limits.core)
         elif method == "critical":
-            self._core = _core.CoreCriticalPlanner(limits.core)
+            self._core = (_core.CoreCriticalPlanner(limits.core) if work_budget is None
+                          else _core.CoreCriticalPlanner(limits.core, *_budget(work_budget)))
         else:
             self._core = _core.CoreModalPlanner(limits.core, method)
 

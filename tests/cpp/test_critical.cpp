@@ -102,6 +102,58 @@ TEST(Critical, RandomStatesStopWithinLimitsAndNoLaterThanDirect) {
   EXPECT_GT(shorter, critical * 9 / 10);
 }
 
+TEST(Critical, TheWorkBudgetBoundsThePlanAndFlagsWhatItCuts) {
+  std::mt19937 rng(options().seed + 11);
+  const int count = std::max(100, options().count / 10);
+  int flagged = 0, critical = 0;
+  for (int k = 0; k < count; ++k) {
+    const int dofs = k % 2 ? 7 : 3;
+    const RandomState s = random_state(rng, dofs);
+    const BrakeInput<Dynamic> in = to_input(s);
+    const CriticalBudget budget;
+    CriticalPlanner<Dynamic> bounded(s.L, budget), unlimited(s.L, CriticalBudget{1 << 30, 1 << 30});
+    KnotPlan<Dynamic> a(dofs), b(dofs);
+    ASSERT_TRUE(bounded.plan(in, a).ok());
+    ASSERT_TRUE(unlimited.plan(in, b).ok());
+    EXPECT_LE(bounded.last_lp_solves(), budget.lp_solves);
+    EXPECT_LE(bounded.last_pivots(), budget.pivots);
+    EXPECT_FALSE(b.flags & kWorkBudgetExhausted);
+    critical += b.critical;
+    if (a.flags & kWorkBudgetExhausted) {
+      ++flagged;
+      EXPECT_GE(a.duration, b.duration * (1.0 - 1e-12)) << "state " << k;  // the best found by then
+      EXPECT_GE(b.duration / a.duration, 0.99) << "state " << k;            // the cut LPs are the futile ones
+    } else {
+      EXPECT_EQ(a.duration, b.duration) << "state " << k;  // within the budget: the same search
+      EXPECT_EQ(bounded.last_pivots(), unlimited.last_pivots()) << "state " << k;
+    }
+  }
+  EXPECT_GT(critical, count / 3);
+  EXPECT_LE(flagged, count / 25) << "the default budget is for the worst states, not common ones";
+}
+
+TEST(Critical, ASpentBudgetFallsBackToTheDirectStopFlagged) {
+  std::mt19937 rng(options().seed + 12);
+  int fell_back = 0;
+  for (int k = 0; k < 50; ++k) {
+    const RandomState s = random_state(rng, 7);
+    const BrakeInput<Dynamic> in = to_input(s);
+    CriticalPlanner<Dynamic> planner(s.L, CriticalBudget{1, 1000});  // one LP: no candidate can be built
+    DirectPlanner<Dynamic> direct_planner(s.L);
+    KnotPlan<Dynamic> plan(7);
+    DirectPlan<Dynamic> direct(7);
+    ASSERT_TRUE(planner.plan(in, plan).ok());
+    ASSERT_TRUE(direct_planner.plan(in, direct).ok());
+    EXPECT_LE(planner.last_lp_solves(), 1);
+    if (!(plan.flags & kWorkBudgetExhausted)) continue;
+    ++fell_back;
+    EXPECT_FALSE(plan.critical);
+    EXPECT_NEAR(plan.duration, direct.duration, 1e-12 * direct.duration);
+    EXPECT_TRUE(plan.finite_and_at_rest());
+  }
+  EXPECT_GT(fell_back, 25);
+}
+
 TEST(Critical, ModelMassMatricesAreHeldToo) {
   std::mt19937 rng(options().seed + 1);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

@@ -276,3 +276,31 @@ def test_the_rate_of_n_growing_with_the_acceleration_is_held(panda3):
     with pytest.raises(mb.InvalidInputError) as error:
         planner.plan(state, M_path=[state.M], dn_dv_path=[np.zeros((2, 2))])
     assert error.value.field == "dn_dv"
+
+
+def test_a_work_budget_too_small_for_the_search_gives_the_direct_stop_flagged(panda3):
+    L = panda3.limits
+    q0 = PANDA_READY[[0, 1, 3]]
+    state = panda3.state(q0, 0.8 * L.dq_max * np.array([1.0, -1.0, 1.0]), np.zeros(3))
+    default = mb.BrakePlanner(L, "critical").plan(state)
+    starved = mb.BrakePlanner(L, "critical", work_budget=(1, 1000)).plan(state)
+    direct = mb.BrakePlanner(L, "direct").plan(state)
+    assert default.core.critical and "work_budget_exhausted" not in default.flags
+    assert "work_budget_exhausted" in starved.flags and not starved.core.critical
+    assert starved.duration == pytest.approx(direct.duration, rel=1e-12)
+    assert default.duration < starved.duration
+    assert mb.BrakePlanner(L, "critical", work_budget=(10 ** 6, 10 ** 8)).plan(state).duration == default.duration
+
+
+@pytest.mark.parametrize("budget, field, shown", [((0, 1000), "work_budget[0] (LP solves)", "= 0 "),
+                                                  ((100, -1), "work_budget[1] (simplex pivots)", "= -1 "),
+                                                  ((100,), "work_budget", "(100,)"), ("100", "work_budget", "'100'")])
+def test_a_work_budget_that_is_not_two_positive_counts_is_refused(panda3, budget, field, shown):
+    with pytest.raises(mb.InvalidInputError) as error:
+        mb.BrakePlanner(panda3.limits, "critical", work_budget=budget)
+    assert error.value.field == field and shown in str(error.value)
+
+
+def test_only_the_critical_stop_takes_a_work_budget(panda3):
+    with pytest.raises(ValueError, match="work_budget"):
+        mb.BrakePlanner(panda3.limits, "direct", work_budget=(100, 1000))

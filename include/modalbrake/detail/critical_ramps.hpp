@@ -9,6 +9,7 @@
 #include <cassert>
 #include <cmath>
 
+#include "modalbrake/critical_budget.hpp"
 #include "modalbrake/detail/critical_frame.hpp"
 #include "modalbrake/detail/critical_rates.hpp"
 #include "modalbrake/detail/tolerances.hpp"
@@ -40,6 +41,18 @@ class RampLps {
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
   /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
   static Index max_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
+
+  /// Starts a plan's budget: the LPs after this spend it, and fail once it is spent.
+  void start(const CriticalBudget& budget) noexcept {
+    budget_ = budget;
+    left_ = budget;
+    exhausted_ = false;
+  }
+  /// Whether an LP since start() was refused or cut short by the budget.
+  [[nodiscard]] bool exhausted() const noexcept { return exhausted_; }
+  /// LP solves and pivots spent since start().
+  [[nodiscard]] int lp_solves() const noexcept { return budget_.lp_solves - left_.lp_solves; }
+  [[nodiscard]] int pivots() const noexcept { return budget_.pivots - left_.pivots; }
 
   /// The shortest ramp of `phase` on which every joint goes straight from the phase's
   /// start (ddq0 for the entry, rest for the exit) to f.target: the jerk and torque rate
@@ -100,7 +113,7 @@ class RampLps {
     assert(r == count_rows(f, phase, -1.0));
     add_upper_rows(f, box_, r);
     lp_.c(free) = -1.0;  // maximise -t
-    if (lp_.solve() != LpStatus::Optimal) return kInf;
+    if (solve() != LpStatus::Optimal) return kInf;
     const double t = t_c + lp_.x()[free] * f.t_ref;
     read_solution(f, box_, a);
     if ((found = closest(f, phase, t, a))) return t;
@@ -129,12 +142,25 @@ class RampLps {
     add_upper_rows(f, box_, r);
     for (Index j = 0; j < L.dofs(); ++j)
       if (j != f.c) lp_.c(column(f.c, j)) = -1.0 / L.ddq_max[j];  // the distance grows with y_j
-    if (lp_.solve() != LpStatus::Optimal) return false;
+    if (solve() != LpStatus::Optimal) return false;
     read_solution(f, box_, a);
     return true;
   }
 
  private:
+  /// lp_ solved within what is left of the budget, which it spends.
+  LpStatus solve() noexcept {
+    if (left_.lp_solves <= 0 || left_.pivots <= 0) {
+      exhausted_ = true;
+      return LpStatus::IterationLimit;
+    }
+    --left_.lp_solves;
+    const LpStatus status = lp_.solve(left_.pivots);
+    left_.pivots -= lp_.pivots();
+    if (status == LpStatus::IterationLimit && left_.pivots <= 0) exhausted_ = true;
+    return status;
+  }
+
   /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
   /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
   /// acceleration at its start (ramp from a to rest); a_c = f.a_c is fixed. With
@@ -293,6 +319,8 @@ class RampLps {
   }
 
   SmallLp lp_;
+  CriticalBudget budget_, left_;  // the plan's (start()), and what is left of it
+  bool exhausted_ = false;
   LpBox<N> box_;  // the box of the LP in lp_ (workspace: set_box writes it, the rows and the solution read it)
   Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;
 };

@@ -30,9 +30,10 @@ class CriticalSearch {
   /// steps, until the stop's duration is known within kBisectionTolerance.
   static constexpr int kBisections = 6;
 
-  /// Allocates for `dofs` joints. Not real-time safe.
-  explicit CriticalSearch(Index dofs)
-      : rates_(dofs), ramps_(dofs), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs),
+  /// Allocates for `dofs` joints; `budget`: what each plan may spend on its LPs. Not
+  /// real-time safe.
+  explicit CriticalSearch(Index dofs, const CriticalBudget& budget = {})
+      : budget_(budget), rates_(dofs), ramps_(dofs), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs),
         target_(Vector<N>::Zero(dofs)), a_in_(Vector<N>::Zero(dofs)), a_pre_(Vector<N>::Zero(dofs)),
         short_in_(Vector<N>::Zero(dofs)), short_pre_(Vector<N>::Zero(dofs)) {
     middle_ramps_.b = Vector<N>::Zero(dofs);
@@ -42,6 +43,7 @@ class CriticalSearch {
   /// candidate(), if one is found. Real-time safe.
   bool plan(const JointLimits<N>& L, const BrakeInput<N>& in, const DirectModel<N>& model) noexcept {
     const Index n = L.dofs();
+    ramps_.start(budget_);
     rates_.set(L, in, model);
     double t_ref = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
     for (Index j = 0; j < n; ++j) t_ref = std::max(t_ref, L.ddq_max[j] / L.dddq_max[j]);
@@ -58,6 +60,11 @@ class CriticalSearch {
   }
 
   [[nodiscard]] const KnotPlan<N>& candidate() const noexcept { return candidate_; }
+  /// Whether the last plan() ran out of its budget (candidate() is then the best found).
+  [[nodiscard]] bool budget_exhausted() const noexcept { return ramps_.exhausted(); }
+  /// LP solves and pivots the last plan() spent.
+  [[nodiscard]] int lp_solves() const noexcept { return ramps_.lp_solves(); }
+  [[nodiscard]] int pivots() const noexcept { return ramps_.pivots(); }
 
  private:
   /// The shortest candidate that keeps every limit with joint c critical and the joints
@@ -130,6 +137,7 @@ class CriticalSearch {
     return (-in.dq[f.c] - (in.ddq[f.c] + f.a_c) * (0.5 * t_in) - f.a_c * (0.5 * t_out)) / f.a_c;
   }
 
+  CriticalBudget budget_;
   CriticalRates<N> rates_;
   RampLps<N> ramps_;
   CriticalMiddle<N> middle_;

@@ -29,7 +29,7 @@ class SmallLp {
   /// Allocates for up to `max_rows` rows and `max_cols` columns. Not real-time safe.
   SmallLp(Eigen::Index max_rows, Eigen::Index max_cols, int max_pivots = 400)
       : D_(max_rows + 2, (max_cols + 2 + 3) / 4 * 4), basis_(max_rows), nonbasis_(max_cols + 1), x_(max_cols),
-        max_rows_(max_rows), max_cols_(max_cols), max_pivots_(max_pivots) {}
+        max_rows_(max_rows), max_cols_(max_cols), max_pivots_(max_pivots), limit_(max_pivots) {}
 
   /// Starts a problem of `rows` x `cols` (all coefficients, bounds and costs zero).
   /// Returns false if it does not fit. Real-time safe.
@@ -48,9 +48,21 @@ class SmallLp {
   double& b(Eigen::Index i) noexcept { return D_(i, n_ + 1); }
   double& c(Eigen::Index j) noexcept { return cost_(j); }
 
-  /// Solves max c'x, A x <= b, x >= 0. Real-time safe. The solution is x() (valid
-  /// only for Optimal), the objective objective().
-  LpStatus solve() noexcept {
+  /// Solves max c'x, A x <= b, x >= 0, with at most `max_pivots` pivots (and at most
+  /// the constructor's). Real-time safe. The solution is x() (valid only for Optimal),
+  /// the objective objective().
+  LpStatus solve(int max_pivots) noexcept {
+    limit_ = std::min(max_pivots, max_pivots_);
+    return run();
+  }
+  LpStatus solve() noexcept { return solve(max_pivots_); }
+
+  [[nodiscard]] const Eigen::VectorXd& x() const noexcept { return x_; }
+  [[nodiscard]] double objective() const noexcept { return D_(m_, n_ + 1); }
+  [[nodiscard]] int pivots() const noexcept { return pivots_; }
+
+ private:
+  LpStatus run() noexcept {
     const Eigen::Index m = m_, n = n_;
     for (Eigen::Index i = 0; i < m; ++i) basis_[i] = int(n + i);
     for (Eigen::Index j = 0; j < n; ++j) {
@@ -86,11 +98,6 @@ class SmallLp {
     return phase2;
   }
 
-  [[nodiscard]] const Eigen::VectorXd& x() const noexcept { return x_; }
-  [[nodiscard]] double objective() const noexcept { return D_(m_, n_ + 1); }
-  [[nodiscard]] int pivots() const noexcept { return pivots_; }
-
- private:
   /// The cost row lives in D_(m, :) while the problem is set up.
   double& cost_(Eigen::Index j) noexcept { return D_(m_, j); }
 
@@ -143,7 +150,7 @@ class SmallLp {
         if (ratio < best || (ratio == best && nonbasis_[j] < nonbasis_[s])) s = j;
       }
       if (s == -1) return LpStatus::Infeasible;
-      if (pivots_ >= max_pivots_) return LpStatus::IterationLimit;
+      if (pivots_ >= limit_) return LpStatus::IterationLimit;
       pivot(r, s);
     }
     read_x();
@@ -171,7 +178,7 @@ class SmallLp {
         if (ratio < best || (ratio == best && basis_[i] < basis_[r])) r = i;
       }
       if (r == -1) return LpStatus::Unbounded;
-      if (pivots_ >= max_pivots_) return LpStatus::IterationLimit;
+      if (pivots_ >= limit_) return LpStatus::IterationLimit;
       pivot(r, s);
     }
   }
@@ -182,7 +189,7 @@ class SmallLp {
   Eigen::VectorXi basis_, nonbasis_;
   Eigen::VectorXd x_;
   Eigen::Index max_rows_, max_cols_, m_ = 0, n_ = 0, rows_ = 0;  // rows_: the tableau rows pivots update
-  int max_pivots_, pivots_ = 0;
+  int max_pivots_, limit_, pivots_ = 0;  // limit_: this solve's cap (solve())
 };
 
 }  // namespace modalbrake
