@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
 import platform
 import subprocess
 import sys
@@ -56,18 +55,10 @@ def timing_arguments(doc: str, target: str, peer_repeats: str, peer_default: int
 
 def machine_context(versions: str) -> str:
     """CPU, cores, load, OS and versions: Python, NumPy, ``versions``, modalbrake."""
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     import modalbrake as mb
-    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"CPU: {cpu}; {os.cpu_count()} logical cores ({affinity} usable); load average {load}\n"
+    from modalbrake.machine import described, machine
+
+    return (f"{described(machine())}\n"
             f"{platform.system()} {platform.release()}; Python {platform.python_version()}, "
             f"NumPy {np.__version__}, {versions}, modalbrake {mb.__version__}")
 

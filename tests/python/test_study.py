@@ -62,6 +62,9 @@ def test_quick_cli_run_writes_every_file(quick_run):
     for name in FIGURES.values():
         assert f"]({name})" in report
     assert doc["config"]["intervals"] == 40 and doc["config"]["settings"] == list(SETTINGS)
+    machine = doc["machine"]  # the docs state every study number with its machine and date
+    assert machine["logical_cores"] >= 1 and len(machine["load_average"]) == 3
+    assert machine["date"].endswith(" UTC") and f"on {machine['date']}, CPU: {machine['cpu']};" in report
 
 
 def test_json_has_one_complete_record_per_method_and_setting(quick_run):

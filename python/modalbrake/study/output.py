@@ -21,7 +21,7 @@ def results_json(result: StudyResult) -> dict:
         motions=[m.as_dict() for m in result.motions],
         settings=[asdict(s) for s in result.settings],
         methods=[dict(name=m, realtime=is_realtime(m)) for m in result.methods],
-        wall_time=result.wall_time, notes=result.notes,
+        wall_time=result.wall_time, machine=result.machine, notes=result.notes,
         records=[_jsonable(r) for r in result.records],
     )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..machine import described
 from .config import FIG8_SETTING, OPTIMAL, is_realtime
 
 #: The paper's Table 1 (Hamad et al.), by this project's method names.
@@ -42,7 +43,8 @@ def render_report(result, files: dict) -> str:
         f"{c.rest_threshold:g} rad/s from then on. NLP: {c.intervals} intervals, warm-started from the "
         "shortest real-time plan.",
         "",
-        f"Wall time of the study: {result.wall_time:.1f} s. Every number below is in `{files.get('results.json', 'results.json')}`.",
+        f"Wall time of the study: {result.wall_time:.1f} s{_machine(result.machine)}. Every number below is in "
+        f"`{files.get('results.json', 'results.json')}`.",
         "",
     ]
     lines += [f"Note: {n}" for n in result.notes] + ([""] if result.notes else [])
@@ -267,6 +269,13 @@ def _comparison_section(result) -> list:
         "two defects (docs/paper.md) are fixed here, which changes its boxes.")
     text += [f"- {e}" for e in explanations]
     return text + [""]
+
+
+def _machine(m: dict) -> str:
+    """", on DATE, CPU ...; ... load average ..." of the run, or nothing if it was not recorded."""
+    if not m:
+        return ""
+    return f", on {m['date']}, {described(m)} at the start"
 
 
 def _definitions(c) -> str:

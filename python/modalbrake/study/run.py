@@ -9,6 +9,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..machine import machine
 from ..sim.reference import paper_motions
 from ..sweep import map_jobs, worker_value
 from .config import OPTIMAL, StudyConfig, is_realtime, settings, study_methods, study_robot
@@ -148,6 +149,7 @@ class StudyResult:
     motions: tuple
     wall_time: float
     notes: list = field(default_factory=list)
+    machine: dict = field(default_factory=dict)  # modalbrake.machine.machine() at the start of the run
 
     def record(self, setting: str, method: str) -> Optional[dict]:
         for r in self.records:
@@ -178,6 +180,7 @@ def run_study(config: StudyConfig = StudyConfig(), *, scheduler=None, workers=No
             methods = [m for m in methods if m != OPTIMAL]
     # The NLP jobs are the long ones: start them first so the pool stays busy.
     jobs = [(s, m, config) for m in sorted(methods, key=lambda m: m != OPTIMAL) for s in chosen]
+    host = machine()  # before the jobs: the load of the other work, not of this study's workers
     started = time.perf_counter()
     outputs = map_jobs(run_job, jobs, scheduler=scheduler, workers=workers, progress=progress,
                        description="braking study")
@@ -189,7 +192,7 @@ def run_study(config: StudyConfig = StudyConfig(), *, scheduler=None, workers=No
     names = [s.name for s in chosen]
     records.sort(key=lambda r: (order[r["method"]], names.index(r["setting"])))
     return StudyResult(records=records, series=series, config=config, settings=chosen, methods=methods,
-                       motions=motions, wall_time=wall, notes=notes)
+                       motions=motions, wall_time=wall, notes=notes, machine=host)
 
 
 def _add_attainment(records: list) -> None:
