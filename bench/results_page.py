@@ -1,6 +1,6 @@
 """Regenerates the measured tables of docs/results.md from the benchmarks' own output.
 
-    PYTHONPATH=python python -m bench.results_page [--quick] [--only planner,...] [--readme]
+    PYTHONPATH=python python -m bench.results_page [--quick] [--only planner,...] [--readme] [--study DIR]
 
 Runs each benchmark the page reports (``bench.modal_limits``, ``bench.planner``,
 ``bench.model_stop``) as a subprocess, one after the other (they time; two at once would
@@ -10,6 +10,11 @@ command, the date and the machine the benchmark printed at its start (CPU model,
 load average). The prose around the tables is the page's own and is kept. It prints the
 README's "computation" row from the same run; ``--readme`` writes it into README.md too.
 ``--quick`` runs CI-size counts: it shows the script works, its numbers are not the page's.
+
+``--study DIR`` writes what a run of the paper's study (``modalbrake reproduce --out DIR``)
+measured: the README's results table, docs/reproduce.md's tables and every study number
+the README and the docs state inline (:mod:`.study_page`). With ``--study`` the benchmarks
+run only if ``--only`` names them.
 """
 
 from __future__ import annotations
@@ -95,11 +100,12 @@ def region(name: str, command: str, output: str, bench: Benchmark, quick: bool) 
             f"{machine(output)}:\n\n```text\n{table(bench, output)}\n```\n<!-- /results_page -->")
 
 
-def fill(page: str, regions: dict) -> str:
-    """``page`` with each marked region of ``regions`` replaced; every name must be marked."""
+def fill(page: str, regions: dict, path: Path = PAGE) -> str:
+    """``page`` (the text of ``path``) with each marked region of ``regions`` replaced;
+    every name must be marked."""
     missing = set(regions) - set(MARKER.findall(page))
     if missing:
-        sys.exit(f"results_page: {PAGE} has no marker for {', '.join(sorted(missing))}")
+        sys.exit(f"results_page: {path} has no marker for {', '.join(sorted(missing))}")
     return MARKER.sub(lambda m: regions.get(m.group(1), m.group(0)), page)
 
 
@@ -136,13 +142,25 @@ def write_readme(row: str) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="CI-size counts (seconds, not the page's numbers)")
-    p.add_argument("--only", default=",".join(BENCHMARKS), help=f"benchmarks to run ({','.join(BENCHMARKS)})")
+    p.add_argument("--only", default=None,
+                   help=f"benchmarks to run ({','.join(BENCHMARKS)}; default: all, none with --study)")
     p.add_argument("--build-dir", default=str(ROOT / "build" / "bench"), help="the benchmarks' C++ build")
     p.add_argument("--no-build", action="store_true", help="use the benchmarks already built in --build-dir")
     p.add_argument("--page", type=Path, default=PAGE, help="the page to write (docs/results.md)")
     p.add_argument("--readme", action="store_true", help="also write the computation row into README.md")
+    p.add_argument("--study", type=Path, default=None,
+                   help="a study's output directory (modalbrake reproduce --out DIR): write the README's results "
+                        "table, docs/reproduce.md's tables and the study numbers of the docs from it")
     args = p.parse_args()
-    names = [name.strip() for name in args.only.split(",") if name.strip()]
+    if args.study is not None:
+        from .study_page import write_study
+
+        for page in write_study(args.study, fill):
+            print(f"wrote {page}")
+        if args.only is None:
+            return
+    only = ",".join(BENCHMARKS) if args.only is None else args.only
+    names = [name.strip() for name in only.split(",") if name.strip()]
     unknown = set(names) - set(BENCHMARKS)
     if unknown:
         p.error(f"--only: unknown benchmark(s) {', '.join(sorted(unknown))}; known: {', '.join(BENCHMARKS)}")
