@@ -1,20 +1,35 @@
-"""Minimum-time attainment T_optimal / T_method on seeded random Panda states.
+"""Minimum-time attainment T_optimal / T_method on seeded random states of the catalogue robots.
 
-    PYTHONPATH=python python -m bench.attainment [--states 1000] [--intervals 100] [--ddq along|free|zero]
+    PYTHONPATH=python python -m bench.attainment [--states 200] [--intervals 100] [--ddq along|free|zero]
+                                              [--robot NAME [--moving-joints 1,2,4] [--payload KG] | --sweep]
                                               [--torque-bounds trigger|along] [--frozen-lp 40]
                                               [--critical-first] [--nlp-cache FILE.npz]
 
-For every state: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many with progress),
-every planner method of mb.METHODS (through robot.plan, so "direct" and "critical" hold their
-limits under the model's M along the stop), and Ruckig's velocity-interface stop on the same state, whose
-torque-rate use max |M(q0) dddq| / dtau_max is checked as in bench/planner.py. Prints per
-method the median, the 5th percentile and the minimum attainment, and the share of states at
-or above 97 %. A state whose NLP fails is counted and left out (never replaced by a guess).
+Without --robot or --sweep: the 3-DoF Panda study (joints 1, 2, 4, no payload), against the
+NLP with n frozen at the trigger unless --torque-bounds along. With --robot NAME (a
+modalbrake.catalogue name; the Panda takes --moving-joints) and --payload KG, or --sweep
+(every catalogue arm at 0 and 3 kg, bench/attainment_settings.py), the NLP holds what
+robot.plan's direct and critical stops hold: the actuator torque along the stop, in the
+robot's torque interface, and its rate (--torque-bounds along, the default there).
 
-States (3-DoF paper robot, joints 1, 2, 4): q uniform in the middle half of the position
-range, dq uniform within dq_max, and ddq: "along" (default) a uniform fraction in [-0.5, 0.5]
-of ddq_max_j / |dq|_inf along dq (the robot tracking a straight joint-space motion, as in
-the study), "free" uniform within 0.3 ddq_max in any direction, or "zero".
+For every robot and payload: the time-optimal stop (modalbrake.optimal, IPOPT, solve_many
+with progress), every planner method of mb.METHODS (through robot.plan, so "direct" and
+"critical" hold their limits under the model's M along the stop), and Ruckig's
+velocity-interface stop on the same state, whose torque-rate use max |M(q0) dddq| /
+dtau_max is checked as in bench/planner.py. Prints per method the median, the 5th
+percentile and the minimum attainment, and the share of states at or above 97 %. A state
+whose NLP fails is counted and left out (never replaced by a guess). For direct and
+critical also: the plans flagged, those flagged where the NLP found a stop within every
+limit, and the largest ratio over the states of the bounded torque (Limits.bounded_torque)
+and of the rate of the rate-limited torque (Robot.torque_rate) to their limits, with the
+robot's model on a 5 kHz grid of each plan (modalbrake.plan_torques). --sweep ends with a
+markdown table of these and the worst states, by index in the seeded sequence.
+
+States: q uniform in the middle half of the position range, dq uniform within dq_max, and
+ddq: "along" (default) a uniform fraction in [-0.5, 0.5] of ddq_max_j / |dq|_inf along dq
+(the robot tracking a straight joint-space motion, as in the study), "free" uniform within
+0.3 ddq_max in any direction, or "zero"; a state whose n = C dq + g lies beyond the torque
+bounds is drawn again (the actuators cannot hold it) and the count is printed.
 
 --frozen-lp and --critical-first add frozen-M rows (M, Mdot, n at the trigger, as the
 planner without the model): the LP bound (prototypes/frozen_lp.py) and the critical-joint-first
@@ -26,16 +41,47 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
 from modalbrake.optimal.nlp import TORQUE_BOUNDS
 
-from .common import attainment_states
+from .attainment_settings import Setting, admitted_states, setting, sweep
+from .common import progress
 from .ruckig_peer import ruckig_input, torque_rate_use
 
 TARGET = 0.97
+GRID_STEP = 2e-4        # [s]: the 5 kHz grid on which the model checks each plan
+MODEL_METHODS = ("direct", "critical")  # the methods robot.plan plans with the model
+DEFAULT_SETTING = ("panda", (1, 2, 4))
+
+
+@dataclass
+class MethodRow:
+    """One method on one setting, over the states the NLP solved (arrays in their order)."""
+
+    name: str
+    attainment: np.ndarray
+    rate_use: Optional[np.ndarray] = None   # Ruckig's frozen-M torque-rate use
+    flagged: Optional[np.ndarray] = None    # bool: the plan has a flag
+    flagged_clean: int = 0                  # flagged where the NLP's stop is within every limit
+    torque_ratio: Optional[np.ndarray] = None
+    rate_ratio: Optional[np.ndarray] = None
+
+
+@dataclass
+class SettingResult:
+    setting: Setting
+    dofs: int
+    torque_interface: str
+    indices: np.ndarray       # seeded-sequence index of every solved state
+    redrawn: int
+    failures: int
+    nlp_flagged: int          # solved, but the NLP's stop has a flag (checked on its own fine grid)
+    rows: list
 
 
 def ruckig_stop(robot, state) -> tuple:
@@ -47,92 +93,208 @@ def ruckig_stop(robot, state) -> tuple:
     return trajectory.duration, torque_rate_use(trajectory, state.M, robot.limits.dtau_max)
 
 
-def optimal_durations(robot, states, args, solve_many) -> np.ndarray:
-    """The NLP's duration per state (NaN where it failed), from ``args.nlp_cache`` when it
-    holds these states (same count, seed, ddq mode, intervals and torque bounds), else solved (and saved)."""
-    key = np.array([len(states), args.seed, args.intervals, ("along", "free", "zero").index(args.ddq),
-                    TORQUE_BOUNDS.index(args.torque_bounds)])
-    if args.nlp_cache is not None and args.nlp_cache.exists():
-        cached = np.load(args.nlp_cache)
-        if np.array_equal(cached["key"], key):
-            print(f"NLP durations from {args.nlp_cache}: {np.count_nonzero(np.isfinite(cached['T']))} of "
-                  f"{len(states)} solved")
-            return cached["T"]
-    started = time.perf_counter()
-    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=args.torque_bounds)
-    T = np.array([s.duration if s.success else np.nan for s in stops])
-    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {np.count_nonzero(np.isfinite(T))} of "
-          f"{len(stops)} solved")
-    if args.nlp_cache is not None:
-        np.savez(args.nlp_cache, key=key, T=T)
-    return T
+def model_ratios(robot, plan) -> tuple:
+    """(largest bounded torque / its bound, largest |rate of the rate-limited torque| / dtau_max)
+    of ``plan`` with the robot's model on the GRID_STEP grid, rest included."""
+    from modalbrake.plan_torques import plan_torques
+
+    L = robot.limits
+    torques = plan_torques(robot, plan, np.append(np.arange(0.0, plan.duration, GRID_STEP), plan.duration))
+    b = torques.bounded
+    return (float(np.max(np.where(b >= 0, b / L.tau_max, b / L.tau_min))),
+            float(np.max(np.abs(torques.rate) / L.dtau_max)))
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--states", type=int, default=200)
-    p.add_argument("--intervals", type=int, default=100)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
-    p.add_argument("--torque-bounds", choices=TORQUE_BOUNDS, default="trigger",
-                   help="the NLP's torque limits: 'trigger' (n frozen at the trigger, the rate of M ddq: what "
-                        "the planners hold without a model) or 'along' (the actuator torque M ddq + n along the "
-                        "stop and its full rate: what robot.plan's direct and critical stops hold)")
-    p.add_argument("--frozen-lp", type=int, default=0, metavar="K",
-                   help="also the frozen-M LP bound with K jerk intervals (0: off)")
-    p.add_argument("--critical-first", action="store_true",
-                   help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
-    p.add_argument("--nlp-cache", type=Path, default=None, metavar="FILE.npz",
-                   help="keep the NLP's durations here and reuse them while the states are the same "
-                        "(comparing planner changes then takes seconds, not minutes)")
-    args = p.parse_args()
-
-    import modalbrake as mb
+def optimal_stops(robot, states, args, torque_bounds: str, key: str, cache: Optional[Path]) -> tuple:
+    """(T, clean): the NLP's duration per state (NaN where it failed) and whether its stop
+    has no flag, from ``cache`` when it holds these states (same ``key``), else solved (and saved)."""
     from modalbrake.optimal import solve_many
 
-    robot = mb.Robot.panda(moving_joints=[1, 2, 4])
-    states = attainment_states(robot, args.states, args.seed, args.ddq)
-    print(f"{args.states} seeded states (seed {args.seed}, ddq {args.ddq}), 3-DoF Panda, NLP N = {args.intervals}, "
-          f"torque bounds {args.torque_bounds!r}")
-    T_all = optimal_durations(robot, states, args, solve_many)
+    if cache is not None and cache.exists():
+        cached = np.load(cache)
+        if "clean" in cached and str(cached["key"]) == key:
+            print(f"NLP durations from {cache}: {np.count_nonzero(np.isfinite(cached['T']))} of "
+                  f"{len(states)} solved")
+            return cached["T"], cached["clean"]
+    started = time.perf_counter()
+    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=torque_bounds)
+    T = np.array([s.duration if s.success else np.nan for s in stops])
+    clean = np.array([s.success and not s.flags for s in stops])
+    flags = sorted({f for s in stops for f in s.flags})
+    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {np.count_nonzero(np.isfinite(T))} of "
+          f"{len(stops)} solved; {np.count_nonzero(np.isfinite(T) & ~clean)} solved stops flagged "
+          f"({', '.join(flags) or 'none'})", flush=True)
+    if cache is not None:
+        np.savez(cache, key=np.array(key), T=T, clean=clean)
+    return T, clean
+
+
+def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> SettingResult:
+    """Every method's attainment (and, for MODEL_METHODS, flags and model ratios) on setting ``s``."""
+    import modalbrake as mb
+
+    robot = s.build()
+    states, indices = admitted_states(robot, s.states, args.seed, args.ddq)
+    redrawn = indices[-1] + 1 - len(indices)
+    print(f"\n== {s.label}, payload {s.payload_label}: {robot.dofs} joints, torque interface "
+          f"{robot.limits.torque_interface!r}; {s.states} seeded states (seed {args.seed}, ddq {args.ddq}; "
+          f"{redrawn} redrawn: n beyond the torque bounds), NLP N = {args.intervals}, torque bounds "
+          f"{torque_bounds!r}", flush=True)
+    key = f"{s}|{args.seed}|{args.ddq}|{args.intervals}|{torque_bounds}"
+    T_all, clean_all = optimal_stops(robot, states, args, torque_bounds, key, cache)
     solved = [i for i in range(len(states)) if np.isfinite(T_all[i])]
-    T_opt = T_all[solved]
+    T_opt, clean = T_all[solved], clean_all[solved]
 
     rows = []
     for method in mb.METHODS:
         planner = mb.BrakePlanner(robot.limits, method)
-        T = np.array([robot.plan(planner, states[i]).duration for i in solved])
-        rows.append((method, T_opt / T, None))
+        plans = [robot.plan(planner, states[i]) for i in solved]
+        row = MethodRow(method, T_opt / np.array([p.duration for p in plans]))
+        if method in MODEL_METHODS:
+            row.flagged = np.array([bool(p.flags) for p in plans])
+            row.flagged_clean = int(np.count_nonzero(row.flagged & clean))
+            ratios = np.array([model_ratios(robot, p) for p in progress(plans, len(plans), f"{method} on the model")])
+            row.torque_ratio, row.rate_ratio = ratios[:, 0], ratios[:, 1]
+            flags = sorted({f for p in plans for f in p.flags})
+            if flags:
+                print(f"{method}: flags {', '.join(flags)}")
+        rows.append(row)
+    rows += frozen_rows(states, solved, T_opt, robot, args)
+    ruck = [ruckig_stop(robot, states[i]) for i in solved]
+    rows.append(MethodRow("Ruckig", T_opt / np.array([d for d, _ in ruck]), rate_use=np.array([u for _, u in ruck])))
+    result = SettingResult(s, robot.dofs, robot.limits.torque_interface, np.array(indices)[solved], redrawn,
+                           len(states) - len(solved), int(np.count_nonzero(~clean)), rows)
+    print_setting(result)
+    return result
+
+
+def frozen_rows(states, solved, T_opt, robot, args) -> list:
+    """The --frozen-lp and --critical-first rows (frozen M, n at the trigger)."""
+    import modalbrake as mb
+    from modalbrake.sweep import map_jobs
+
+    rows = []
     if args.frozen_lp > 0:
         from .prototypes.frozen_lp import min_stop_time_job
-        from modalbrake.sweep import map_jobs
         direct = mb.BrakePlanner(robot.limits, "direct")
         jobs = [(states[i], robot.limits, args.frozen_lp, 1.05 * direct.plan(states[i]).duration) for i in solved]
         T_lp = np.array(map_jobs(min_stop_time_job, jobs, workers=args.workers,
                                  description=f"frozen-M LP (K={args.frozen_lp})"))
-        rows.append((f"frozen LP {args.frozen_lp}", T_opt / T_lp, None))
+        rows.append(MethodRow(f"frozen LP {args.frozen_lp}", T_opt / T_lp))
     if args.critical_first:
         from .prototypes.critical_first import stop_time_job
-        from modalbrake.sweep import map_jobs
         T_cf = np.array(map_jobs(stop_time_job, [(states[i], robot.limits) for i in solved], workers=args.workers,
                                  description="critical-first prototype"))
         direct = mb.BrakePlanner(robot.limits, "direct")
         T_direct = np.array([direct.plan(states[i]).duration for i in solved])
         print(f"critical-first prototype: a stop found for {np.mean(np.isfinite(T_cf)):.1%} of the states; "
               f"shorter than direct (frozen M) on {np.mean(T_cf < T_direct):.1%}")
-        rows.append(("crit.-first", T_opt / np.fmin(T_cf, T_direct), None))
-    ruck = [ruckig_stop(robot, states[i]) for i in solved]
-    rows.append(("Ruckig", T_opt / np.array([d for d, _ in ruck]), np.array([u for _, u in ruck])))
+        rows.append(MethodRow("crit.-first", T_opt / np.fmin(T_cf, T_direct)))
+    return rows
 
-    print(f"\n{'method':<13} {'median':>7} {'p5':>7} {'min':>7} {'>= 97 %':>8}  torque-rate use (median / max)")
-    for name, a, use in rows:
+
+def print_setting(r: SettingResult) -> None:
+    print(f"NLP: {len(r.indices)} solved, {r.failures} failed (left out), {r.nlp_flagged} solved stops flagged")
+    print(f"{'method':<13} {'median':>7} {'p5':>7} {'min':>7} {'>= 97 %':>8}  torque-rate use (median / max)"
+          f"  | with the model: flagged (NLP clean), max torque / limit, max rate / limit")
+    for row in r.rows:
+        a = row.attainment
+        use = row.rate_use
         extra = f"{np.median(use):.2f} / {np.max(use):.2f}" if use is not None else "<= 1 by construction"
-        print(f"{name:<13} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.min(a):7.3f} "
-              f"{np.mean(a >= TARGET):8.1%}  {extra}")
-    print("attainment = T_optimal / T_method over the solved states; above 1 means shorter than the optimum "
+        model = (f"  | {np.count_nonzero(row.flagged)} ({row.flagged_clean}), {np.max(row.torque_ratio):.4f}, "
+                 f"{np.max(row.rate_ratio):.4f}" if row.flagged is not None else "")
+        print(f"{row.name:<13} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.min(a):7.3f} "
+              f"{np.mean(a >= TARGET):8.1%}  {extra:<22}{model}", flush=True)
+
+
+def print_summary(results: list) -> None:
+    """The markdown table over every setting (MODEL_METHODS) and the worst states."""
+    print("\n| robot | payload | method | states | NLP failed | median | p5 | min | >= 97 % | flagged "
+          "(NLP clean) | max torque / limit | max rate / limit |")
+    print("|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+    for r in results:
+        for row in (x for x in r.rows if x.name in MODEL_METHODS):
+            a = row.attainment
+            print(f"| {r.setting.label} | {r.setting.payload_label} | {row.name} | {len(a)} | {r.failures} | "
+                  f"{np.median(a):.3f} | {np.percentile(a, 5):.3f} | {np.min(a):.3f} | {np.mean(a >= TARGET):.1%} | "
+                  f"{np.count_nonzero(row.flagged)} ({row.flagged_clean}) | {np.max(row.torque_ratio):.4f} | "
+                  f"{np.max(row.rate_ratio):.4f} |")
+    print("\nWorst states (index in the seeded sequence of the setting; T_opt / T, torque / limit, rate / limit):")
+    for r in results:
+        for row in (x for x in r.rows if x.name in MODEL_METHODS):
+            worst = {"attainment": int(np.argmin(row.attainment)), "torque": int(np.argmax(row.torque_ratio)),
+                     "rate": int(np.argmax(row.rate_ratio))}
+            text = "; ".join(f"{what} #{r.indices[k]} ({row.attainment[k]:.3f}, {row.torque_ratio[k]:.4f}, "
+                             f"{row.rate_ratio[k]:.4f}{', flagged' if row.flagged[k] else ''})"
+                             for what, k in worst.items())
+            print(f"{r.setting.label}, {r.setting.payload_label}, {row.name}: {text}")
+
+
+def cache_path(base: Optional[Path], s: Setting, many: bool) -> Optional[Path]:
+    """``base``, or for more than one setting one file per setting beside it."""
+    if base is None or not many:
+        return base
+    joints = "" if s.moving_joints is None else "-" + "".join(map(str, s.moving_joints))
+    return base.with_name(f"{base.stem}-{s.robot}{joints}-{s.payload:g}kg{base.suffix}")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--states", type=int, default=200, help="states per robot and payload")
+    p.add_argument("--panda-3dof-states", type=int, default=200, help="with --sweep: states of the 3-DoF Panda")
+    p.add_argument("--intervals", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--ddq", choices=("along", "free", "zero"), default="along")
+    p.add_argument("--robot", default=None, help="a modalbrake.catalogue name (default: the 3-DoF Panda study)")
+    p.add_argument("--moving-joints", default=None, metavar="1,2,4",
+                   help="with --robot: the moving joints (default every arm joint)")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG", help="with --robot: payload mass [kg]")
+    p.add_argument("--sweep", action="store_true",
+                   help="every catalogue arm (the Panda on joints 1, 2, 4 and on all 7) at 0 and 3 kg")
+    p.add_argument("--torque-bounds", choices=TORQUE_BOUNDS, default=None,
+                   help="the NLP's torque limits: 'trigger' (n frozen at the trigger, the rate of M ddq: what "
+                        "the planners hold without a model; the default of the 3-DoF study) or 'along' (the "
+                        "actuator torque M ddq + n along the stop and its rate in the robot's torque interface: "
+                        "what robot.plan's direct and critical stops hold; the default with --robot or --sweep)")
+    p.add_argument("--frozen-lp", type=int, default=0, metavar="K",
+                   help="also the frozen-M LP bound with K jerk intervals (0: off)")
+    p.add_argument("--critical-first", action="store_true",
+                   help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
+    p.add_argument("--nlp-cache", type=Path, default=None, metavar="FILE.npz",
+                   help="keep the NLP's durations here (with --sweep: one file per setting beside it) and reuse "
+                        "them while the states are the same (comparing planner changes then takes seconds)")
+    args = p.parse_args()
+    if args.sweep and args.robot is not None:
+        p.error("--sweep runs every robot: give --robot or --sweep, not both")
+    if args.robot is None and (args.moving_joints is not None or args.payload != 0.0):
+        p.error("--moving-joints and --payload go with --robot")
+    if min(args.states, args.panda_3dof_states) < 1:
+        p.error("state counts must be positive")
+
+    if args.sweep:
+        settings = sweep(args.states, args.panda_3dof_states)
+    elif args.robot is not None:
+        joints = None if args.moving_joints is None else [int(j) for j in args.moving_joints.split(",")]
+        try:
+            settings = [setting(args.robot, joints, args.payload, args.states)]
+        except ValueError as error:
+            p.error(str(error))
+    else:
+        settings = [setting(*DEFAULT_SETTING, 0.0, args.states)]
+    torque_bounds = args.torque_bounds or ("along" if args.sweep or args.robot is not None else "trigger")
+
+    started = time.perf_counter()
+    results = []
+    for k, s in enumerate(settings, 1):
+        print(f"\n[{time.perf_counter() - started:7.1f} s] setting {k} of {len(settings)}", flush=True)
+        results.append(measure(s, args, torque_bounds, cache_path(args.nlp_cache, s, len(settings) > 1)))
+    print("\nattainment = T_optimal / T_method over the solved states; above 1 means shorter than the optimum "
           "(possible only by breaking a limit the NLP keeps).")
     print(f"Target: >= {TARGET:.0%} on >= 95 % of the states (the 5th percentile >= {TARGET:.2f}).")
+    if len(results) > 1 or args.robot is not None:
+        print_summary(results)
+    print(f"\n{time.perf_counter() - started:.0f} s in all")
     return 0
 
 
