@@ -117,7 +117,8 @@ def optimal_stops(robot, states, args, torque_bounds: str, key: str, cache: Opti
                   f"{len(states)} solved")
             return cached["T"], cached["clean"]
     started = time.perf_counter()
-    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=torque_bounds)
+    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=torque_bounds,
+                       ipopt_options={"max_wall_time": args.nlp_seconds})
     T = np.array([s.duration if s.success else np.nan for s in stops])
     clean = np.array([s.success and not s.flags for s in stops])
     flags = sorted({f for s in stops for f in s.flags})
@@ -219,6 +220,7 @@ def print_summary(results: list) -> None:
                   f"{np.median(a):.3f} | {np.percentile(a, 5):.3f} | {np.min(a):.3f} | {np.mean(a >= TARGET):.1%} | "
                   f"{np.count_nonzero(row.flagged)} ({row.flagged_clean}) | {np.max(row.torque_ratio):.4f} | "
                   f"{np.max(row.rate_ratio):.4f} |")
+    print_compact(results, "critical")
     print("\nWorst states (index in the seeded sequence of the setting; T_opt / T, torque / limit, rate / limit):")
     for r in results:
         for row in (x for x in r.rows if x.name in MODEL_METHODS):
@@ -228,6 +230,29 @@ def print_summary(results: list) -> None:
                              f"{row.rate_ratio[k]:.4f}{', flagged' if row.flagged[k] else ''})"
                              for what, k in worst.items())
             print(f"{r.setting.label}, {r.setting.payload_label}, {row.name}: {text}")
+
+
+def print_compact(results: list, method: str) -> None:
+    """The README's table: one row per robot, ``method``'s median / p5 / min of T_opt / T
+    per payload, and its largest torque and rate ratios over the payloads."""
+    robots = list(dict.fromkeys(r.setting.label for r in results))
+    payloads = list(dict.fromkeys(r.setting.payload for r in results))
+    print(f"\n{method}, T_opt / T median / p5 / min:")
+    print("| robot | " + " | ".join(f"{p:g} kg" for p in payloads) + " | max torque, rate / limit |")
+    print("|---|" + "---|" * len(payloads) + "---|")
+    for label in robots:
+        cells, torque, rate = [], 0.0, 0.0
+        for p in payloads:
+            r = next((x for x in results if x.setting.label == label and x.setting.payload == p), None)
+            row = None if r is None else next(x for x in r.rows if x.name == method)
+            if row is None:
+                cells.append("-")
+                continue
+            a = row.attainment
+            cells.append(f"{np.median(a):.3f} / {np.percentile(a, 5):.3f} / {np.min(a):.3f}"
+                         + ("" if r.setting.payload == r.setting.requested else " (rated)"))
+            torque, rate = max(torque, float(np.max(row.torque_ratio))), max(rate, float(np.max(row.rate_ratio)))
+        print(f"| {label} | " + " | ".join(cells) + f" | {torque:.4f}, {rate:.4f} |")
 
 
 def cache_path(base: Optional[Path], s: Setting, many: bool) -> Optional[Path]:
@@ -261,6 +286,8 @@ def main() -> int:
                    help="also the frozen-M LP bound with K jerk intervals (0: off)")
     p.add_argument("--critical-first", action="store_true",
                    help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
+    p.add_argument("--nlp-seconds", type=float, default=60.0,
+                   help="IPOPT's wall-time limit per state [s]: a state it does not solve by then counts as failed")
     p.add_argument("--nlp-cache", type=Path, default=None, metavar="FILE.npz",
                    help="keep the NLP's durations here (with --sweep: one file per setting beside it) and reuse "
                         "them while the states are the same (comparing planner changes then takes seconds)")
