@@ -15,11 +15,11 @@ deterministic, unlike a time. Steps, for the 7-joint Panda:
    along the motion), each family drawn ``--search`` times, then the slowest few
    perturbed and kept where the work grows (a random local search).
 3. The slowest states of each kind (by pivots without a budget) timed from Python, with
-   the default budget and without one, beside Ruckig's stop on the same states in the
+   the budget and without one, beside Ruckig's stop on the same states in the
    same run (``otg.calculate``): medians and the slowest state, and each as a ratio to
-   Ruckig. Also: how many random states the default budget cuts (flagged
-   work_budget_exhausted), and the attainment it costs there (duration with the budget /
-   without).
+   Ruckig. Also: how many states of each set the budget (the core's, or ``--budget``)
+   cuts (flagged work_budget_exhausted), and the attainment it keeps there (duration
+   without the budget / with it).
 
 Nothing asserts on time.
 """
