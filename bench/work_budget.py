@@ -53,7 +53,7 @@ def parse_args() -> argparse.Namespace:
     return args
 
 
-def work(planner, robot, s: dict) -> tuple:
+def work(planner, s: dict) -> tuple:
     """(LP solves, pivots, duration [s], flags) of the critical stop of ``s``, M frozen."""
     plan = planner.plan(s["q"], s["dq"], s["ddq"], s["M"], s["Mdot"], s["n"])
     return planner.last_lp_solves, planner.last_pivots, plan.duration, plan.flags
@@ -90,15 +90,15 @@ def perturbed(robot, rng: np.random.Generator, s: dict) -> dict:
     return with_dynamics(robot, q, dq, ddq)
 
 
-def cost_of_budget(default, unlimited, robot, states: list) -> str:
+def cost_of_budget(default, unlimited, states: list) -> str:
     """How many of ``states`` the default budget cuts, and the attainment it keeps there
     (duration without the budget / with it)."""
     import modalbrake as mb
     kept = []
     for s in states:
-        _, _, duration, flags = work(default, robot, s)
+        _, _, duration, flags = work(default, s)
         if flags & mb.FLAGS["work_budget_exhausted"]:
-            kept.append(work(unlimited, robot, s)[2] / duration)
+            kept.append(work(unlimited, s)[2] / duration)
     return f"cuts {len(kept)} of {len(states)}" + (f", keeping {min(kept):.4f}-{max(kept):.4f} of the attainment"
                                                   if kept else "")
 
@@ -134,7 +134,7 @@ def main() -> None:
 
     phase("random states")
     random_states, _ = draw_states(robot, args.random, rng, 0.3, lambda s: None)
-    random_work = np.array([work(unlimited, robot, s)[:3] for s in random_states])
+    random_work = np.array([work(unlimited, s)[:3] for s in random_states])
 
     phase("adversarial search")
     found = []
@@ -142,7 +142,7 @@ def main() -> None:
         for _ in range(args.search):
             s = family_state(robot, rng, family)
             try:
-                found.append((work(unlimited, robot, s)[1], s))
+                found.append((work(unlimited, s)[1], s))
             except mb.ModalbrakeError:
                 continue
     found.sort(key=lambda x: -x[0])
@@ -151,7 +151,7 @@ def main() -> None:
         k = int(rng.integers(len(top)))
         candidate = perturbed(robot, rng, top[k][1])
         try:
-            pivots = work(unlimited, robot, candidate)[1]
+            pivots = work(unlimited, candidate)[1]
         except mb.ModalbrakeError:
             continue
         if pivots > top[k][0]:
@@ -173,17 +173,17 @@ def main() -> None:
         ruck = timed_calls(ruckig_call, states, args.repeats)
         for name, planner in ((f"budget {budget[0]}/{budget[1]}", default), ("no budget", unlimited)):
             us = timed_calls(plan_with(planner), states, args.repeats)
-            w = np.array([work(planner, robot, s)[:2] for s in states])
+            w = np.array([work(planner, s)[:2] for s in states])
             rows.append((kind, name, float(np.median(us)), float(np.max(us)), float(np.median(ruck)),
                          int(w[:, 0].max()), int(w[:, 1].max())))
 
     print(f"\nWork of the critical stop without a budget, {args.random} random states: LP solves median "
           f"{np.median(random_work[:, 0]):.0f}, max {random_work[:, 0].max():.0f}; pivots median "
           f"{np.median(random_work[:, 1]):.0f}, max {random_work[:, 1].max():.0f}")
-    print(f"Adversarial search: most pivots {adversarial and work(unlimited, robot, adversarial[0])[1]}, "
-          f"LP solves {adversarial and work(unlimited, robot, adversarial[0])[0]}")
+    print(f"Adversarial search: most pivots {adversarial and work(unlimited, adversarial[0])[1]}, "
+          f"LP solves {adversarial and work(unlimited, adversarial[0])[0]}")
     for kind, states in ((f"{args.random} random states", random_states), ("the adversarial set", adversarial)):
-        print(f"Budget (LP solves, pivots) {budget} on {kind}: {cost_of_budget(default, unlimited, robot, states)}")
+        print(f"Budget (LP solves, pivots) {budget} on {kind}: {cost_of_budget(default, unlimited, states)}")
     print("\n-- Side by side (Python calls, us; ratio to Ruckig's calculate on the same states) --")
     print_header(f"{'states':<26} {'critical stop':<17} {'median':>8} {'slowest':>8} {'Ruckig':>7} "
                  f"{'med/R':>6} {'slow/R':>7} {'LPs':>5} {'pivots':>7}")

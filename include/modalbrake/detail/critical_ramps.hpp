@@ -32,7 +32,8 @@ class RampLps {
   static constexpr double kJerkRounding = 1e-12;
 
   /// Allocates for `dofs` joints. Not real-time safe.
-  explicit RampLps(Index dofs) : lp_(max_rows(dofs), dofs) {
+  /// `budget`: what the LPs of each plan may spend (start()).
+  RampLps(Index dofs, const CriticalBudget& budget) : lp_(max_rows(dofs), dofs), budget_(budget), left_(budget) {
     for (Vector<N>* v : {&box_.lower, &box_.upper, &box_.origin, &box_.sign, &g_, &md_, &md_target_, &Mddq0_,
                          &change_, &row_})
       v->setZero(dofs);
@@ -43,9 +44,8 @@ class RampLps {
   static Index max_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
 
   /// Starts a plan's budget: the LPs after this spend it, and fail once it is spent.
-  void start(const CriticalBudget& budget) noexcept {
-    budget_ = budget;
-    left_ = budget;
+  void start() noexcept {
+    left_ = budget_;
     exhausted_ = false;
   }
   /// Whether an LP since start() was refused or cut short by the budget.
@@ -319,7 +319,7 @@ class RampLps {
   }
 
   SmallLp lp_;
-  CriticalBudget budget_, left_;  // the plan's (start()), and what is left of it
+  CriticalBudget budget_, left_;  // each plan's, and what is left of it since start()
   bool exhausted_ = false;
   LpBox<N> box_;  // the box of the LP in lp_ (workspace: set_box writes it, the rows and the solution read it)
   Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;

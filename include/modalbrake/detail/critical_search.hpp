@@ -33,7 +33,7 @@ class CriticalSearch {
   /// Allocates for `dofs` joints; `budget`: what each plan may spend on its LPs. Not
   /// real-time safe.
   explicit CriticalSearch(Index dofs, const CriticalBudget& budget = {})
-      : budget_(budget), rates_(dofs), ramps_(dofs), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs),
+      : rates_(dofs), ramps_(dofs, budget), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs),
         target_(Vector<N>::Zero(dofs)), a_in_(Vector<N>::Zero(dofs)), a_pre_(Vector<N>::Zero(dofs)),
         short_in_(Vector<N>::Zero(dofs)), short_pre_(Vector<N>::Zero(dofs)) {
     middle_ramps_.b = Vector<N>::Zero(dofs);
@@ -43,7 +43,7 @@ class CriticalSearch {
   /// candidate(), if one is found. Real-time safe.
   bool plan(const JointLimits<N>& L, const BrakeInput<N>& in, const DirectModel<N>& model) noexcept {
     const Index n = L.dofs();
-    ramps_.start(budget_);
+    ramps_.start();
     rates_.set(L, in, model);
     double t_ref = 0.0;  // time scale of the LPs: a full acceleration ramp at the jerk limit
     for (Index j = 0; j < n; ++j) t_ref = std::max(t_ref, L.ddq_max[j] / L.dddq_max[j]);
@@ -137,7 +137,6 @@ class CriticalSearch {
     return (-in.dq[f.c] - (in.ddq[f.c] + f.a_c) * (0.5 * t_in) - f.a_c * (0.5 * t_out)) / f.a_c;
   }
 
-  CriticalBudget budget_;
   CriticalRates<N> rates_;
   RampLps<N> ramps_;
   CriticalMiddle<N> middle_;
