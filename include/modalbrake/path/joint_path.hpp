@@ -54,6 +54,7 @@ class JointPath {
   /// q, q', q'', q''' at `at` into `out`, on piece `i` (extrapolated outside it). Real-time safe.
   void evaluate(int i, double at, PathPoint<N>& out) const noexcept {
     const double h = s[i + 1] - s[i], u = (at - s[i]) / h;
+    const double per_h = 1.0 / h, per_h2 = per_h * per_h, per_h3 = per_h2 * per_h;
     for (Index j = 0; j < dofs_; ++j) {
       const double dp = q[i + 1][j] - q[i][j], d0 = h * dq[i][j], d1 = h * dq[i + 1][j];
       const double e0 = h * h * ddq[i][j], e1 = h * h * ddq[i + 1][j];
@@ -62,9 +63,9 @@ class JointPath {
       const double c4 = -15.0 * dp + 8.0 * d0 + 7.0 * d1 + 1.5 * e0 - e1;
       const double c5 = 6.0 * dp - 3.0 * d0 - 3.0 * d1 - 0.5 * e0 + 0.5 * e1;
       out.q[j] = q[i][j] + u * (d0 + u * (c2 + u * (c3 + u * (c4 + u * c5))));
-      out.dq[j] = (d0 + u * (2.0 * c2 + u * (3.0 * c3 + u * (4.0 * c4 + u * 5.0 * c5)))) / h;
-      out.ddq[j] = (2.0 * c2 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5))) / (h * h);
-      out.dddq[j] = (6.0 * c3 + u * (24.0 * c4 + u * 60.0 * c5)) / (h * h * h);
+      out.dq[j] = (d0 + u * (2.0 * c2 + u * (3.0 * c3 + u * (4.0 * c4 + u * 5.0 * c5)))) * per_h;
+      out.ddq[j] = (2.0 * c2 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5))) * per_h2;
+      out.dddq[j] = (6.0 * c3 + u * (24.0 * c4 + u * 60.0 * c5)) * per_h3;
     }
   }
 

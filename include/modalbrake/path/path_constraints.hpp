@@ -35,6 +35,15 @@ struct Interval {
   [[nodiscard]] double clamp(double x) const noexcept { return std::min(std::max(x, lo), hi); }
 };
 
+/// 1 / each limit: a check along the stop multiplies by them at every point it looks at.
+template <int N>
+struct LimitReciprocals {
+  Vector<N> dq, ddq, dddq, tau_max, tau_min, dtau;
+  explicit LimitReciprocals(const JointLimits<N>& L)
+      : dq(L.dq_max.cwiseInverse()), ddq(L.ddq_max.cwiseInverse()), dddq(L.dddq_max.cwiseInverse()),
+        tau_max(L.tau_max.cwiseInverse()), tau_min(L.tau_min.cwiseInverse()), dtau(L.dtau_max.cwiseInverse()) {}
+};
+
 /// The path's point, torque coefficients and limits at one s; a workspace sized once.
 template <int N>
 class PathConstraints {
@@ -98,18 +107,18 @@ class PathConstraints {
   }
 
   /// The largest ratio of joint speed, acceleration, jerk, torque and torque rate to
-  /// their limits at (v, a, j) (torque: to the bound on its side). Real-time safe.
-  [[nodiscard]] double peak_ratio(const JointLimits<N>& L, double v, double a, double jk) const noexcept {
+  /// their limits at (v, a, j) (torque: to the bound on its side), with `per` the
+  /// limits' reciprocals. Real-time safe.
+  [[nodiscard]] double peak_ratio(const LimitReciprocals<N>& per, double v, double a, double jk) const noexcept {
     double peak = 0.0;
     const double v2 = v * v, v3 = v2 * v;
-    for (Index j = 0; j < L.dofs(); ++j) {
+    for (Index j = 0; j < per.dq.size(); ++j) {
       const double dq = point.dq[j] * v, ddq = point.dq[j] * a + point.ddq[j] * v2;
       const double dddq = point.dq[j] * jk + 3.0 * point.ddq[j] * v * a + point.dddq[j] * v3;
       const double tau = bound.A[j] * a + bound.B[j] * v2 + bound.C[j];
       const double dtau = rate.A[j] * jk + (rate.dA[j] + 2.0 * rate.B[j]) * v * a + rate.dB[j] * v3 + rate.dC[j] * v;
-      peak = std::max({peak, std::abs(dq) / L.dq_max[j], std::abs(ddq) / L.ddq_max[j],
-                       std::abs(dddq) / L.dddq_max[j], tau / L.tau_max[j], tau / L.tau_min[j],
-                       std::abs(dtau) / L.dtau_max[j]});
+      peak = std::max({peak, std::abs(dq) * per.dq[j], std::abs(ddq) * per.ddq[j], std::abs(dddq) * per.dddq[j],
+                       tau * per.tau_max[j], tau * per.tau_min[j], std::abs(dtau) * per.dtau[j]});
     }
     return peak;
   }

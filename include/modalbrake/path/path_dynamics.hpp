@@ -39,21 +39,16 @@ struct TorqueCoefficients {
 template <int N>
 void torque_coefficients(TorqueInterface interface, bool rate, const PathTerms<N>& x,
                          TorqueCoefficients<N>& out) noexcept {
-  const bool coriolis = rate ? rate_carries_coriolis(interface) : bound_carries_n(interface);
-  const bool gravity = rate ? rate_carries_gravity(interface) : bound_carries_n(interface);
-  out.A = x.inertia_dq;
-  out.dA = x.d_inertia_dq;
-  out.B = x.inertia_ddq;
-  out.dB = x.d_inertia_ddq;
-  if (coriolis) {
-    out.B += x.coriolis;
-    out.dB += x.d_coriolis;
-  }
-  out.C.setZero();
-  out.dC.setZero();
-  if (gravity) {
-    out.C = x.gravity;
-    out.dC = x.d_gravity;
+  const double coriolis = (rate ? rate_carries_coriolis(interface) : bound_carries_n(interface)) ? 1.0 : 0.0;
+  const double gravity = (rate ? rate_carries_gravity(interface) : bound_carries_n(interface)) ? 1.0 : 0.0;
+  // One pass over the joints: this runs at every point the stop looks at.
+  for (Index j = 0; j < x.inertia_dq.size(); ++j) {
+    out.A[j] = x.inertia_dq[j];
+    out.dA[j] = x.d_inertia_dq[j];
+    out.B[j] = x.inertia_ddq[j] + coriolis * x.coriolis[j];
+    out.dB[j] = x.d_inertia_ddq[j] + coriolis * x.d_coriolis[j];
+    out.C[j] = gravity * x.gravity[j];
+    out.dC[j] = gravity * x.d_gravity[j];
   }
 }
 
@@ -119,15 +114,18 @@ class PathDynamics {
     const double h00 = 2.0 * u3 - 3.0 * u2 + 1.0, h10 = (u3 - 2.0 * u2 + u) * h, h01 = 3.0 * u2 - 2.0 * u3,
                  h11 = (u3 - u2) * h;
     const double d00 = (6.0 * u2 - 6.0 * u) / h, d10 = 3.0 * u2 - 4.0 * u + 1.0, d01 = -d00, d11 = 3.0 * u2 - 2.0 * u;
-    auto cubic = [&](const Vector<N>* f, const Vector<N>* df0, const Vector<N>* df1, Vector<N>& value,
-                     Vector<N>& slope) {
-      value = h00 * f[i] + h10 * df0[i] + h01 * f[i + 1] + h11 * df1[i + 1];
-      slope = d00 * f[i] + d10 * df0[i] + d01 * f[i + 1] + d11 * df1[i + 1];
-    };
-    cubic(a_, da_, da_, out.inertia_dq, out.d_inertia_dq);
-    cubic(bm_, dbm_start_, dbm_end_, out.inertia_ddq, out.d_inertia_ddq);
-    cubic(bc_, dbc_, dbc_, out.coriolis, out.d_coriolis);
-    cubic(g_, dg_, dg_, out.gravity, out.d_gravity);
+    // One pass over the joints for all eight outputs: this runs at every point the stop looks at.
+    for (Index j = 0; j < dofs(); ++j) {
+      auto cubic = [&](const Vector<N>* f, const Vector<N>* df0, const Vector<N>* df1, double& value, double& slope) {
+        const double f0 = f[i][j], f1 = f[i + 1][j], s0 = df0[i][j], s1 = df1[i + 1][j];
+        value = h00 * f0 + h10 * s0 + h01 * f1 + h11 * s1;
+        slope = d00 * f0 + d10 * s0 + d01 * f1 + d11 * s1;
+      };
+      cubic(a_, da_, da_, out.inertia_dq[j], out.d_inertia_dq[j]);
+      cubic(bm_, dbm_start_, dbm_end_, out.inertia_ddq[j], out.d_inertia_ddq[j]);
+      cubic(bc_, dbc_, dbc_, out.coriolis[j], out.d_coriolis[j]);
+      cubic(g_, dg_, dg_, out.gravity[j], out.d_gravity[j]);
+    }
   }
 
  private:

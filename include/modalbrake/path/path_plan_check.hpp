@@ -17,6 +17,7 @@ namespace modalbrake {
 template <int N>
 void check_path_plan(PathPlan<N>& p, const PathDynamics<N>& dynamics, const JointLimits<N>& L, double spacing,
                      int most_inside, PathConstraints<N>& work) noexcept {
+  const LimitReciprocals<N> per(L);  // fixed storage: no allocation
   double peak = 0.0, j_before = 0.0;
   unsigned flags = kPlanOk;
   for (int k = 0; k < p.knots; ++k) {
@@ -28,8 +29,8 @@ void check_path_plan(PathPlan<N>& p, const PathDynamics<N>& dynamics, const Join
       const double s = p.s[k] + x * (p.v[k] + x * (0.5 * p.a[k] + j * x / 6.0));
       const double v = p.v[k] + x * (p.a[k] + 0.5 * j * x), a = p.a[k] + j * x;
       work.load(dynamics, L.torque_interface, s);
-      peak = std::max(peak, work.peak_ratio(L, v, a, j));
-      if (i == 0 && k > 0) peak = std::max(peak, work.peak_ratio(L, v, a, j_before));
+      peak = std::max(peak, work.peak_ratio(per, v, a, j));
+      if (i == 0 && k > 0) peak = std::max(peak, work.peak_ratio(per, v, a, j_before));
       if (!within_position_limits(work.point.q, L)) flags |= kPositionLimitCrossed;
     }
     j_before = j;
