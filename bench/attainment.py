@@ -28,8 +28,11 @@ markdown table of these and the worst states, by index in the seeded sequence.
 States: q uniform in the middle half of the position range, dq uniform within dq_max, and
 ddq: "along" (default) a uniform fraction in [-0.5, 0.5] of ddq_max_j / |dq|_inf along dq
 (the robot tracking a straight joint-space motion, as in the study), "free" uniform within
-0.3 ddq_max in any direction, or "zero"; a state whose n = C dq + g lies beyond the torque
-bounds is drawn again (the actuators cannot hold it) and the count is printed.
+0.3 ddq_max in any direction, or "zero"; a state whose n = C dq + g or whose torque at the
+trigger (M ddq + n, in the robot's torque interface) lies beyond the torque bounds is drawn
+again (the start policy flags it: no stop from it holds its torque limits at t = 0) and the
+count is printed. --nlp-cache keeps the NLP's result per state, by its index in the seeded
+sequence, so a run that changes the states solves only the new ones.
 
 --frozen-lp and --critical-first add frozen-M rows (M, Mdot, n at the trigger, as the
 planner without the model): the LP bound (prototypes/frozen_lp.py) and the critical-joint-first
@@ -105,29 +108,38 @@ def model_ratios(robot, plan) -> tuple:
             float(np.max(np.abs(torques.rate) / L.dtau_max)))
 
 
-def optimal_stops(robot, states, args, torque_bounds: str, key: str, cache: Optional[Path]) -> tuple:
+def optimal_stops(robot, states, indices, args, torque_bounds: str, key: str, cache: Optional[Path]) -> tuple:
     """(T, clean): the NLP's duration per state (NaN where it failed) and whether its stop
-    has no flag, from ``cache`` when it holds these states (same ``key``), else solved (and saved)."""
+    has no flag. ``cache`` keeps them by each state's index in the seeded sequence under
+    ``key`` (the setting, seed, ddq mode, intervals and torque bounds): the states it
+    holds are read from it, the others solved and added."""
     from modalbrake.optimal import solve_many
 
+    known = {}
     if cache is not None and cache.exists():
         cached = np.load(cache)
-        if "clean" in cached and str(cached["key"]) == key:
-            print(f"NLP durations from {cache}: {np.count_nonzero(np.isfinite(cached['T']))} of "
-                  f"{len(states)} solved")
-            return cached["T"], cached["clean"]
-    started = time.perf_counter()
-    stops = solve_many(robot, states, args.intervals, workers=args.workers, torque_bounds=torque_bounds,
-                       ipopt_options={"max_wall_time": args.nlp_seconds})
-    T = np.array([s.duration if s.success else np.nan for s in stops])
-    clean = np.array([s.success and not s.flags for s in stops])
-    flags = sorted({f for s in stops for f in s.flags})
-    print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {np.count_nonzero(np.isfinite(T))} of "
-          f"{len(stops)} solved; {np.count_nonzero(np.isfinite(T) & ~clean)} solved stops flagged "
-          f"({', '.join(flags) or 'none'})", flush=True)
-    if cache is not None:
-        np.savez(cache, key=np.array(key), T=T, clean=clean)
-    return T, clean
+        if "indices" in cached and str(cached["key"]) == key:
+            known = {int(i): (float(T), bool(c)) for i, T, c in zip(cached["indices"], cached["T"], cached["clean"])}
+    missing = [k for k, i in enumerate(indices) if i not in known]
+    print(f"NLP: {len(indices) - len(missing)} of {len(indices)} states from {cache}" if cache is not None and known
+          else f"NLP: {len(missing)} states to solve", flush=True)
+    if missing:
+        started = time.perf_counter()
+        stops = solve_many(robot, [states[k] for k in missing], args.intervals, workers=args.workers,
+                           torque_bounds=torque_bounds, ipopt_options={"max_wall_time": args.nlp_seconds})
+        for k, stop in zip(missing, stops):
+            known[indices[k]] = (stop.duration if stop.success else np.nan, stop.success and not stop.flags)
+        flags = sorted({f for stop in stops for f in stop.flags})
+        solved = [stop for stop in stops if stop.success]
+        print(f"NLP batch {time.perf_counter() - started:.1f} s wall; {len(solved)} of {len(stops)} solved; "
+              f"{sum(bool(stop.flags) for stop in solved)} solved stops flagged ({', '.join(flags) or 'none'})",
+              flush=True)
+        if cache is not None:
+            order = sorted(known)
+            np.savez(cache, key=np.array(key), indices=np.array(order), T=np.array([known[i][0] for i in order]),
+                     clean=np.array([known[i][1] for i in order]))
+    T = np.array([known[i][0] for i in indices])
+    return T, np.array([known[i][1] for i in indices])
 
 
 def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> SettingResult:
@@ -139,10 +151,10 @@ def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> Sett
     redrawn = indices[-1] + 1 - len(indices)
     print(f"\n== {s.label}, payload {s.payload_label}: {robot.dofs} joints, torque interface "
           f"{robot.limits.torque_interface!r}; {s.states} seeded states (seed {args.seed}, ddq {args.ddq}; "
-          f"{redrawn} redrawn: n beyond the torque bounds), NLP N = {args.intervals}, torque bounds "
-          f"{torque_bounds!r}", flush=True)
-    key = f"{s}|{args.seed}|{args.ddq}|{args.intervals}|{torque_bounds}"
-    T_all, clean_all = optimal_stops(robot, states, args, torque_bounds, key, cache)
+          f"{redrawn} redrawn: n or the trigger torque beyond the torque bounds), NLP N = {args.intervals}, "
+          f"torque bounds {torque_bounds!r}", flush=True)
+    key = f"{s.robot}|{s.moving_joints}|{s.payload}|{args.seed}|{args.ddq}|{args.intervals}|{torque_bounds}"
+    T_all, clean_all = optimal_stops(robot, states, indices, args, torque_bounds, key, cache)
     solved = [i for i in range(len(states)) if np.isfinite(T_all[i])]
     T_opt, clean = T_all[solved], clean_all[solved]
 

@@ -4,8 +4,9 @@ A :class:`Setting` is one catalogue robot (modalbrake.catalogue) with its moving
 and a payload; :func:`sweep` is the set of every catalogue arm at no payload and at 3 kg
 (a robot rated below 3 kg carries its rated payload instead, and the setting says so).
 :func:`admitted_states` draws the seeded attainment states of a setting and keeps those
-whose Coriolis and gravity torque n at the trigger lies inside the torque bounds: the
-actuators cannot hold any other, and the NLP has no braking torque to work with there.
+whose Coriolis and gravity torque n at the trigger, and the trigger's own torque M ddq + n
+(in the robot's torque interface), lie inside the torque bounds: a start beyond them is
+flagged (modalbrake/start_state.py), and no stop from it holds its torque limits at t = 0.
 """
 
 from __future__ import annotations
@@ -85,7 +86,8 @@ def sweep(states: int, panda_3dof_states: int) -> list:
 
 def admitted_states(robot, count: int, seed: int, ddq_mode: str) -> Tuple[list, list]:
     """(states, indices): the first ``count`` of the seeded attainment states
-    (bench.common.attainment_states) whose n lies inside the torque bounds, and their
+    (bench.common.attainment_states) whose n and trigger torque lie inside the torque
+    bounds (no start_above_torque_limit), and their
     indices in that seeded sequence (``attainment_states(robot, k, seed, ddq_mode)[index]``
     for any k > index reproduces one). Raises RuntimeError if fewer than ``count`` of
     :data:`DRAWS_PER_STATE` x ``count`` draws are admitted."""
@@ -94,8 +96,8 @@ def admitted_states(robot, count: int, seed: int, ddq_mode: str) -> Tuple[list, 
     drawn = attainment_states(robot, DRAWS_PER_STATE * count, seed, ddq_mode)
     L = robot.limits
     indices = [i for i, s in enumerate(drawn)
-               if not any(e.quantity == "n" for e in excesses(L, s.q, s.dq, s.ddq, s.n))][:count]
+               if not any(e.quantity in ("n", "tau") for e in excesses(L, s.q, s.dq, s.ddq, s.n, M=s.M))][:count]
     if len(indices) < count:
-        raise RuntimeError(f"only {len(indices)} of {len(drawn)} seeded states of {robot!r} have n inside "
-                           f"the torque bounds; {count} asked")
+        raise RuntimeError(f"only {len(indices)} of {len(drawn)} seeded states of {robot!r} have n and the "
+                           f"trigger torque inside the torque bounds; {count} asked")
     return [drawn[i] for i in indices], indices

@@ -210,7 +210,8 @@ class BrakePlanner:
         n = None if state.n is None else admit_torque(state.n, dofs)
         Mdot = np.zeros((dofs, dofs)) if state.Mdot is None else _matrix(state.Mdot, "Mdot")
         held = np.zeros(dofs) if n is None else torque_inside(self.limits, n)
-        return (q, dq, ddq, _matrix(state.M, "M"), Mdot, held), flags(excesses(self.limits, q, dq, ddq, n))
+        M = _matrix(state.M, "M")
+        return (q, dq, ddq, M, Mdot, held), flags(excesses(self.limits, q, dq, ddq, n, M=M))
 
     @property
     def core(self):

@@ -21,6 +21,7 @@ from . import _core
 from .errors import InvalidInputError
 from .limits import Limits
 from .payload import Payload
+from .start_state import n_beyond_torque_bounds
 from .urdf_source import UrdfSource, arm_joints, example_robot_data_file, urdf_text
 from .validation import finite_vector
 
@@ -336,7 +337,7 @@ class Robot:
         if planner.method not in JOINT_SPACE_METHODS:
             return planner.plan(state)
         args, start = planner.admitted(state)
-        if "start_above_torque_limit" in start:
+        if n_beyond_torque_bounds(planner.limits, state.n):
             return planner.plan(state)
         if self._core_model is None:
             raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "

@@ -5,8 +5,10 @@
   core's ranges (include/modalbrake/input_check.hpp: |q| <= 1e3 rad, |dq| <= 1e3 rad/s,
   |ddq| <= 1e5 rad/s^2), which no arm reaches.
 * **Planned and flagged** is a state beyond a limit of the robot: |dq| > dq_max,
-  |ddq| > ddq_max, q outside [q_min, q_max], or a nonlinear torque n = C dq + g at the
-  trigger outside [tau_min, tau_max]. A robot in such a state must still stop: it gets
+  |ddq| > ddq_max, q outside [q_min, q_max], a nonlinear torque n = C dq + g at the
+  trigger outside [tau_min, tau_max], or, with n inside, the trigger's own torque
+  (M ddq + n, or M ddq where the limits bound the compensated torque) outside them: the
+  brake starts from a torque the limits do not allow. A robot in such a state must still stop: it gets
   the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`) say which
   limit the start breaks, so the stop is not taken for one that holds the limits. An n
   beyond the torque bounds is planned under n taken inside them (:func:`torque_inside`),
@@ -35,7 +37,8 @@ START_FLAGS = {
     "q": ("start_outside_position_limits", "start outside the position limits"),
     "dq": ("start_above_velocity_limit", "start above the velocity limit"),
     "ddq": ("start_above_acceleration_limit", "start above the acceleration limit"),
-    "n": ("start_above_torque_limit", "nonlinear torque at the start beyond the torque limit"),
+    "n": ("start_above_torque_limit", "torque at the start beyond the torque limit"),
+    "tau": ("start_above_torque_limit", "torque at the start beyond the torque limit"),
 }
 
 #: How far inside its torque bounds an n beyond them is taken, as a share of tau_max - tau_min.
@@ -47,7 +50,8 @@ CONSEQUENCE = "the stop is the safest the planner has"
 
 @dataclass(frozen=True)
 class Excess:
-    """One joint's start beyond one limit: ``quantity`` (q, dq, ddq or n), ``joint`` (as users number it),
+    """One joint's start beyond one limit: ``quantity`` (q, dq, ddq, n, or tau: the torque the
+    limits bound at the trigger), ``joint`` (as users number it),
     its ``value`` and the ``bound`` it passes, in ``unit``."""
 
     quantity: str
@@ -92,9 +96,11 @@ def _within_range(value, name: str, dofs: int, joints) -> np.ndarray:
     return x
 
 
-def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None) -> list:
+def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None,
+             M: Optional[np.ndarray] = None) -> list:
     """Every :class:`Excess` of the start (q, dq, ddq) and, if given, of n = C dq + g, against
-    ``limits``; ``joints`` numbers the entries as :func:`admit`'s does."""
+    ``limits``; with the mass matrix ``M`` also of the trigger's torque (quantity "tau", with n
+    or, without it, n = 0 as the planners take it; where n is beyond, n already says so); ``joints`` numbers the entries as :func:`admit`'s does."""
     L = limits
     q, dq, ddq = (np.asarray(x, dtype=float).reshape(-1) for x in (q, dq, ddq))
     joints = range(1, L.dofs + 1) if joints is None else list(joints)
@@ -102,12 +108,32 @@ def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optiona
     checks = [("q", q, (q < L.q_min) | (q > L.q_max), np.where(q < L.q_min, L.q_min, L.q_max), "rad"),
               ("dq", np.abs(dq), np.abs(dq) > L.dq_max, L.dq_max, "rad/s"),
               ("ddq", np.abs(ddq), np.abs(ddq) > L.ddq_max, L.ddq_max, "rad/s^2")]
+    n_beyond = np.zeros(L.dofs, dtype=bool)
     if n is not None:
         n = np.asarray(n, dtype=float).reshape(-1)
-        checks.append(("n", n, ~((L.tau_min < n) & (n < L.tau_max)), np.where(n <= L.tau_min, L.tau_min, L.tau_max),
-                       "Nm"))
+        n_beyond = ~_inside_torque_bounds(L, n)
+        checks.append(("n", n, n_beyond, _torque_bound(L, n), "Nm"))
+    if M is not None and np.shape(M) == (L.dofs, L.dofs):  # another size: the core refuses it
+        # without n, the planners take n = 0: the torque they bound is M ddq
+        n_or_zero = np.zeros(L.dofs) if n is None else n
+        tau = L.bounded_torque(np.asarray(M, dtype=float) @ ddq + n_or_zero, n_or_zero)
+        checks.append(("tau", tau, ~n_beyond & ~_inside_torque_bounds(L, tau), _torque_bound(L, tau), "Nm"))
     return [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit)
             for quantity, value, beyond, bound, unit in checks for j in np.flatnonzero(beyond)]
+
+
+def n_beyond_torque_bounds(limits, n) -> bool:
+    """Whether n = C dq + g leaves [tau_min, tau_max] at a joint: the actuators cannot hold
+    the start's torque, and the stop is planned under :func:`torque_inside` with the frozen model."""
+    return n is not None and not bool(np.all(_inside_torque_bounds(limits, np.asarray(n, dtype=float))))
+
+
+def _inside_torque_bounds(limits, tau: np.ndarray) -> np.ndarray:
+    return (limits.tau_min < tau) & (tau < limits.tau_max)
+
+
+def _torque_bound(limits, tau: np.ndarray) -> np.ndarray:
+    return np.where(tau <= limits.tau_min, limits.tau_min, limits.tau_max)
 
 
 def torque_inside(limits, n: np.ndarray) -> np.ndarray:
@@ -116,8 +142,7 @@ def torque_inside(limits, n: np.ndarray) -> np.ndarray:
     empty for such an n: the actuators cannot hold the start's torque, and the stop planned
     under the n taken inside keeps braking torque of both signs."""
     margin = TORQUE_INSIDE_SHARE * (limits.tau_max - limits.tau_min)
-    inside = (n > limits.tau_min) & (n < limits.tau_max)
-    return np.where(inside, n, np.clip(n, limits.tau_min + margin, limits.tau_max - margin))
+    return np.where(_inside_torque_bounds(limits, n), n, np.clip(n, limits.tau_min + margin, limits.tau_max - margin))
 
 
 def flags(found: list) -> frozenset:

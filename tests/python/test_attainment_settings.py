@@ -22,7 +22,7 @@ def test_a_payload_above_the_rated_one_is_the_rated_one_and_the_label_says_so():
     assert s.build().payload.mass == pytest.approx(3.5)
 
 
-def test_admitted_states_are_the_seeded_ones_whose_n_lies_inside_the_torque_bounds():
+def test_admitted_states_are_the_seeded_ones_whose_n_and_trigger_torque_lie_inside_the_torque_bounds():
     from bench.common import attainment_states
 
     robot = settings.setting("xarm7", None, 3.0, 12).build()
@@ -31,8 +31,12 @@ def test_admitted_states_are_the_seeded_ones_whose_n_lies_inside_the_torque_boun
     L = robot.limits
     refused = [i for i in range(indices[-1] + 1) if i not in indices]
     assert refused, "the loaded xArm 7 cannot hold gravity in some seeded states: the test needs one"
+    def torques(state):
+        return state.n, L.bounded_torque(state.M @ state.ddq + state.n, state.n)
+
     for i in refused:
-        assert np.any((drawn[i].n <= L.tau_min) | (drawn[i].n >= L.tau_max))
+        assert any(np.any((tau <= L.tau_min) | (tau >= L.tau_max)) for tau in torques(drawn[i]))
     for state, i in zip(states, indices):
         np.testing.assert_array_equal(state.q, drawn[i].q)
-        assert np.all((L.tau_min < state.n) & (state.n < L.tau_max))
+        for tau in torques(state):
+            assert np.all((L.tau_min < tau) & (tau < L.tau_max))

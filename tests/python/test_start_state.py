@@ -2,6 +2,7 @@
 every command that takes a state: a state that is not one is refused (one line, exit 2,
 before any work); a state beyond a limit is planned, flagged and warned about."""
 
+import dataclasses
 import json
 import re
 import subprocess
@@ -60,6 +61,45 @@ def test_an_n_that_is_not_a_torque_is_refused_not_taken_inside(n, code):
         with pytest.raises(mb.InvalidInputError) as info:
             mb.BrakePlanner(LIMITS, method).plan(bad)
         assert (info.value.field, info.value.code) == ("n", code.value)
+
+
+def trigger_torque_beyond_joint_2(torque_interface: str):
+    """(limits, state): joint 2's torque M ddq + n at the trigger (M ddq for "compensated")
+    beyond a torque limit set between it and n, every other quantity within its limits."""
+    q, dq = ROBOT.neutral(), 0.3 * LIMITS.dq_max
+    ddq = np.array([0.0, -0.8 * LIMITS.ddq_max[1], 0.0])  # with gravity on joint 2, which is negative here
+    state = ROBOT.state(q, dq, ddq)
+    limits = LIMITS.with_torque_interface(torque_interface)
+    n = state.n if torque_interface != "compensated" else np.zeros(3)
+    tau = state.M @ ddq + n
+    assert abs(tau[1]) > abs(n[1]) + 1.0
+    bound = LIMITS.tau_max.copy()
+    bound[1] = 0.5 * (abs(tau[1]) + abs(n[1]))
+    return dataclasses.replace(limits, tau_max=bound, tau_min=-bound), state, tau[1], bound[1]
+
+
+@pytest.mark.parametrize("torque_interface", ["actuator", "without_gravity", "compensated"])
+def test_a_trigger_torque_beyond_its_limit_is_flagged_where_n_is_inside(torque_interface):
+    limits, state, tau, bound = trigger_torque_beyond_joint_2(torque_interface)
+    found = excesses(limits, state.q, state.dq, state.ddq, state.n, joints=ROBOT.moving_joints, M=state.M)
+    assert [(e.quantity, e.joint) for e in found] == [("tau", 2)]
+    assert found[0].value == pytest.approx(tau) and found[0].bound == pytest.approx(np.copysign(bound, tau))
+    assert "joint 2: tau = " in warnings(found)[0]
+    assert excesses(limits, state.q, state.dq, state.ddq, state.n) == []  # without M it is not seen
+    for method in ("critical", "optimized"):
+        planner = mb.BrakePlanner(limits, method)
+        for plan in (ROBOT.plan(planner, state), planner.plan(state)):
+            assert "start_above_torque_limit" in plan.flags
+            assert np.allclose(plan.sample(plan.duration).dq, 0.0, atol=1e-9)
+
+
+def test_a_trigger_torque_beyond_its_limit_keeps_the_model_pass():
+    """Only an n the actuators cannot hold sends robot.plan to the frozen model: a trigger
+    torque beyond the limit with n inside is still planned with the model along the stop."""
+    limits, state, _, _ = trigger_torque_beyond_joint_2("without_gravity")
+    planner = mb.BrakePlanner(limits, "critical")
+    with_model, frozen = ROBOT.plan(planner, state), planner.plan(state)
+    assert with_model.duration != pytest.approx(frozen.duration, rel=1e-9, abs=0.0)
 
 
 def test_torque_inside_keeps_n_within_and_moves_n_beyond_inside():

@@ -57,7 +57,7 @@ def run(args) -> int:
     refused = [p for p in result.points if any(f.startswith("refused") for f in p["flags"])]
     if refused:
         print(f"  {len(refused)} point(s) refused by the planner (see the flags column)")
-    for flag, _ in START_FLAGS.values():
+    for flag in dict.fromkeys(flag for flag, _ in START_FLAGS.values()):
         flagged = [p for p in result.points if flag in p["flags"]]
         if flagged:
             print(f"warning: {warning(flag, f'{len(flagged)} of {len(result.points)} points, the flags column')}")

@@ -269,7 +269,8 @@ def robot_and_state(args):
 def start_warnings(robot, q, dq, ddq) -> dict:
     """The limits the start breaks (modalbrake/start_state.py): ``start_flags`` and one
     ``warnings`` line per limit, for the JSON output and the human one."""
-    found = excesses(robot.limits, q, dq, ddq, robot.nonlinear_effects(q, dq), robot.moving_joints)
+    found = excesses(robot.limits, q, dq, ddq, robot.nonlinear_effects(q, dq), robot.moving_joints,
+                     M=robot.mass_matrix(q))
     return dict(start_flags=sorted(flags(found)), warnings=warnings(found))
 
 
