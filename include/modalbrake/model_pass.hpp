@@ -69,8 +69,12 @@ class ModelPass {
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
   /// pass, the settling passes and the direct stop's two.
   static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
-  /// Points inside each segment at which a stop beyond the limits is checked.
+  /// Points inside each segment at which a stop is checked with the model.
   static constexpr int kCheckPoints = 4;
+  /// A segment longer than this share of the stop is checked inside too, in every stop
+  /// with the model: the instants hold the limits at its ends, and along a long plateau
+  /// gravity (with a payload, most) can peak between them.
+  static constexpr double kLongSegmentShare = 0.1;
   /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
   static constexpr unsigned kBeyondLimitsFlags =
       kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
@@ -88,31 +92,47 @@ class ModelPass {
   /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
   /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
   /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
+  /// Its segments longer than kLongSegmentShare of the stop are checked with the model at
+  /// kCheckPoints points inside, and the stop flagged kModelLimitExceeded where it goes
+  /// beyond kModelLimitTolerance there.
   template <class Model>
   [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 DirectPlan<N>& out) noexcept {
     calls_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
-    return plan_direct(planner, in, model, out);
+    if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
+    if (direct_[1].duration > 0.0) {
+      knots_[0].assign(direct_[1], in.dq, sample_);
+      double ratio = 0.0;
+      if (auto e = ratio_with_model(knots_[0], planner.limits(), model, ratio, kCheckPoints,
+                                    kLongSegmentShare * direct_[1].duration);
+          !e)
+        return e;
+      if (ratio > 1.0 + kModelLimitTolerance) direct_[1].flags |= kModelLimitExceeded;
+    }
+    out = direct_[1];
+    return {};
   }
 
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
   /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
   /// two where an unsettled pair keeps neither plan within the limits at its knots.
-  /// A stop that the trigger state takes beyond the velocity or acceleration limits
-  /// (kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit)
-  /// is checked with the model at kCheckPoints points of each segment too, and flagged
-  /// kModelLimitExceeded where it goes beyond kModelLimitTolerance: there the rate of n
-  /// peaks between the instants the rows hold it at.
+  /// It is checked with the model at kCheckPoints points inside its segments longer than
+  /// kLongSegmentShare of the stop, and inside every segment where the trigger state
+  /// takes it beyond the velocity or acceleration limits (kBeyondLimitsFlags: a joint
+  /// accelerating along its motion near its speed limit, where the rate of n peaks
+  /// between the instants the rows hold it at); flagged kModelLimitExceeded where it
+  /// goes beyond kModelLimitTolerance.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
     calls_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
-    if (!(out.flags & kBeyondLimitsFlags) || (out.flags & kModelLimitExceeded)) return {};
+    if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
+    const double checked = (out.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * out.duration;
     double ratio = 0.0;
-    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints); !e) return e;
+    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints, checked); !e) return e;
     if (ratio > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
   }
@@ -120,15 +140,16 @@ class ModelPass {
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
-  /// of the stop) and at `interior` evenly spaced points inside each, into `ratio`.
-  /// Real-time safe.
+  /// of the stop) and at `interior` evenly spaced points inside each, into `ratio`; only
+  /// segments longer than `longer_than` [s]. Real-time safe.
   template <class Model>
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                            double& ratio, int interior = 0) noexcept {
+                                            double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
     ratio = 0.0;
     const double eps = 1e-9 * p.duration;
     for (int point = 0; point < interior + 2; ++point) {
       for (int k = 0; k + 1 < p.knots; ++k) {
+        if (!(p.t[k + 1] - p.t[k] > longer_than)) continue;
         const double t = point == 0   ? p.t[k] + eps
                          : point == 1 ? p.t[k + 1] - eps
                                       : p.t[k] + (p.t[k + 1] - p.t[k]) * double(point - 1) / double(interior + 1);

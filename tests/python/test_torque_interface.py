@@ -124,3 +124,20 @@ def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
         else:
             assert rate <= 1.001, f"rate {rate:.5f} of dtau_max, not flagged"
     assert 0 < flagged < 15  # the family has such stops; the flag marks those few, not the family
+
+
+@pytest.mark.parametrize("robot_name, joints, index, method", [
+    ("panda", (1, 2, 4), 22, "critical"), ("panda", (1, 2, 4), 40, "direct"), ("xarm7", None, 25, "direct")])
+def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name, joints, index, method):
+    """With 3 kg, states of the attainment benchmark's seeded sequence (bench/attainment.py)
+    whose stop brakes along a long plateau: gravity peaks between the instants where the
+    model pass holds the torque bound (the xArm 7 ends where gravity alone is beyond it).
+    The check inside long segments flags them."""
+    from bench.attainment_settings import admitted_states, setting
+
+    robot = setting(robot_name, joints, 3.0, index + 1).build()
+    states, indices = admitted_states(robot, index + 1, seed=0, ddq_mode="along")
+    plan = robot.plan(mb.BrakePlanner(robot.limits, method), states[indices.index(index)])
+    tau_ratio, _ = _ratios(robot, plan)
+    assert tau_ratio > 1 + TOLERANCE, "the state must take the torque beyond its bound for the test to see it"
+    assert "model_limit_exceeded" in plan.flags
