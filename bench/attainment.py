@@ -220,18 +220,24 @@ def print_setting(r: SettingResult) -> None:
               f"{np.mean(a >= TARGET):8.1%}  {extra:<22}{model}", flush=True)
 
 
+def largest(row: MethodRow, ratios: np.ndarray) -> str:
+    """The largest of ``ratios`` over every plan of ``row``, and in brackets over its unflagged plans."""
+    unflagged = ratios[~row.flagged]
+    return f"{np.max(ratios):.4f} ({np.max(unflagged):.4f})" if unflagged.size else f"{np.max(ratios):.4f} (-)"
+
+
 def print_summary(results: list) -> None:
     """The markdown table over every setting (MODEL_METHODS) and the worst states."""
     print("\n| robot | payload | method | states | NLP failed | median | p5 | min | >= 97 % | flagged "
-          "(NLP clean) | max torque / limit | max rate / limit |")
+          "(NLP clean) | max torque / limit (unflagged) | max rate / limit (unflagged) |")
     print("|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
     for r in results:
         for row in (x for x in r.rows if x.name in MODEL_METHODS):
             a = row.attainment
             print(f"| {r.setting.label} | {r.setting.payload_label} | {row.name} | {len(a)} | {r.failures} | "
                   f"{np.median(a):.3f} | {np.percentile(a, 5):.3f} | {np.min(a):.3f} | {np.mean(a >= TARGET):.1%} | "
-                  f"{np.count_nonzero(row.flagged)} ({row.flagged_clean}) | {np.max(row.torque_ratio):.4f} | "
-                  f"{np.max(row.rate_ratio):.4f} |")
+                  f"{np.count_nonzero(row.flagged)} ({row.flagged_clean}) | {largest(row, row.torque_ratio)} | "
+                  f"{largest(row, row.rate_ratio)} |")
     print_compact(results, "critical")
     print("\nWorst states (index in the seeded sequence of the setting; T_opt / T, torque / limit, rate / limit):")
     for r in results:
@@ -246,14 +252,15 @@ def print_summary(results: list) -> None:
 
 def print_compact(results: list, method: str) -> None:
     """The README's table: one row per robot, ``method``'s median / p5 / min of T_opt / T
-    per payload, and its largest torque and rate ratios over the payloads."""
+    per payload, and its largest torque and rate ratios over the payloads, of every plan
+    and of the unflagged ones."""
     robots = list(dict.fromkeys(r.setting.label for r in results))
     payloads = list(dict.fromkeys(r.setting.payload for r in results))
     print(f"\n{method}, T_opt / T median / p5 / min:")
-    print("| robot | " + " | ".join(f"{p:g} kg" for p in payloads) + " | max torque, rate / limit |")
-    print("|---|" + "---|" * len(payloads) + "---|")
+    print("| robot | " + " | ".join(f"{p:g} kg" for p in payloads) + " | max torque, rate / limit | unflagged |")
+    print("|---|" + "---|" * len(payloads) + "---|---|")
     for label in robots:
-        cells, torque, rate = [], 0.0, 0.0
+        cells, torque, rate = [], np.zeros(2), np.zeros(2)  # (every plan, the unflagged ones)
         for p in payloads:
             r = next((x for x in results if x.setting.label == label and x.setting.payload == p), None)
             row = None if r is None else next(x for x in r.rows if x.name == method)
@@ -263,8 +270,11 @@ def print_compact(results: list, method: str) -> None:
             a = row.attainment
             cells.append(f"{np.median(a):.3f} / {np.percentile(a, 5):.3f} / {np.min(a):.3f}"
                          + ("" if r.setting.payload == r.setting.requested else " (rated)"))
-            torque, rate = max(torque, float(np.max(row.torque_ratio))), max(rate, float(np.max(row.rate_ratio)))
-        print(f"| {label} | " + " | ".join(cells) + f" | {torque:.4f}, {rate:.4f} |")
+            kept = ~row.flagged
+            torque = np.maximum(torque, [np.max(row.torque_ratio), np.max(row.torque_ratio[kept], initial=0.0)])
+            rate = np.maximum(rate, [np.max(row.rate_ratio), np.max(row.rate_ratio[kept], initial=0.0)])
+        print(f"| {label} | " + " | ".join(cells) + f" | {torque[0]:.4f}, {rate[0]:.4f} | "
+              f"{torque[1]:.4f}, {rate[1]:.4f} |")
 
 
 def cache_path(base: Optional[Path], s: Setting, many: bool) -> Optional[Path]:
