@@ -8,8 +8,8 @@
   |ddq| > ddq_max, q outside [q_min, q_max], a nonlinear torque n = C dq + g at the
   trigger outside [tau_min, tau_max], or, with n inside, the trigger's own torque
   (M ddq + n, or M ddq where the limits bound the compensated torque) outside them: the
-  brake starts from a torque the limits do not allow. A robot in such a state must still stop: it gets
-  the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`) say which
+  brake starts from a torque the limits do not allow. A robot in such a state must still
+  stop: it gets the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`) say which
   limit the start breaks, so the stop is not taken for one that holds the limits. An n
   beyond the torque bounds is planned under n taken inside them (:func:`torque_inside`),
   with the frozen model: no plan holds torques the actuators cannot give.
@@ -99,8 +99,9 @@ def _within_range(value, name: str, dofs: int, joints) -> np.ndarray:
 def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optional[Sequence[int]] = None,
              M: Optional[np.ndarray] = None) -> list:
     """Every :class:`Excess` of the start (q, dq, ddq) and, if given, of n = C dq + g, against
-    ``limits``; with the mass matrix ``M`` also of the trigger's torque (quantity "tau", with n
-    or, without it, n = 0 as the planners take it; where n is beyond, n already says so); ``joints`` numbers the entries as :func:`admit`'s does."""
+    ``limits``; with the mass matrix ``M`` also of the trigger's torque (quantity "tau", with
+    n or, without it, n = 0 as the planners take it; where n is beyond, n already says so).
+    ``joints`` numbers the entries as :func:`admit`'s does."""
     L = limits
     q, dq, ddq = (np.asarray(x, dtype=float).reshape(-1) for x in (q, dq, ddq))
     joints = range(1, L.dofs + 1) if joints is None else list(joints)

@@ -31,6 +31,7 @@ def test_admitted_states_are_the_seeded_ones_whose_n_and_trigger_torque_lie_insi
     L = robot.limits
     refused = [i for i in range(indices[-1] + 1) if i not in indices]
     assert refused, "the loaded xArm 7 cannot hold gravity in some seeded states: the test needs one"
+
     def torques(state):
         return state.n, L.bounded_torque(state.M @ state.ddq + state.n, state.n)
 
