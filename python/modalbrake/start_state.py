@@ -9,8 +9,8 @@
   trigger outside [tau_min, tau_max], or, with n inside, the trigger's own torque
   (M ddq + n, or M ddq where the limits bound the compensated torque) outside them: the
   brake starts from a torque the limits do not allow. A robot in such a state must still
-  stop: it gets the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`) say which
-  limit the start breaks, so the stop is not taken for one that holds the limits. An n
+  stop: it gets the safest stop the planner has, and the plan's flags (:data:`START_FLAGS`)
+  say which limit the start breaks, so the stop is not taken for one that holds the limits. An n
   beyond the torque bounds is planned under n taken inside them (:func:`torque_inside`),
   with the frozen model: no plan holds torques the actuators cannot give.
 
