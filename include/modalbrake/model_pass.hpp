@@ -72,8 +72,8 @@ class ModelPass {
   /// Points inside each segment at which a stop is checked with the model.
   static constexpr int kCheckPoints = 4;
   /// A segment longer than this share of the stop is checked inside too, in every stop
-  /// with the model: the instants hold the limits at its ends, and along a long plateau
-  /// gravity (with a payload, most) can peak between them.
+  /// with the model: the instants hold the limits at points of the stop, and along a
+  /// long plateau gravity (with a payload, most) can peak between them.
   static constexpr double kLongSegmentShare = 0.1;
   /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
   static constexpr unsigned kBeyondLimitsFlags =
@@ -92,9 +92,9 @@ class ModelPass {
   /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
   /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
   /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
-  /// Its segments longer than kLongSegmentShare of the stop are checked with the model at
-  /// kCheckPoints points inside, and the stop flagged kModelLimitExceeded where it goes
-  /// beyond kModelLimitTolerance there.
+  /// It is checked with the model just inside the ends of its segments and at
+  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop, and
+  /// flagged kModelLimitExceeded where it goes beyond kModelLimitTolerance there.
   template <class Model>
   [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 DirectPlan<N>& out) noexcept {
@@ -117,11 +117,12 @@ class ModelPass {
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
   /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
   /// two where an unsettled pair keeps neither plan within the limits at its knots.
-  /// It is checked with the model at kCheckPoints points inside its segments longer than
-  /// kLongSegmentShare of the stop, and inside every segment where the trigger state
+  /// It is checked with the model just inside the ends of its segments and at
+  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop (inside
+  /// every segment where the trigger state
   /// takes it beyond the velocity or acceleration limits (kBeyondLimitsFlags: a joint
   /// accelerating along its motion near its speed limit, where the rate of n peaks
-  /// between the instants the rows hold it at); flagged kModelLimitExceeded where it
+  /// between the instants the rows hold it at)); flagged kModelLimitExceeded where it
   /// goes beyond kModelLimitTolerance.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
@@ -140,8 +141,8 @@ class ModelPass {
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
-  /// of the stop) and at `interior` evenly spaced points inside each, into `ratio`; only
-  /// segments longer than `longer_than` [s]. Real-time safe.
+  /// of the stop) and at `interior` evenly spaced points inside each segment longer than
+  /// `longer_than` [s], into `ratio`. Real-time safe.
   template <class Model>
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
                                             double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
@@ -149,7 +150,7 @@ class ModelPass {
     const double eps = 1e-9 * p.duration;
     for (int point = 0; point < interior + 2; ++point) {
       for (int k = 0; k + 1 < p.knots; ++k) {
-        if (!(p.t[k + 1] - p.t[k] > longer_than)) continue;
+        if (point >= 2 && !(p.t[k + 1] - p.t[k] > longer_than)) continue;
         const double t = point == 0   ? p.t[k] + eps
                          : point == 1 ? p.t[k + 1] - eps
                                       : p.t[k] + (p.t[k + 1] - p.t[k]) * double(point - 1) / double(interior + 1);
