@@ -82,7 +82,7 @@ class ModelPass {
   /// Allocates every workspace for `dofs` joints. Not real-time safe.
   explicit ModelPass(Index dofs)
       : direct_model_(checked_dofs<N>(dofs)), critical_model_(dofs), direct_{DirectPlan<N>(dofs), DirectPlan<N>(dofs)},
-        knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, trigger_(dofs), at_(dofs), sample_(dofs),
+        knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, trigger_(dofs), at_(dofs), sample_(dofs), before_(dofs),
         rate_(Vector<N>::Zero(dofs)), shift_(Vector<N>::Zero(dofs)), slope_(Matrix<N>::Zero(dofs, dofs)) {}
 
   [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
@@ -140,39 +140,52 @@ class ModelPass {
 
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
-  /// M(q) ddq + n(q, dq) and its rate) of `p` just inside the ends of its segments (1e-9
-  /// of the stop) and at `interior` evenly spaced points inside each segment longer than
-  /// `longer_than` [s], into `ratio`. Real-time safe.
+  /// M(q) ddq + n(q, dq) and its rate) of `p` at its knots, with the jerk on either side
+  /// (the model once per knot, just inside the segment after it: 1e-9 of the stop), and
+  /// at `interior` evenly spaced points inside each segment longer than `longer_than`
+  /// [s], into `ratio`. Real-time safe.
   template <class Model>
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
                                             double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
     ratio = 0.0;
     const double eps = 1e-9 * p.duration;
-    for (int point = 0; point < interior + 2; ++point) {
-      for (int k = 0; k + 1 < p.knots; ++k) {
-        if (point >= 2 && !(p.t[k + 1] - p.t[k] > longer_than)) continue;
-        const double t = point == 0   ? p.t[k] + eps
-                         : point == 1 ? p.t[k + 1] - eps
-                                      : p.t[k] + (p.t[k + 1] - p.t[k]) * double(point - 1) / double(interior + 1);
-        p.sample(t, sample_);
+    for (int k = 0; k < p.knots; ++k) {
+      const bool after = k + 1 < p.knots;
+      p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
+      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      ratio = std::max(ratio, ratio_here(limits, sample_));
+      if (k > 0 && after) {  // the segment before ends here with its own jerk
+        p.sample(p.t[k] - eps, before_);
+        ratio = std::max(ratio, ratio_here(limits, before_));
+      }
+      if (!after || !(p.t[k + 1] - p.t[k] > longer_than)) continue;
+      for (int i = 1; i <= interior; ++i) {
+        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * double(i) / double(interior + 1), sample_);
         if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-        const bool carries_n = bound_carries_n(limits.torque_interface);
-        for (Index j = 0; j < dofs(); ++j) {
-          const double torque = at_.M.row(j).dot(sample_.ddq) + (carries_n ? at_.n[j] : 0.0);
-          ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
-        }
-        rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
-        rate_ = shift_;
-        rate_.noalias() += slope_ * sample_.ddq;
-        rate_.noalias() += at_.M * sample_.dddq;
-        rate_.noalias() += at_.Mdot * sample_.ddq;
-        ratio = std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
+        ratio = std::max(ratio, ratio_here(limits, sample_));
       }
     }
     return {};
   }
 
  private:
+  /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
+  /// `x`, with the model evaluated into at_ there.
+  [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x) noexcept {
+    double ratio = 0.0;
+    const bool carries_n = bound_carries_n(limits.torque_interface);
+    for (Index j = 0; j < dofs(); ++j) {
+      const double torque = at_.M.row(j).dot(x.ddq) + (carries_n ? at_.n[j] : 0.0);
+      ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
+    }
+    rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
+    rate_ = shift_;
+    rate_.noalias() += slope_ * x.ddq;
+    rate_.noalias() += at_.M * x.dddq;
+    rate_.noalias() += at_.Mdot * x.ddq;
+    return std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
+  }
+
   /// plan(DirectPlanner) once the sizes are checked.
   template <class Model>
   [[nodiscard]] InputError plan_direct(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
@@ -288,7 +301,7 @@ class ModelPass {
   DirectPlan<N> direct_[2];
   KnotPlan<N> knots_[2];
   ModelState<N> trigger_, at_;
-  BrakeSample<N> sample_;
+  BrakeSample<N> sample_, before_;
   Vector<N> rate_, shift_;
   Matrix<N> slope_;
   int calls_ = 0;
