@@ -1,7 +1,8 @@
 // The small dense simplex (small_lp.hpp): optimal solutions, from the two-phase simplex
 // and from the dual simplex (c <= 0), are feasible and match the optimum of the dual LP
 // (strong duality), infeasible and unbounded problems are told
-// apart, and a problem larger than the workspace is refused.
+// apart, a degenerate problem on which the largest-coefficient rule cycles is solved, and
+// a problem larger than the workspace is refused.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -72,6 +73,20 @@ TEST(SmallLp, DualSimplexFromTheOriginMeetsTheDualsOptimum) {
     expect_optimal_as_its_dual(primal, dual, A, b, c, k);  // the dual (-c >= 0) starts feasible: the primal simplex
   }
   EXPECT_GT(binding, 100);  // most LPs had to pivot
+}
+
+TEST(SmallLp, ACyclingExampleIsSolved) {
+  // Chvatal, Linear Programming (1983), ch. 3: the largest-coefficient rule with ties to
+  // the lowest index cycles here through six degenerate bases; Bland's rule, taken after
+  // m + n pivots, ends at the optimum 1 at x = (1, 0, 1, 0).
+  Eigen::MatrixXd A(3, 4);
+  A << 0.5, -5.5, -2.5, 9.0, 0.5, -1.5, -0.5, 1.0, 1.0, 0.0, 0.0, 0.0;
+  const Eigen::VectorXd b = (Eigen::VectorXd(3) << 0.0, 0.0, 1.0).finished();
+  const Eigen::VectorXd c = (Eigen::VectorXd(4) << 10.0, -57.0, -9.0, -24.0).finished();
+  SmallLp lp(3, 4, 400), dual(4, 3, 400);
+  expect_optimal_as_its_dual(lp, dual, A, b, c, 0);
+  EXPECT_NEAR(lp.objective(), 1.0, 1e-12);
+  EXPECT_LT(lp.pivots(), 20);
 }
 
 TEST(SmallLp, InfeasibleAndUnboundedAreToldApart) {

@@ -7,7 +7,9 @@
 /// there pivots about once per binding row (the critical-joint stop sets its LPs up so;
 /// the closest-point LP's origin is the box corner nearest the wanted point). Otherwise a two-phase tableau
 /// simplex with one auxiliary variable for phase 1 (the textbook "initialise by the most
-/// violated row" start). Both break ties by variable index. The tableau is allocated
+/// violated row" start). Both break ties by variable index, and after m + n pivots (far
+/// more than a solve takes unless degenerate pivots cycle) both choose by Bland's rule:
+/// the lowest-indexed eligible variable, which cannot cycle. The tableau is allocated
 /// once, for the largest problem, so solving allocates nothing; the pivot count is
 /// capped so that a solve has a bounded worst case.
 /// Rows should be scaled to comparable magnitudes (the tolerance is absolute).
@@ -103,6 +105,9 @@ class SmallLp {
 
   static bool less(double v, int i, double w, int k) noexcept { return v < w || (v == w && i < k); }
 
+  /// Whether the solve has pivoted long enough to choose by Bland's rule from now on.
+  [[nodiscard]] bool by_bland() const noexcept { return pivots_ > m_ + n_; }
+
   void pivot(Eigen::Index r, Eigen::Index s) noexcept {
     const Eigen::Index rows = rows_, cols = n_ + 2;
     const double inv = 1.0 / D_(r, s);
@@ -133,9 +138,12 @@ class SmallLp {
   LpStatus dual_simplex() noexcept {
     const Eigen::Index m = m_, n = n_;
     for (;;) {
+      const bool bland = by_bland();
       Eigen::Index r = -1;
-      for (Eigen::Index i = 0; i < m; ++i)
-        if (D_(i, n + 1) < -kEpsilon && (r == -1 || D_(i, n + 1) < D_(r, n + 1))) r = i;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        if (!(D_(i, n + 1) < -kEpsilon)) continue;
+        if (r == -1 || (bland ? basis_[i] < basis_[r] : D_(i, n + 1) < D_(r, n + 1))) r = i;
+      }
       if (r == -1) break;
       // Entering: the smallest ratio of reduced cost to -D(r, j) over D(r, j) < 0.
       Eigen::Index s = -1;
@@ -160,10 +168,13 @@ class SmallLp {
   LpStatus simplex(int phase) noexcept {
     const Eigen::Index m = m_, n = n_, x = m + phase - 1;
     for (;;) {
+      const bool bland = by_bland();
       Eigen::Index s = -1;
       for (Eigen::Index j = 0; j <= n; ++j) {
         if (nonbasis_[j] == -phase) continue;  // phase 2 never brings the auxiliary back
-        if (s == -1 || less(D_(x, j), nonbasis_[j], D_(x, s), nonbasis_[s])) s = j;
+        if (bland && !(D_(x, j) < -kEpsilon)) continue;
+        if (s == -1 || (bland ? nonbasis_[j] < nonbasis_[s] : less(D_(x, j), nonbasis_[j], D_(x, s), nonbasis_[s])))
+          s = j;
       }
       if (s == -1 || D_(x, s) >= -kEpsilon) return LpStatus::Optimal;
       Eigen::Index r = -1;
