@@ -103,12 +103,12 @@ class ModelPass {
     if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
     if (direct_[1].duration > 0.0) {
       knots_[0].assign(direct_[1], in.dq, sample_);
-      double ratio = 0.0;
-      if (auto e = ratio_with_model(knots_[0], planner.limits(), model, ratio, kCheckPoints,
-                                    kLongSegmentShare * direct_[1].duration);
+      bool beyond = false;
+      if (auto e = beyond_with_model(knots_[0], planner.limits(), model, kLongSegmentShare * direct_[1].duration,
+                                     beyond);
           !e)
         return e;
-      if (ratio > 1.0 + kModelLimitTolerance) direct_[1].flags |= kModelLimitExceeded;
+      if (beyond) direct_[1].flags |= kModelLimitExceeded;
     }
     out = direct_[1];
     return {};
@@ -118,12 +118,11 @@ class ModelPass {
   /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
   /// two where an unsettled pair keeps neither plan within the limits at its knots.
   /// It is checked with the model just inside the ends of its segments and at
-  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop (inside
-  /// every segment where the trigger state
-  /// takes it beyond the velocity or acceleration limits (kBeyondLimitsFlags: a joint
-  /// accelerating along its motion near its speed limit, where the rate of n peaks
-  /// between the instants the rows hold it at)); flagged kModelLimitExceeded where it
-  /// goes beyond kModelLimitTolerance.
+  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop, or
+  /// inside every segment where the trigger state takes it beyond the velocity or
+  /// acceleration limits (kBeyondLimitsFlags: a joint accelerating along its motion near
+  /// its speed limit, where the rate of n peaks between the instants the rows hold it
+  /// at); flagged kModelLimitExceeded where it goes beyond kModelLimitTolerance.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
@@ -132,9 +131,9 @@ class ModelPass {
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
     if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
     const double checked = (out.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * out.duration;
-    double ratio = 0.0;
-    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints, checked); !e) return e;
-    if (ratio > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
+    bool beyond = false;
+    if (auto e = beyond_with_model(out, planner.limits(), model, checked, beyond); !e) return e;
+    if (beyond) out.flags |= kModelLimitExceeded;
     return {};
   }
 
@@ -169,6 +168,17 @@ class ModelPass {
   }
 
  private:
+  /// Whether `p`, checked with the model (ratio_with_model, kCheckPoints inside each
+  /// segment longer than `longer_than` [s]), goes beyond kModelLimitTolerance.
+  template <class Model>
+  [[nodiscard]] InputError beyond_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                             double longer_than, bool& beyond) noexcept {
+    double ratio = 0.0;
+    if (auto e = ratio_with_model(p, limits, model, ratio, kCheckPoints, longer_than); !e) return e;
+    beyond = ratio > 1.0 + kModelLimitTolerance;
+    return {};
+  }
+
   /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
   /// `x`, with the model evaluated into at_ there.
   [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x) noexcept {
