@@ -40,13 +40,11 @@ const char* to_string(Field field) noexcept {
     case Field::tau_min: return "tau_min";
     case Field::tau_max: return "tau_max";
     case Field::dtau_max: return "dtau_max";
-    case Field::M_path: return "M_path";
     case Field::dtau_reserve: return "dtau_reserve";
     case Field::dtau_shift: return "dtau_shift";
     case Field::dn_dv: return "dn_dv";
-    case Field::Mdot_path: return "Mdot_path";
-    case Field::M_path_times: return "M_path_times";
-    case Field::n_path: return "n_path";
+    case Field::instants: return "instants";
+    case Field::t: return "t";
     case Field::path_s: return "path_s";
     case Field::path_q: return "path_q";
     case Field::path_dq_ds: return "path_dq_ds";
@@ -69,12 +67,13 @@ const char* unit(Field field) noexcept {
     case Field::dq: case Field::dq_max: return "rad/s";
     case Field::ddq: case Field::ddq_max: return "rad/s^2";
     case Field::dddq_max: return "rad/s^3";
-    case Field::tau: case Field::n: case Field::n_path: case Field::tau_min: case Field::tau_max: return "Nm";
+    case Field::tau: case Field::n: case Field::tau_min: case Field::tau_max: return "Nm";
     case Field::dtau_max: case Field::dtau_reserve: case Field::dtau_shift: return "Nm/s";
-    case Field::M: case Field::M_path: return "kg m^2";
-    case Field::Mdot: case Field::Mdot_path: return "kg m^2/s";
+    case Field::M: return "kg m^2";
+    case Field::Mdot: return "kg m^2/s";
     case Field::dn_dv: return "Nm s/rad";
-    case Field::M_path_times: return "s";
+    case Field::t: return "s";
+    case Field::instants: return "";
     case Field::None: return "";
   }
   return "";
@@ -82,9 +81,14 @@ const char* unit(Field field) noexcept {
 
 int format_message(const InputError& e, char* buffer, std::size_t size) noexcept {
   if (buffer == nullptr || size == 0) return 0;
-  const char* f = to_string(e.field);
+  char name[48];  // the field, inside its StopModel instant where it is one's
+  if (e.instant >= 0)
+    std::snprintf(name, sizeof(name), "instants[%d].%s", e.instant, to_string(e.field));
+  else
+    std::snprintf(name, sizeof(name), "%s", to_string(e.field));
+  const char* f = name;
   const char* u = unit(e.field);
-  char where[48];
+  char where[96];
   if (e.index >= 0 && e.column >= 0) {
     std::snprintf(where, sizeof(where), "%s[%d,%d]", f, e.index, e.column);
   } else if (e.index >= 0) {
@@ -122,7 +126,7 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
       return std::snprintf(buffer, size, "%s = %g is out of range: its magnitude must be %s %g [%s]", where,
                            e.value, std::abs(e.value) > e.bound ? "<=" : ">=", e.bound, u);
     case Result::ErrorInfeasibleLimits:
-      if (e.field == Field::dtau_reserve)  // a joint-space stop's model (DirectModel)
+      if (e.field == Field::dtau_reserve)  // a joint-space stop's model (StopModel)
         return std::snprintf(buffer, size,
                              "no torque rate left: %s (with the largest |dtau_shift|, the rate of n) leaves "
                              "%g of dtau_max, must leave > 0 [%s]",

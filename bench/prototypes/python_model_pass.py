@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import modalbrake as mb
 from modalbrake import _core
 from modalbrake.planner import JOINT_SPACE_METHODS
 
@@ -55,10 +56,11 @@ def model_pass(dynamics, planner, state, plan):
     _, _, _, shift, dn_dv = dynamics(state.q, state.dq)
     if planner.method == "direct":
         early = np.array([shift + dn_dv @ ddq for ddq in [state.ddq] + early_accelerations(core)])
-        return planner.plan(state, M_path=[a[0] for a in at], dtau_reserve=np.abs(early).max(axis=0) + margin)
-    return planner.plan(state, M_path=[a[0] for a in at], M_path_times=instants, dtau_reserve=margin,
-                        dtau_shift=shift, dn_dv=dn_dv, dtau_shift_path=[a[3] for a in at],
-                        dn_dv_path=[a[4] for a in at], Mdot_path=[a[1] for a in at])
+        return planner.plan(state, mb.StopModel([mb.ModelInstant(a[0]) for a in at],
+                                                dtau_reserve=np.abs(early).max(axis=0) + margin))
+    return planner.plan(state, mb.StopModel(
+        [mb.ModelInstant(a[0], t=t, Mdot=a[1], dtau_shift=a[3], dn_dv=a[4]) for t, a in zip(instants, at)],
+        dtau_reserve=margin, dtau_shift=shift, dn_dv=dn_dv))
 
 
 def model_instants(core, duration: float) -> list:

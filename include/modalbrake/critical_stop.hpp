@@ -23,7 +23,7 @@
 #include "modalbrake/detail/critical_frame.hpp"
 #include "modalbrake/detail/critical_middle.hpp"
 #include "modalbrake/detail/critical_search.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/mass_matrix_check.hpp"
@@ -47,7 +47,7 @@ class CriticalPlanner {
   /// may do (critical_budget.hpp). Not real-time safe.
   explicit CriticalPlanner(const JointLimits<N>& limits, const CriticalBudget& budget = {})
       : limits_(limits), limits_check_(validate(limits)), direct_(limits), frozen_(limits.dofs()),
-        fallback_model_(limits.dofs()), mass_check_(limits.dofs()), trigger_(limits.dofs()),
+        mass_check_(limits.dofs()), trigger_(limits.dofs()),
         direct_plan_(limits.dofs()), search_(limits.dofs(), budget), sample_(limits.dofs()) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
@@ -64,31 +64,17 @@ class CriticalPlanner {
   /// `out` untouched; after an ErrorNumerical it is unspecified.
   [[nodiscard]] InputError plan(const BrakeInput<N>& raw, KnotPlan<N>& out) noexcept { return plan(raw, frozen_, out); }
 
-  /// The same, every torque and torque-rate limit held under the mass matrices of
-  /// `model` as well (with their times, each phase under those around it, each with
-  /// its own Mdot, rate of n and reserve), and `model.dtau_reserve` kept free.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const DirectModel<N>& model, KnotPlan<N>& out) noexcept {
+  /// The same, every torque and torque-rate limit held under the instants of `model` as
+  /// well, each with its own M, Mdot, n, rate of n and reserve (timed: each phase under
+  /// those around it; stop_model.hpp).
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const StopModel<N>& model, KnotPlan<N>& out) noexcept {
     if (!limits_check_) return limits_check_;
     if (auto e = admit_trigger(raw, limits_.dofs(), mass_check_, trigger_); !e) return e;
     if (auto e = validate(model, limits_, mass_check_); !e) return e;
     if (out.dofs() != limits_.dofs())
       return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
-    // The direct fallback keeps the largest of the reserves along the stop (only this
-    // planner reads them) and dtau_reserve everywhere.
-    bool larger = false;
-    for (int k = 0; k < model.mass_matrices; ++k)
-      for (Index j = 0; j < limits_.dofs(); ++j) larger |= model.dtau_reserve_path[k][j] > model.dtau_reserve[j];
-    const DirectModel<N>* fallback = &model;
-    if (larger) {
-      fallback_model_ = model;
-      for (int k = 0; k < model.mass_matrices; ++k)
-        for (Index j = 0; j < limits_.dofs(); ++j)
-          if (model.dtau_reserve_path[k][j] > fallback_model_.dtau_reserve[j])
-            fallback_model_.dtau_reserve[j] = model.dtau_reserve_path[k][j];
-      fallback = &fallback_model_;
-    }
     const BrakeInput<N>& in = trigger_;
-    if (auto e = direct_.plan(in, *fallback, direct_plan_); !e) return e;
+    if (auto e = direct_.plan(in, model, direct_plan_); !e) return e;
     out.assign(direct_plan_, in.dq, sample_);
     if (search_.plan(limits_, in, model) && better(search_.candidate(), out)) out = search_.candidate();
     if (search_.budget_exhausted()) out.flags |= kWorkBudgetExhausted;
@@ -107,8 +93,7 @@ class CriticalPlanner {
   JointLimits<N> limits_;
   InputError limits_check_;  // validate(limits_), once: the limits never change
   DirectPlanner<N> direct_;
-  DirectModel<N> frozen_;
-  DirectModel<N> fallback_model_;  // the model with every reserve along the stop, for the direct stop
+  StopModel<N> frozen_;
   MassMatrixCheck<N> mass_check_;
   BrakeInput<N> trigger_;  // the admitted trigger state (admit_trigger)
   DirectPlan<N> direct_plan_;

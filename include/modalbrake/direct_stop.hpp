@@ -12,7 +12,7 @@
 /// limit holds everywhere iff it holds at the ramp ends, which the plan checks; after
 /// the first ramp every speed falls monotonically to zero, so the speed peaks and the
 /// position range are known in closed form (DirectRamps). The limits hold under M at
-/// the trigger and the mass matrices of a DirectModel. A stop that carries joints past
+/// the trigger and the mass matrices of a StopModel. A stop that carries joints past
 /// a position limit is split in two groups that share the torque and torque-rate limits
 /// (phi for the crossing joints, the smallest phi that keeps them inside); where no
 /// split keeps every joint inside, the stop stays flagged `kPositionLimitCrossed`.
@@ -23,7 +23,7 @@
 #include "modalbrake/detail/direct_group.hpp"
 #include "modalbrake/detail/direct_ramps.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/mass_matrix_check.hpp"
@@ -120,18 +120,19 @@ class DirectPlanner {
   /// `out` untouched; after an ErrorNumerical it is unspecified.
   [[nodiscard]] InputError plan(const BrakeInput<N>& raw, DirectPlan<N>& out) noexcept { return plan(raw, frozen_, out); }
 
-  /// The same, with every torque and torque-rate limit held under the mass matrices of
-  /// `model` as well as M, and `model.dtau_reserve` (and the largest |dtau_shift|) kept
-  /// free of the torque rate.
-  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const DirectModel<N>& model, DirectPlan<N>& out) noexcept {
+  /// The same, with every torque and torque-rate limit held under the mass matrix and n
+  /// of every instant of `model` as well as at the trigger, and the largest reserve and
+  /// the largest |dtau_shift| of all kept free of the torque rate (stop_model.hpp).
+  [[nodiscard]] InputError plan(const BrakeInput<N>& raw, const StopModel<N>& model, DirectPlan<N>& out) noexcept {
     const Index n = limits_.dofs();
     if (!limits_check_) return limits_check_;
     if (auto e = admit_trigger(raw, n, mass_check_, trigger_); !e) return e;
     if (auto e = validate(model, limits_, mass_check_); !e) return e;
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
     const BrakeInput<N>& in = trigger_;
-    for (Index j = 0; j < n; ++j) bounds_.R[j] = limits_.dtau_max[j] - model.dtau_reserve[j] - largest_rate_of_n(model, j);
-    bounds_.mass = detail::MassMatrices<N>{&in.M, model.M, model.mass_matrices};
+    for (Index j = 0; j < n; ++j)
+      bounds_.R[j] = limits_.dtau_max[j] - largest_reserve(model, j) - largest_rate_of_n(model, j);
+    bounds_.mass = detail::MassMatrices<N>{&in.M, model.instant, model.instants};
     bounds_.Mdot = in.Mdot + model.dn_dv;
     bounds_on_Mddq(limits_, in.n, bounds_.lo, bounds_.hi);
     for (Index k = 0; k < n; ++k) {
@@ -140,7 +141,7 @@ class DirectPlanner {
       if (!(bounds_.lo[k] < 0.0))
         return make_error(Result::ErrorTorqueBoundsExcludeZero, Field::tau_min, int(k), -1, bounds_.lo[k], 0.0);
     }
-    narrow_to_n_path(limits_, model, bounds_.lo, bounds_.hi);
+    narrow_to_instants_n(limits_, model, bounds_.lo, bounds_.hi);
     if (auto e = plan_group(in, 1.0, out.group[0]); !e) return e;
     finish(in, 1, 1.0, out);
     if (out.has(kPositionLimitCrossed)) split_at_position_limits(in, out);
@@ -287,7 +288,7 @@ class DirectPlanner {
 
   JointLimits<N> limits_;
   InputError limits_check_;  // validate(limits_), once: the limits never change
-  DirectModel<N> frozen_;  // no model: M frozen at the trigger, no reserve
+  StopModel<N> frozen_;  // no model: M frozen at the trigger, no reserve
   MassMatrixCheck<N> mass_check_;
   BrakeInput<N> trigger_;  // the admitted trigger state (admit_trigger)
   detail::DirectBounds<N> bounds_;  // the current plan's, at the whole share

@@ -15,7 +15,7 @@
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/plan_checks.hpp"
 #include "modalbrake/planner.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/critical_stop.hpp"

@@ -5,14 +5,14 @@
 #include <algorithm>
 #include <cmath>
 
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
 
 namespace modalbrake {
 
-/// Most instants along one stop: one per mass matrix of a DirectModel.
-constexpr int kMaxModelInstants = DirectModel<Dynamic>::kMaxMassMatrices;
+/// Most instants along one stop: those of a StopModel.
+constexpr int kMaxModelInstants = StopModel<Dynamic>::kMaxInstants;
 /// How far apart the model instants (share of the stop) and rest positions [rad] of a
 /// critical-joint stop and of the plan it was planned from may be for it to be kept.
 constexpr double kInstantTolerance = 1e-3;

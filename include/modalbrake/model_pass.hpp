@@ -1,7 +1,7 @@
 #pragma once
 /// The joint-space stops planned with the robot model: M frozen at the trigger breaks the
 /// limits on the real robot, whose M(q), Mdot and n change along the stop, so the stop is
-/// planned again with the model evaluated along the plan (DirectModel). The limits'
+/// planned again with the model evaluated along the plan (StopModel). The limits'
 /// torque interface (torque_interface.hpp) says which torque is bounded and whose rate:
 /// "the rate of n" below is the rate beyond M ddq's of that torque (rate_beyond_Mddq),
 /// and the torque bounds carry n at each instant where the bounded torque carries n.
@@ -207,16 +207,8 @@ class ModelPass {
       return {};
     }
     if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
-    double t[kMaxModelInstants];
-    const int count = model_instants(frozen, t);
-    for (int k = 0; k < count; ++k) {
-      frozen.sample(t[k], sample_);
-      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-      direct_model_.M[k] = at_.M;
-      direct_model_.n_path[k] = at_.n;
-    }
-    direct_model_.mass_matrices = count;
-    // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint.
+    // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint,
+    // kept free everywhere: the model has no signed rate of n (dtau_shift, dn_dv zero).
     Vector<N>& reserve = direct_model_.dtau_reserve;
     rate_beyond_Mddq(trigger_, planner.limits().torque_interface, shift_, slope_);
     rate_ = shift_;
@@ -228,6 +220,16 @@ class ModelPass {
     rate_.noalias() += slope_ * sample_.ddq;
     reserve = reserve.cwiseMax(rate_.cwiseAbs());
     reserve += kRateMargin * planner.limits().dtau_max;
+    double t[kMaxModelInstants];
+    const int count = model_instants(frozen, t);
+    direct_model_.instants = 0;
+    for (int k = 0; k < count; ++k) {
+      frozen.sample(t[k], sample_);
+      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      ModelInstant<N>& at = direct_model_.add(t[k], at_.M, in);
+      at.Mdot = at_.Mdot;
+      at.n = at_.n;
+    }
     if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
     out = direct_[1];
     return {};
@@ -245,6 +247,7 @@ class ModelPass {
       return {};
     }
     if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    critical_model_.timed = true;
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
     rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
     if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
@@ -293,21 +296,22 @@ class ModelPass {
   template <class Model>
   [[nodiscard]] InputError critical_pass(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                          const KnotPlan<N>& from, KnotPlan<N>& plan) noexcept {
-    DirectModel<N>& m = critical_model_;
-    const int count = model_instants(from, m.t);
+    StopModel<N>& m = critical_model_;
+    double t[kMaxModelInstants];
+    const int count = model_instants(from, t);
+    m.instants = 0;
     for (int k = 0; k < count; ++k) {
-      from.sample(m.t[k], sample_);
+      from.sample(t[k], sample_);
       if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-      m.M[k] = at_.M;
-      m.Mdot_path[k] = at_.Mdot;
-      rate_beyond_Mddq(at_, planner.limits().torque_interface, m.dtau_shift_path[k], m.dn_dv_path[k]);
-      m.n_path[k] = at_.n;
+      ModelInstant<N>& at = m.add(t[k], at_.M, in);
+      at.Mdot = at_.Mdot;
+      at.n = at_.n;
+      rate_beyond_Mddq(at_, planner.limits().torque_interface, at.dtau_shift, at.dn_dv);
     }
-    m.mass_matrices = count;
     return call(planner, in, m, plan);
   }
 
-  DirectModel<N> direct_model_, critical_model_;
+  StopModel<N> direct_model_, critical_model_;
   DirectPlan<N> direct_[2];
   KnotPlan<N> knots_[2];
   ModelState<N> trigger_, at_;

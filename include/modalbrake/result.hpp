@@ -31,13 +31,11 @@ enum class Field : int {
   None = 0,
   q, dq, ddq, tau, M, Mdot, n,
   q_min, q_max, dq_max, ddq_max, dddq_max, tau_min, tau_max, dtau_max,
-  M_path,        ///< a mass matrix along the stop (DirectModel)
-  dtau_reserve,  ///< torque rate kept for the rate of n (DirectModel)
-  dtau_shift,    ///< the rate of n, signed (DirectModel)
-  dn_dv,         ///< how the rate of n grows with the acceleration (DirectModel)
-  Mdot_path,     ///< Mdot along the stop (DirectModel)
-  M_path_times,  ///< when along the stop each mass matrix holds (DirectModel)
-  n_path,        ///< n along the stop (DirectModel)
+  dtau_reserve,  ///< torque rate kept for the rate of n (StopModel, ModelInstant)
+  dtau_shift,    ///< the rate of n, signed (StopModel, ModelInstant)
+  dn_dv,         ///< how the rate of n grows with the acceleration (StopModel, ModelInstant)
+  instants,      ///< the instants of a StopModel (their count)
+  t,             ///< when along the stop a ModelInstant holds
   path_s,        ///< the path parameter of a path sample (JointPath)
   path_q,        ///< q(s) at a path sample
   path_dq_ds,    ///< dq/ds at a path sample
@@ -48,13 +46,15 @@ enum class Field : int {
 };
 
 /// What went wrong, without allocating. `index` is the joint (or matrix row), `column`
-/// the matrix column (-1 for vectors); `value` the offending number and `bound` the
-/// bound it broke (for a size error: the size found and the size expected).
+/// the matrix column (-1 for vectors), `instant` the StopModel instant the field is of
+/// (-1: none); `value` the offending number and `bound` the bound it broke (for a size
+/// error: the size found and the size expected).
 struct InputError {
   Result code{Result::Ok};
   Field field{Field::None};
   int index{-1};
   int column{-1};
+  int instant{-1};
   double value{0.0};
   double bound{0.0};
 
@@ -64,7 +64,7 @@ struct InputError {
 
 [[nodiscard]] constexpr InputError make_error(Result code, Field field, int index, int column,
                                               double value, double bound) noexcept {
-  return InputError{code, field, index, column, value, bound};
+  return InputError{code, field, index, column, -1, value, bound};
 }
 
 /// Name of a result code, e.g. "ErrorNotFinite".

@@ -9,6 +9,7 @@ nanobind_add_module(_core NB_STATIC
   bind_result.cpp
   bind_modal_limits.cpp
   bind_planner.cpp
+  bind_stop_model.cpp
   bind_direct.cpp
   bind_critical.cpp
   bind_robot_model.cpp

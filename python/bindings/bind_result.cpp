@@ -28,7 +28,7 @@ void bind_result(nb::module_& m) {
       const InputError& e = err.error;
       nb::object errors = nb::module_::import_("modalbrake.errors");
       nb::object exc = errors.attr("from_core")(static_cast<int>(e.code), to_string(e.field), e.index,
-                                                e.column, e.value, e.bound, err.text);
+                                                e.column, e.value, e.bound, err.text, e.instant);
       PyErr_SetObject(reinterpret_cast<PyObject*>(Py_TYPE(exc.ptr())), exc.ptr());
     }
   });

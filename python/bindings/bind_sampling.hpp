@@ -1,6 +1,6 @@
 #pragma once
 // What every plan class exposes to Python the same way: the state at the trigger as a
-// BrakeInput, a robot model's DirectModel, the stop protocol (duration, flags, q0, q_stop,
+// BrakeInput, the stop protocol (duration, flags, q0, q_stop,
 // M, sample, sample_many), and the joint-space planners' constructor and plan().
 #include <optional>
 #include <tuple>
@@ -15,6 +15,7 @@
 #include "bindings.hpp"
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/direct_stop.hpp"
+#include "modalbrake/stop_model.hpp"
 
 namespace modalbrake::python {
 
@@ -32,52 +33,6 @@ inline BrakeInput<Eigen::Dynamic> make_input(Index dofs, const Eigen::VectorXd& 
   in.Mdot = to_core(Mdot, dofs, Field::Mdot);
   in.n = to_core(n, dofs, Field::n);
   return in;
-}
-
-/// A per-instant argument (one vector or matrix per mass matrix of M_path, or none) into `into`.
-template <class Value, class Core>
-void set_path(Index dofs, const std::vector<Value>& path, size_t instants, Field field, Core* into) {
-  if (!path.empty() && path.size() != instants)
-    raise_if_error(make_error(Result::ErrorWrongSize, field, -1, -1, double(path.size()), double(instants)));
-  for (size_t k = 0; k < path.size(); ++k) into[k] = to_core(path[k], dofs, field);
-}
-
-/// The DirectModel arguments of a joint-space planner's plan(), as Python passes them.
-struct ModelArguments {
-  std::vector<Eigen::MatrixXd> M_path;
-  std::optional<Eigen::VectorXd> dtau_reserve, M_path_times;
-  std::vector<Eigen::VectorXd> dtau_reserve_path;
-  std::optional<Eigen::VectorXd> dtau_shift;
-  std::vector<Eigen::VectorXd> dtau_shift_path;
-  std::optional<Eigen::MatrixXd> dn_dv;
-  std::vector<Eigen::MatrixXd> dn_dv_path, Mdot_path;
-};
-
-/// DirectModel from the Python arguments (up to kMaxMassMatrices mass matrices, and
-/// optionally the time of each along the stop, the torque rate to keep free there, the
-/// rate of n, signed, and how it grows with ddq, at the trigger and there, and Mdot there).
-inline DirectModel<Eigen::Dynamic> make_model(Index dofs, const ModelArguments& a) {
-  const auto& M_path = a.M_path;
-  const auto& M_path_times = a.M_path_times;
-  DirectModel<Eigen::Dynamic> model(dofs);
-  if (M_path.size() > size_t(DirectModel<Eigen::Dynamic>::kMaxMassMatrices))
-    raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path.size()),
-                              DirectModel<Eigen::Dynamic>::kMaxMassMatrices));
-  for (const auto& Mk : M_path) model.M[model.mass_matrices++] = to_core(Mk, dofs, Field::M_path);
-  if (M_path_times) {
-    if (size_t(M_path_times->size()) != M_path.size())
-      raise_if_error(make_error(Result::ErrorWrongSize, Field::M_path, -1, -1, double(M_path_times->size()),
-                                double(M_path.size())));
-    for (Index k = 0; k < M_path_times->size(); ++k) model.t[k] = (*M_path_times)[k];
-  }
-  set_path(dofs, a.dtau_reserve_path, M_path.size(), Field::dtau_reserve, model.dtau_reserve_path);
-  set_path(dofs, a.dtau_shift_path, M_path.size(), Field::dtau_shift, model.dtau_shift_path);
-  set_path(dofs, a.dn_dv_path, M_path.size(), Field::dn_dv, model.dn_dv_path);
-  set_path(dofs, a.Mdot_path, M_path.size(), Field::Mdot_path, model.Mdot_path);
-  if (a.dtau_reserve) model.dtau_reserve = to_core(*a.dtau_reserve, dofs, Field::dtau_reserve);
-  if (a.dtau_shift) model.dtau_shift = to_core(*a.dtau_shift, dofs, Field::dtau_shift);
-  if (a.dn_dv) model.dn_dv = to_core(*a.dn_dv, dofs, Field::dn_dv);
-  return model;
 }
 
 /// Adds `sample(t)` and `sample_many(ts)` to the binding of any plan class with
@@ -122,9 +77,8 @@ void def_stop_protocol(Class& cls) {
 }
 
 /// Binds a joint-space planner (DirectPlanner, CriticalPlanner) as `name` and returns its
-/// class: constructed from the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n, M_path, dtau_reserve,
-/// M_path_times, dtau_reserve_path, dtau_shift, dtau_shift_path, dn_dv, dn_dv_path,
-/// Mdot_path) -> Plan, the model arguments as in DirectModel.
+/// class: constructed from the limits, `method` its name, and plan(q, dq, ddq, M, Mdot, n,
+/// model) -> Plan, `model` a CoreStopModel or None (M frozen at the trigger).
 template <class Core, class Plan>
 nanobind::class_<SharedPlanner<Core>> def_joint_space_planner(nanobind::module_& m, const char* name, const char* doc,
                                                               const char* method) {
@@ -138,32 +92,16 @@ nanobind::class_<SharedPlanner<Core>> def_joint_space_planner(nanobind::module_&
           "plan",
           [](Planner& planner, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq,
              const Eigen::MatrixXd& M, const Eigen::MatrixXd& Mdot, const Eigen::VectorXd& n,
-             std::vector<Eigen::MatrixXd> M_path, std::optional<Eigen::VectorXd> dtau_reserve,
-             std::optional<Eigen::VectorXd> M_path_times, std::vector<Eigen::VectorXd> dtau_reserve_path,
-             std::optional<Eigen::VectorXd> dtau_shift, std::vector<Eigen::VectorXd> dtau_shift_path,
-             std::optional<Eigen::MatrixXd> dn_dv, std::vector<Eigen::MatrixXd> dn_dv_path,
-             std::vector<Eigen::MatrixXd> Mdot_path) {
+             const StopModel<Eigen::Dynamic>* model) {
             const Index dofs = planner.planner().limits().dofs();
             const BrakeInput<Eigen::Dynamic> in = make_input(dofs, q, dq, ddq, M, Mdot, n);
-            const DirectModel<Eigen::Dynamic> model = make_model(
-                dofs, ModelArguments{std::move(M_path), std::move(dtau_reserve), std::move(M_path_times),
-                                     std::move(dtau_reserve_path), std::move(dtau_shift), std::move(dtau_shift_path),
-                                     std::move(dn_dv), std::move(dn_dv_path), std::move(Mdot_path)});
             Plan plan(dofs);
-            raise_if_error(planner.plan(in, model, plan));
+            raise_if_error(model == nullptr ? planner.plan(in, plan) : planner.plan(in, *model, plan));
             return plan;
           },
-          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "M_path"_a = std::vector<Eigen::MatrixXd>(),
-          "dtau_reserve"_a = nb::none(), "M_path_times"_a = nb::none(),
-          "dtau_reserve_path"_a = std::vector<Eigen::VectorXd>(), "dtau_shift"_a = nb::none(),
-          "dtau_shift_path"_a = std::vector<Eigen::VectorXd>(), "dn_dv"_a = nb::none(),
-          "dn_dv_path"_a = std::vector<Eigen::MatrixXd>(), "Mdot_path"_a = std::vector<Eigen::MatrixXd>(),
-          "Plans the stop from the state at the trigger; M_path (up to 4 mass matrices along the stop), "
-          "dtau_reserve [Nm/s], M_path_times [s] (when along the stop each holds), dtau_reserve_path [Nm/s] "
-          "(the torque rate to keep free at each of those instants), dtau_shift and dtau_shift_path [Nm/s] "
-          "(the rate of n, signed, at the trigger and at each instant), dn_dv and dn_dv_path [Nm s/rad] (how "
-          "it grows with ddq there) and Mdot_path [kg m^2/s] (Mdot at each instant) as in DirectModel. Runs "
-          "without the GIL.");
+          "q"_a, "dq"_a, "ddq"_a, "M"_a, "Mdot"_a, "n"_a, "model"_a = nb::none(),
+          "Plans the stop from the state at the trigger, with what a robot model adds (a "
+          "CoreStopModel; None: M frozen at the trigger). Runs without the GIL.");
 }
 
 }  // namespace modalbrake::python

@@ -77,5 +77,6 @@ void bind_direct(nanobind::module_& m);
 void bind_critical(nanobind::module_& m);
 void bind_robot_model(nanobind::module_& m);
 void bind_path(nanobind::module_& m);
+void bind_stop_model(nanobind::module_& m);
 
 }  // namespace modalbrake::python

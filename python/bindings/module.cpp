@@ -9,6 +9,7 @@ NB_MODULE(_core, m) {
   modalbrake::python::bind_result(m);
   modalbrake::python::bind_modal_limits(m);
   modalbrake::python::bind_planner(m);
+  modalbrake::python::bind_stop_model(m);
   modalbrake::python::bind_direct(m);
   modalbrake::python::bind_critical(m);
   modalbrake::python::bind_robot_model(m);

@@ -13,6 +13,7 @@ from .payload import Payload
 from .modal_limits import MODAL_METHODS, ModalLimits, modal_decomposition, modal_limits
 from .planner import FLAGS, METHODS, BrakePlan, BrakePlanner, BrakeState, Sample
 from .prediction import Prediction, predict
+from .stop_model import ModelInstant, StopModel
 from .robot import Robot
 from . import catalogue  # mb.catalogue.load(name)
 from .safety import ssm  # mb.ssm.protective_separation_distance(...)
@@ -35,7 +36,7 @@ def __getattr__(name: str):
 __all__ = [
     "BrakingMap", "BrakePlan", "BrakePlanner", "BrakeState", "FLAGS", "Prediction", "Sample", "predict",
     "InfeasibleLimitsError", "InvalidInputError", "Limits", "MODAL_METHODS", "METHODS", "ModalLimits",
-    "ModalbrakeError", "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Path", "PathStopPlanner",
-    "Payload", "Result", "Robot", "TorqueBoundsError", "catalogue", "modal_decomposition", "modal_limits",
+    "ModalbrakeError", "ModelInstant", "NotPositiveDefiniteError", "NotSymmetricError", "NumericalError", "Path", "PathStopPlanner",
+    "Payload", "Result", "Robot", "StopModel", "TorqueBoundsError", "catalogue", "modal_decomposition", "modal_limits",
     "plan_on_path", "ssm", "__version__",
 ]

@@ -2,7 +2,8 @@
 
 Every refusal of the C++ core arrives as one of these, carrying the core's report:
 ``code`` (a :class:`modalbrake.Result` value), ``field`` (the paper's symbol),
-``index`` (joint or matrix row, -1 if none), ``column``, ``value`` and ``bound``.
+``index`` (joint or matrix row, -1 if none), ``column``, ``value``, ``bound`` and
+``instant`` (which instant of a :class:`modalbrake.StopModel` the field is of, -1 if none).
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ class ModalbrakeError(Exception):
     """Base class of every error modalbrake raises."""
 
     def __init__(self, message: str, code: int = 0, field: str = "", index: int = -1,
-                 column: int = -1, value: float = float("nan"), bound: float = float("nan")):
+                 column: int = -1, value: float = float("nan"), bound: float = float("nan"),
+                 instant: int = -1):
         super().__init__(message)
+        self.instant = instant
         self.code = code
         self.field = field
         self.index = index
@@ -68,7 +71,8 @@ _BY_CODE = {
 
 
 def from_core(code: int, field: str, index: int, column: int, value: float, bound: float,
-              message: str) -> ModalbrakeError:
+              message: str, instant: int = -1) -> ModalbrakeError:
     """Builds the exception for a core report (called by the C++ bindings)."""
     cls = _BY_CODE.get(code, ModalbrakeError)
-    return cls(message, code=code, field=field, index=index, column=column, value=value, bound=bound)
+    return cls(message, code=code, field=field, index=index, column=column, value=value, bound=bound,
+               instant=instant)

@@ -6,7 +6,7 @@ The work is done by the real-time C++ core; this module gives it a Pythonic face
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import FrozenSet, NamedTuple, Optional, Sequence, Tuple, Union
+from typing import FrozenSet, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -15,15 +15,16 @@ from . import _core
 from .errors import InvalidInputError
 from .limits import Limits
 from .modal_limits import MODAL_METHODS
+from .stop_model import StopModel
 from .start_state import admit, admit_torque, excesses, flags, torque_inside
-from .validation import float_vector as _float_vector, matrix as _matrix, optional_matrix as _optional_matrix
-from .validation import optional_vector as _optional_vector, positive_int as _positive_int
+from .validation import float_vector as _float_vector, matrix as _matrix
+from .validation import positive_int as _positive_int
 
 #: Every planner method: the modal stops (one per way of choosing modal limits), the
 #: direct joint-space stop and the critical-joint stop (near time-optimal).
 METHODS = MODAL_METHODS + ("direct", "critical")
 
-#: The joint-space methods: they take what a robot model adds (M_path, dtau_reserve).
+#: The joint-space methods: they take what a robot model adds (a StopModel).
 JOINT_SPACE_METHODS = ("direct", "critical")
 
 #: Plan flags by name: the core's PlanFlag bits, then the bits of the start policy's own
@@ -218,50 +219,18 @@ class BrakePlanner:
         """The core planner (_core.CoreModalPlanner, CoreDirectPlanner or CoreCriticalPlanner)."""
         return self._core
 
-    def plan(self, state: BrakeState, M_path: Optional[Sequence[ArrayLike]] = None,
-             dtau_reserve: Optional[ArrayLike] = None, M_path_times: Optional[ArrayLike] = None,
-             dtau_reserve_path: Optional[Sequence[ArrayLike]] = None, dtau_shift: Optional[ArrayLike] = None,
-             dtau_shift_path: Optional[Sequence[ArrayLike]] = None, dn_dv: Optional[ArrayLike] = None,
-             dn_dv_path: Optional[Sequence[ArrayLike]] = None,
-             Mdot_path: Optional[Sequence[ArrayLike]] = None) -> BrakePlan:
+    def plan(self, state: BrakeState, model: Optional[StopModel] = None) -> BrakePlan:
         """The stop from ``state``. Raises a :class:`modalbrake.ModalbrakeError` naming the
         refused field; a state above a limit still gets a plan, flagged.
 
-        Methods ``"direct"`` and ``"critical"`` only, what a robot model adds to M frozen at the trigger:
-        ``M_path``, up to four mass matrices at points of the stop (e.g. of a first plan),
-        under every one of which the torque and torque-rate limits are held too; and
-        ``dtau_reserve`` [Nm/s] per joint, torque rate kept free for the rate of
-        n = C dq + g. ``M_path_times`` [s], when along the stop each matrix holds, and
-        ``dtau_reserve_path`` [Nm/s], the torque rate to keep free at each of those
-        instants: the critical stop then holds each phase's limits under the matrices of
-        the instants around it, each with its own reserve (the direct stop holds every
-        matrix everywhere, with dtau_reserve). The rate of n, signed, is
-        ``dtau_shift + dn_dv @ ddq``: ``dtau_shift`` [Nm/s] (dn/dq dq) and ``dn_dv``
-        [Nm s/rad] (dn/d(dq)) at the trigger, ``dtau_shift_path`` and ``dn_dv_path`` at
-        each instant (NaN: the trigger's), with ``Mdot_path`` [kg m^2/s], Mdot there. The
-        critical stop keeps the torque rate M dddq + (Mdot + dn_dv) ddq + dtau_shift of
-        each instant's rows within [-dtau_max + reserve, dtau_max - reserve], so n's rate
-        takes from one side only; the direct stop uses the trigger's dn_dv everywhere and
-        keeps the largest magnitude of dtau_shift free on both sides.
-        ``robot.plan(planner, state)`` computes them all from the model."""
-        model = dict(M_path=M_path, dtau_reserve=dtau_reserve, M_path_times=M_path_times,
-                     dtau_reserve_path=dtau_reserve_path, dtau_shift=dtau_shift, dtau_shift_path=dtau_shift_path,
-                     dn_dv=dn_dv, dn_dv_path=dn_dv_path, Mdot_path=Mdot_path)
-        if any(x is not None for x in model.values()) and self.method not in JOINT_SPACE_METHODS:
-            raise ValueError(f"{', '.join(model)} are used by methods {JOINT_SPACE_METHODS} only, "
-                             f"not {self.method!r}")
+        ``model`` (methods ``"direct"`` and ``"critical"`` only): what a robot model adds
+        to M frozen at the trigger, a :class:`modalbrake.StopModel` of instants under which
+        the torque and torque-rate limits are held too (modalbrake/stop_model.py).
+        ``robot.plan(planner, state)`` computes it from the model and plans until it settles."""
+        if model is not None and self.method not in JOINT_SPACE_METHODS:
+            raise ValueError(f"a StopModel is used by methods {JOINT_SPACE_METHODS} only, not {self.method!r}")
         args, start = self.admitted(state)
         if isinstance(self._core, _core.CoreModalPlanner):  # the modal methods
             return BrakePlan(self._core.plan(*args), start)
-
-        def each(values, convert):
-            return [] if values is None else [convert(x) for x in values]
-
-        def matrix(name):
-            return lambda A: _matrix(A, name)
-
-        return BrakePlan(self._core.plan(
-            *args, each(M_path, matrix("M_path")), _optional_vector(dtau_reserve), _optional_vector(M_path_times),
-            each(dtau_reserve_path, _optional_vector), _optional_vector(dtau_shift),
-            each(dtau_shift_path, _optional_vector), _optional_matrix(dn_dv, "dn_dv"),
-            each(dn_dv_path, matrix("dn_dv_path")), each(Mdot_path, matrix("Mdot_path"))), start)
+        core_model = None if model is None else model.core(self.limits.dofs, args[4], args[5])
+        return BrakePlan(self._core.plan(*args, core_model), start)

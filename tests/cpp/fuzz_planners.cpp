@@ -35,7 +35,7 @@ constexpr double kSentinel = 12345.0;  // a duration no planner writes on a refu
 struct Case {
   JointLimits<Dynamic> L{0};
   BrakeInput<Dynamic> in{0};
-  DirectModel<Dynamic> model{0};
+  StopModel<Dynamic> model{0};
   bool with_model = false;
   std::string origin;
 };
@@ -51,7 +51,7 @@ Case from_state(const RandomState& s, const char* origin) {
   const Index n = s.M.rows();
   c.L = s.L;
   c.in = trigger_input(s);
-  c.model = DirectModel<Dynamic>(n);
+  c.model = StopModel<Dynamic>(n);
   c.origin = origin;
   return c;
 }
@@ -108,8 +108,7 @@ std::vector<Case> seeds(unsigned seed) {
     cases.push_back(c);
     Case p = from_state(random_state(rng, 7), "singular mass matrix along the stop");
     p.with_model = true;
-    p.model.mass_matrices = 1;
-    p.model.M[0] = c.in.M;
+    p.model.add(0.0, c.in.M, p.in);
     cases.push_back(p);
   }
   {
@@ -123,8 +122,8 @@ std::vector<Case> seeds(unsigned seed) {
   {
     Case c = from_state(random_state(rng, 7), "model count beyond capacity");
     c.with_model = true;
-    c.model.mass_matrices = DirectModel<Dynamic>::kMaxMassMatrices + 1;
-    for (auto& r : c.model.dtau_reserve_path) r.setConstant(1.0);
+    c.model.instants = StopModel<Dynamic>::kMaxInstants + 1;
+    for (auto& at : c.model.instant) at.dtau_reserve.setConstant(1.0);
     cases.push_back(c);
   }
   {
@@ -244,24 +243,27 @@ Case random_case(unsigned seed, long index) {
   }
   if (u(rng) < 0.5) {
     c.with_model = true;
-    DirectModel<Dynamic>& m = c.model;
+    StopModel<Dynamic>& m = c.model;
     const int counts[] = {-1, 0, 1, 2, 3, 4, 4, 4, 5, 7};
-    m.mass_matrices = counts[rng() % 10];
+    m.instants = counts[rng() % 10];
+    m.timed = u(rng) < 0.8;
     double t = 0.0;
-    for (int k = 0; k < DirectModel<Dynamic>::kMaxMassMatrices; ++k) {
+    for (int k = 0; k < StopModel<Dynamic>::kMaxInstants; ++k) {
+      ModelInstant<Dynamic>& at = m.instant[k];
       MatrixX E = uniform(rng, n, n) * 0.05;
       MatrixX M = c.in.M.allFinite() ? MatrixX(c.in.M + 0.5 * (E + E.transpose()) * c.in.M.cwiseAbs().maxCoeff())
                                      : MatrixX::Identity(n, n);
       if (u(rng) < 0.1) sprinkle(rng, M, u(rng) < 0.8);
-      m.M[k] = M;
+      at.M = M;
       t += 0.05 * u(rng);
-      m.t[k] = u(rng) < 0.8 ? t : (u(rng) < 0.5 ? kNaN : kSprinkle[rng() % 6]);
-      if (u(rng) < 0.5) m.dtau_reserve_path[k] = (uniform(rng, n).array().abs() * 0.5).matrix().cwiseProduct(c.L.dtau_max);
-      if (u(rng) < 0.5) m.dtau_shift_path[k] = VectorX(uniform(rng, n)).cwiseProduct(c.L.dtau_max) * 0.2;
-      if (u(rng) < 0.3) m.Mdot_path[k] = c.in.Mdot;
-      if (u(rng) < 0.3) m.dn_dv_path[k] = uniform(rng, n, n);
-      if (u(rng) < 0.05) { MatrixX D = m.Mdot_path[k]; sprinkle(rng, D, true); m.Mdot_path[k] = D; }
-      if (u(rng) < 0.05) { VectorX r = m.dtau_reserve_path[k]; vector(r); m.dtau_reserve_path[k] = r; }
+      at.t = u(rng) < 0.8 ? t : (u(rng) < 0.5 ? kNaN : kSprinkle[rng() % 6]);
+      if (u(rng) < 0.5) at.n = c.in.n;
+      if (u(rng) < 0.5) at.dtau_reserve = (uniform(rng, n).array().abs() * 0.5).matrix().cwiseProduct(c.L.dtau_max);
+      if (u(rng) < 0.5) at.dtau_shift = VectorX(uniform(rng, n)).cwiseProduct(c.L.dtau_max) * 0.2;
+      if (u(rng) < 0.3) at.Mdot = c.in.Mdot;
+      if (u(rng) < 0.3) at.dn_dv = uniform(rng, n, n);
+      if (u(rng) < 0.05) { MatrixX D = at.Mdot; sprinkle(rng, D, true); at.Mdot = D; }
+      if (u(rng) < 0.05) { VectorX r = at.dtau_reserve; vector(r); at.dtau_reserve = r; }
     }
     m.dtau_reserve = (uniform(rng, n).array().abs() * 0.3).matrix().cwiseProduct(c.L.dtau_max);
     m.dtau_shift = VectorX(uniform(rng, n)).cwiseProduct(c.L.dtau_max) * 0.1;

@@ -162,16 +162,15 @@ TEST(Critical, ModelMassMatricesAreHeldToo) {
     const int dofs = k % 2 ? 7 : 3;
     const RandomState s = random_state(rng, dofs);
     // M along the stop: S M S' with S within 10 % of the identity (positive definite).
-    DirectModel<Dynamic> model(dofs);
-    model.mass_matrices = 2;
+    StopModel<Dynamic> model(dofs);
+    model.dtau_reserve = 0.05 * s.L.dtau_max;
     for (int m = 0; m < 2; ++m) {
       Eigen::MatrixXd E(dofs, dofs);
       for (int i = 0; i < E.size(); ++i) E(i) = u(rng);
       const Eigen::MatrixXd S = Eigen::MatrixXd::Identity(dofs, dofs) + 0.1 * E / E.norm();
       const Eigen::MatrixXd Mk = S * s.M * S.transpose();
-      model.M[m] = 0.5 * (Mk + Mk.transpose());
+      model.add(0.0, 0.5 * (Mk + Mk.transpose()), to_input(s));
     }
-    model.dtau_reserve = 0.05 * s.L.dtau_max;
     CriticalPlanner<Dynamic> planner(s.L);
     KnotPlan<Dynamic> plan(dofs);
     ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
@@ -179,7 +178,7 @@ TEST(Critical, ModelMassMatricesAreHeldToo) {
     ++critical;
     RandomState reserved = s;
     reserved.L.dtau_max -= model.dtau_reserve;
-    for (const Eigen::MatrixXd& M : {Eigen::MatrixXd(s.M), Eigen::MatrixXd(model.M[0]), Eigen::MatrixXd(model.M[1])})
+    for (const Eigen::MatrixXd& M : {Eigen::MatrixXd(s.M), Eigen::MatrixXd(model.instant[0].M), Eigen::MatrixXd(model.instant[1].M)})
       EXPECT_LE(worst_ratio(reserved, plan, M), 1.0 + kLimitTol) << "state " << k;
   }
   EXPECT_GT(critical, 15);  // 23 with the default seed
@@ -196,7 +195,7 @@ TEST(Critical, RateOfNTakesFromOneSideOnly) {
   for (int k = 0; k < 100; ++k) {
     const int dofs = k % 2 ? 7 : 3;
     const RandomState s = random_state(rng, dofs);
-    DirectModel<Dynamic> shifted(dofs), symmetric(dofs);
+    StopModel<Dynamic> shifted(dofs), symmetric(dofs);
     for (Index j = 0; j < dofs; ++j) shifted.dtau_shift[j] = 0.3 * u(rng) * s.L.dtau_max[j];
     symmetric.dtau_reserve = shifted.dtau_shift.cwiseAbs();
     CriticalPlanner<Dynamic> planner(s.L);
@@ -233,28 +232,22 @@ TEST(Critical, RateOfNGrowingWithTheAccelerationIsHeld) {
   for (int k = 0; k < 100; ++k) {
     const int dofs = k % 2 ? 7 : 3;
     const RandomState s = random_state(rng, dofs);
-    DirectModel<Dynamic> model(dofs);
+    StopModel<Dynamic> model(dofs);
     for (Index j = 0; j < dofs; ++j) {
       model.dtau_shift[j] = 0.2 * u(rng) * s.L.dtau_max[j];
       // dn_dv ddq up to about a fifth of the torque-rate limit at ddq_max
       for (Index i = 0; i < dofs; ++i) model.dn_dv(j, i) = 0.2 * u(rng) * s.L.dtau_max[j] / s.L.ddq_max[i] / dofs;
     }
     if (k % 4 >= 2) {  // with timed instants, each with the trigger's values
-      model.mass_matrices = 2;
-      for (int m = 0; m < 2; ++m) {
-        model.M[m] = s.M;
-        model.t[m] = 0.05 * (m + 1);
-        model.Mdot_path[m] = s.Mdot;
-        model.dn_dv_path[m] = model.dn_dv;
-        model.dtau_shift_path[m] = model.dtau_shift;
-      }
+      model.timed = true;
+      for (int m = 0; m < 2; ++m) model.add(0.05 * (m + 1), s.M, to_input(s));
     }
     CriticalPlanner<Dynamic> planner(s.L);
     KnotPlan<Dynamic> plan(dofs), without(dofs);
     ASSERT_TRUE(planner.plan(to_input(s), model, plan).ok());
-    DirectModel<Dynamic> shift_only = model;
+    StopModel<Dynamic> shift_only = model;
     shift_only.dn_dv.setZero();
-    for (auto& m : shift_only.dn_dv_path) m.setZero();
+    for (auto& at : shift_only.instant) at.dn_dv.setZero();
     ASSERT_TRUE(planner.plan(to_input(s), shift_only, without).ok());
     if (!plan.critical) continue;
     ++critical;
@@ -312,34 +305,37 @@ TEST(Critical, RefusedInputLeavesThePlanUntouched) {
   EXPECT_EQ(planner.plan(bad, plan).code, Result::ErrorNotSymmetric);
   KnotPlan<Dynamic> wrong(3);
   EXPECT_EQ(planner.plan(to_input(s), wrong).code, Result::ErrorWrongSize);
-  // The reserves along the stop (read by this planner only): NaN is "as at the trigger".
-  DirectModel<Dynamic> model(7);
-  model.mass_matrices = 1;
-  model.M[0] = s.M;
-  model.t[0] = 0.1;
-  model.dtau_reserve_path[0][2] = -1.0;
+  // Each field of an instant is checked, and the report names the instant.
+  StopModel<Dynamic> model(7);
+  model.timed = true;
+  model.add(0.1, s.M, to_input(s));
+  ModelInstant<Dynamic>& at = model.instant[0];
+  at.dtau_reserve[2] = -1.0;
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNonPositiveLimit);
   EXPECT_EQ(e.field, Field::dtau_reserve);
   EXPECT_EQ(e.index, 2);
-  model.dtau_reserve_path[0][2] = s.L.dtau_max[2];
+  EXPECT_EQ(e.instant, 0);
+  EXPECT_EQ(message(e).rfind("instants[0].dtau_reserve[2] = -1", 0), 0u) << message(e);
+  at.dtau_reserve[2] = s.L.dtau_max[2];
   EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorInfeasibleLimits);
-  model.dtau_reserve_path[0][2] = 0.0;
-  model.dtau_shift_path[0][1] = std::numeric_limits<double>::infinity();
+  at.dtau_reserve[2] = 0.0;
+  at.dtau_shift[1] = std::numeric_limits<double>::infinity();
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNotFinite);
   EXPECT_EQ(e.field, Field::dtau_shift);
   EXPECT_EQ(e.index, 1);
-  EXPECT_EQ(e.column, 0);
-  model.dtau_shift_path[0][1] = -s.L.dtau_max[1];  // n's rate takes the whole limit
+  EXPECT_EQ(e.instant, 0);
+  at.dtau_shift[1] = -s.L.dtau_max[1];  // n's rate takes the whole limit
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorInfeasibleLimits);
   EXPECT_EQ(e.index, 1);
-  model.dtau_shift_path[0][1] = std::numeric_limits<double>::quiet_NaN();  // the trigger's
+  at.dtau_shift[1] = 0.0;
   model.dtau_shift[0] = std::numeric_limits<double>::quiet_NaN();
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNotFinite);
   EXPECT_EQ(e.field, Field::dtau_shift);
+  EXPECT_EQ(e.instant, -1);  // the trigger's
   model.dtau_shift[0] = 0.0;
   model.dn_dv(1, 2) = std::numeric_limits<double>::infinity();
   e = planner.plan(to_input(s), model, plan);
@@ -348,13 +344,19 @@ TEST(Critical, RefusedInputLeavesThePlanUntouched) {
   EXPECT_EQ(e.index, 1);
   EXPECT_EQ(e.column, 2);
   model.dn_dv(1, 2) = 0.0;
-  model.Mdot_path[0](3, 4) = 1.0;  // given in part: the rest is NaN
+  at.Mdot(3, 4) = std::numeric_limits<double>::quiet_NaN();
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNotFinite);
-  EXPECT_EQ(e.field, Field::Mdot_path);
-  model.Mdot_path[0].setZero();
-  model.dn_dv_path[0].resize(3, 3);
-  model.dn_dv_path[0].setZero();
+  EXPECT_EQ(e.field, Field::Mdot);
+  EXPECT_EQ(e.instant, 0);
+  at.Mdot.setZero();
+  at.t = -1.0;
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorOutOfRange);
+  EXPECT_EQ(e.field, Field::t);
+  at.t = 0.1;
+  at.dn_dv.resize(3, 3);
+  at.dn_dv.setZero();
   EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorWrongSize);
   EXPECT_EQ(plan.duration, duration);
   EXPECT_TRUE(std::isfinite(plan.duration));

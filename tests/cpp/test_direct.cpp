@@ -223,9 +223,10 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
   for (int k = 0; k < std::max(50, options().count / 4); ++k) {
     const int dofs = k % 2 ? 7 : 3;
     const RandomState s = random_state(rng, dofs);
-    DirectModel<Dynamic> model(dofs);
-    model.mass_matrices = 1 + k % DirectModel<Dynamic>::kMaxMassMatrices;
-    for (int i = 0; i < model.mass_matrices; ++i) model.M[i] = s.M + 0.3 * u(rng) * random_spd(rng, dofs) * s.M.norm() / 10.0;
+    StopModel<Dynamic> model(dofs);
+    const int instants = 1 + k % StopModel<Dynamic>::kMaxInstants;
+    for (int i = 0; i < instants; ++i)
+      model.add(0.0, s.M + 0.3 * u(rng) * random_spd(rng, dofs) * s.M.norm() / 10.0, to_input(s));
     for (Index j = 0; j < dofs; ++j) model.dtau_reserve[j] = 0.2 * u(rng) * s.L.dtau_max[j];
     DirectPlanner<Dynamic> planner(s.L);
     DirectPlan<Dynamic> plan(dofs), frozen(dofs);
@@ -235,9 +236,9 @@ TEST(Direct, ModelMassMatricesAndReserveAreHeld) {
       EXPECT_GE(plan.duration, frozen.duration * (1 - 1e-12)) << "more constraints cannot stop sooner";
     RandomState reserved = s;
     reserved.L.dtau_max = s.L.dtau_max - model.dtau_reserve;
-    for (int i = -1; i < model.mass_matrices; ++i) {
+    for (int i = -1; i < model.instants; ++i) {
       RandomState under = reserved;
-      if (i >= 0) under.M = model.M[i];
+      if (i >= 0) under.M = model.instant[i].M;
       Ratios all;
       BrakeSample<Dynamic> y(dofs);
       for (int step = 0; step <= 400; ++step) {
@@ -270,7 +271,7 @@ TEST(Direct, RateOfNGrowingWithTheAccelerationActsAsPartOfMdot) {
   for (int k = 0; k < 50; ++k) {
     const int dofs = k % 2 ? 7 : 3;
     RandomState s = random_state(rng, dofs);
-    DirectModel<Dynamic> model(dofs);
+    StopModel<Dynamic> model(dofs);
     for (Index j = 0; j < dofs; ++j)
       for (Index i = 0; i < dofs; ++i) model.dn_dv(j, i) = 0.3 * u(rng) * s.L.dtau_max[j] / s.L.ddq_max[i] / dofs;
     DirectPlanner<Dynamic> planner(s.L);
@@ -446,7 +447,7 @@ TEST(Direct, BadModelInputsAreRefused) {
   const RandomState s = random_state(rng, 3);
   DirectPlanner<Dynamic> planner(s.L);
   DirectPlan<Dynamic> plan(3);
-  DirectModel<Dynamic> model(3);
+  StopModel<Dynamic> model(3);
   model.dtau_reserve[1] = -1.0;
   InputError e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNonPositiveLimit);
@@ -459,12 +460,20 @@ TEST(Direct, BadModelInputsAreRefused) {
   EXPECT_EQ(e.index, 1);
   EXPECT_EQ(message(e).rfind("no torque rate left: dtau_reserve[1]", 0), 0u) << message(e);
   model.dtau_reserve.setZero();
-  model.mass_matrices = 1;
-  model.M[0] = -Eigen::MatrixXd::Identity(3, 3);
+  model.add(0.0, -Eigen::MatrixXd::Identity(3, 3), to_input(s));
   e = planner.plan(to_input(s), model, plan);
   EXPECT_EQ(e.code, Result::ErrorNotPositiveDefinite);
-  EXPECT_EQ(e.field, Field::M_path);
-  model.mass_matrices = DirectModel<Dynamic>::kMaxMassMatrices + 1;
+  EXPECT_EQ(e.field, Field::M);
+  EXPECT_EQ(e.instant, 0);
+  // An instant's reserve is kept free everywhere too, with the largest |shift| of all.
+  model.instant[0].M = s.M;
+  model.instant[0].dtau_reserve[2] = 0.6 * s.L.dtau_max[2];
+  model.dtau_shift[2] = -0.5 * s.L.dtau_max[2];
+  e = planner.plan(to_input(s), model, plan);
+  EXPECT_EQ(e.code, Result::ErrorInfeasibleLimits);
+  EXPECT_EQ(e.index, 2);
+  model.dtau_shift[2] = 0.0;
+  model.instants = StopModel<Dynamic>::kMaxInstants + 1;
   EXPECT_EQ(planner.plan(to_input(s), model, plan).code, Result::ErrorWrongSize);
 }
 

@@ -79,7 +79,7 @@ Outcome outcome(const InputError& e, const Plan& plan, const BrakeInput<Dynamic>
 }
 
 Outcome run(Method m, const JointLimits<Dynamic>& L, const BrakeInput<Dynamic>& in,
-            const DirectModel<Dynamic>* model = nullptr) {
+            const StopModel<Dynamic>* model = nullptr) {
   const Index n = L.dofs();
   if (m == Method::Direct) {
     DirectPlanner<Dynamic> planner(L);
@@ -227,11 +227,10 @@ TEST(Gate, SingularMassMatricesAreRefusedAlikeByEveryMethod) {
     in.M = with_eigenvalues(eigenvalues, 6);
     for (Method m : kMethods) expect_refused(run(m, s.L, in), Result::ErrorNotPositiveDefinite, Field::M, name(m));
     // The same matrix along the stop, for the joint-space stops.
-    DirectModel<Dynamic> model(7);
-    model.mass_matrices = 1;
-    model.M[0] = in.M;
+    StopModel<Dynamic> model(7);
+    model.add(0.0, in.M, trigger_input(s));
     for (Method m : {Method::Direct, Method::Critical})
-      expect_refused(run(m, s.L, trigger_input(s), &model), Result::ErrorNotPositiveDefinite, Field::M_path, name(m));
+      expect_refused(run(m, s.L, trigger_input(s), &model), Result::ErrorNotPositiveDefinite, Field::M, name(m));
   }
   eigenvalues[6] = 1e-9 * 2.0;  // above the tolerance and kMinInertia: every method plans
   BrakeInput<Dynamic> in = trigger_input(s);
@@ -258,28 +257,24 @@ TEST(Gate, MassMatricesBelowTheSmallestInertiaAreRefusedByEveryMethod) {
 
 TEST(Gate, ModelCountBeyondCapacityIsRefusedBeforeAnyPathIsRead) {
   const RandomState s = state(7);
-  DirectModel<Dynamic> model(7);
-  for (auto& r : model.dtau_reserve_path) r.setConstant(1.0);  // above dtau_reserve: the fallback's reserve is read
-  for (int k = 0; k < DirectModel<Dynamic>::kMaxMassMatrices; ++k) {
-    model.M[k] = s.M;
-    model.t[k] = 0.01 * (k + 1);
-  }
-  for (int count : {DirectModel<Dynamic>::kMaxMassMatrices + 1, 1000, -1}) {
-    model.mass_matrices = count;
+  StopModel<Dynamic> model(7);
+  model.timed = true;
+  model.dtau_reserve.setConstant(1.0);
+  for (int k = 0; k < StopModel<Dynamic>::kMaxInstants; ++k) model.add(0.01 * (k + 1), s.M, trigger_input(s));
+  for (int count : {StopModel<Dynamic>::kMaxInstants + 1, 1000, -1}) {
+    model.instants = count;
     for (Method m : {Method::Direct, Method::Critical})
-      expect_refused(run(m, s.L, trigger_input(s), &model), Result::ErrorWrongSize, Field::M_path, name(m));
+      expect_refused(run(m, s.L, trigger_input(s), &model), Result::ErrorWrongSize, Field::instants, name(m));
   }
-  model.mass_matrices = DirectModel<Dynamic>::kMaxMassMatrices;
+  model.instants = StopModel<Dynamic>::kMaxInstants;
   for (Method m : {Method::Direct, Method::Critical}) {
     const Outcome o = run(m, s.L, trigger_input(s), &model);
     EXPECT_TRUE(o.error.ok()) << name(m) << ": " << message(o.error);
   }
-  model.t[1] = std::numeric_limits<double>::infinity();
-  expect_refused(run(Method::Critical, s.L, trigger_input(s), &model), Result::ErrorNotFinite, Field::M_path_times,
-                 "critical");
-  model.t[1] = -1.0;
-  expect_refused(run(Method::Critical, s.L, trigger_input(s), &model), Result::ErrorOutOfRange, Field::M_path_times,
-                 "critical");
+  model.instant[1].t = std::numeric_limits<double>::infinity();
+  expect_refused(run(Method::Critical, s.L, trigger_input(s), &model), Result::ErrorNotFinite, Field::t, "critical");
+  model.instant[1].t = -1.0;
+  expect_refused(run(Method::Critical, s.L, trigger_input(s), &model), Result::ErrorOutOfRange, Field::t, "critical");
 }
 
 /// A direct stop whose last ramp is below one ulp of its duration: the fastest joint at

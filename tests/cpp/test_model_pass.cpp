@@ -47,7 +47,7 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     // By hand: M and n at the frozen plan's instants, the rate of n at the trigger (ddq0
     // and the plateau) kept free.
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
-    DirectModel<Dynamic> model(n);
+    StopModel<Dynamic> model(n);
     double t[4];
     const int count = model_instants(frozen, t);
     BrakeSample<Dynamic> x(n);
@@ -55,10 +55,8 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     for (int k = 0; k < count; ++k) {
       frozen.sample(t[k], x);
       ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
-      model.M[k] = at.M;
-      model.n_path[k] = at.n;
+      model.add(t[k], at.M, c.in).n = at.n;
     }
-    model.mass_matrices = count;
     ASSERT_TRUE(c.model.dynamics(c.in.q, c.in.dq, trigger).ok());
     const Eigen::MatrixXd dn_dq_dq = trigger.dn_dq_dq, dn_dv = trigger.dn_dv;
     Eigen::VectorXd plateau = frozen.group[0].ddq_p;

@@ -170,9 +170,9 @@ def test_critical_plan_exposes_its_knots(panda3):
 
 
 def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
-    """With M_path_times the limits of each phase are held under M at the trigger and the
-    matrices of the instants around it, not under all of them: never a longer stop on the
-    reference states, and the times must match M_path."""
+    """With each instant's t the limits of each phase are held under M at the trigger and
+    the matrices of the instants around it, not under all of them: never a longer stop on
+    the reference states; a t for some instants only is refused."""
     L = panda3.limits
     planner = mb.BrakePlanner(L, "critical")
     q0 = PANDA_READY[[0, 1, 3]]
@@ -183,41 +183,46 @@ def test_model_instants_let_each_phase_use_the_mass_matrices_around_it(panda3):
         first = planner.plan(state)
         instants = model_instants(first)  # where robot.plan evaluates M
         M_path = [panda3.mass_matrix(q) for q in first.sample_many(instants).q]
-        everywhere = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max)
-        around = planner.plan(state, M_path=M_path, dtau_reserve=1e-3 * L.dtau_max, M_path_times=instants)
+        everywhere = planner.plan(state, mb.StopModel([mb.ModelInstant(M) for M in M_path], 1e-3 * L.dtau_max))
+        around = planner.plan(state, mb.StopModel([mb.ModelInstant(M, t) for M, t in zip(M_path, instants)],
+                                                  1e-3 * L.dtau_max))
         assert around.duration <= everywhere.duration * (1 + 1e-9), key
         assert timed.core.critical, key
+    some_timed = [mb.ModelInstant(M, t) for M, t in zip(M_path[:2], instants)] + [mb.ModelInstant(M_path[2])]
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, M_path=M_path, M_path_times=instants[:2])
-    assert error.value.field == "M_path"
-    with pytest.raises(ValueError, match="M_path_times"):
-        mb.BrakePlanner(L, "optimized").plan(state, M_path_times=instants)
+        planner.plan(state, mb.StopModel(some_timed))
+    assert (error.value.field, error.value.instant) == ("t", 2)
+    with pytest.raises(ValueError, match="StopModel"):
+        mb.BrakePlanner(L, "optimized").plan(state, mb.StopModel(some_timed[:1]))
 
 
 def test_the_reserve_along_the_stop_is_kept_free_in_its_phase(panda3):
-    """dtau_reserve_path: a reserve at the last two instants (the exit's) lengthens the exit
-    only (the direct fallback would keep it everywhere); NaN means the trigger's reserve; a
-    negative one is refused naming the field."""
+    """An instant's dtau_reserve: a reserve at the last two instants (the exit's) lengthens
+    the exit only (the direct fallback would keep it everywhere); None is the trigger's
+    reserve; a negative one is refused naming the field and the instant."""
     L = panda3.limits
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
     planner = mb.BrakePlanner(L, "critical")
     first = planner.plan(state)
     instants = model_instants(first)
-    M_path = [state.M] * 4
+
+    def model(reserves):
+        return mb.StopModel([mb.ModelInstant(state.M, t, dtau_reserve=r) for t, r in zip(instants, reserves)])
+
     zero = [np.zeros(3)] * 4
-    free = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=zero)
-    exit_reserved = planner.plan(state, M_path=M_path, M_path_times=instants,
-                                 dtau_reserve_path=zero[:2] + [0.3 * L.dtau_max] * 2)
+    free = planner.plan(state, model(zero))
+    exit_reserved = planner.plan(state, model(zero[:2] + [0.3 * L.dtau_max] * 2))
     assert free.core.critical and exit_reserved.core.critical
     assert free.duration == pytest.approx(first.duration, rel=1e-9)  # M frozen, nothing reserved: the same stop
     t_free, t_res = free.core.knot_times, exit_reserved.core.knot_times
     assert t_res[1] == pytest.approx(t_free[1], rel=1e-9)             # the entry is untouched
     assert t_res[5] - t_res[4] > 1.3 * (t_free[5] - t_free[4])         # the exit has 70 % of the torque rate
-    nan = planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=[np.full(3, np.nan)] * 4)
-    assert nan.duration == pytest.approx(free.duration, rel=1e-9)     # dtau_reserve (zero) everywhere
+    trigger = planner.plan(state, model([None] * 4))
+    assert trigger.duration == pytest.approx(free.duration, rel=1e-9)  # dtau_reserve (zero) everywhere
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, M_path=M_path, M_path_times=instants, dtau_reserve_path=[-np.ones(3)] * 4)
-    assert error.value.field == "dtau_reserve"
+        planner.plan(state, model(zero[:1] + [-np.ones(3)] * 3))
+    assert (error.value.field, error.value.instant) == ("dtau_reserve", 1)
+    assert str(error.value).startswith("instants[1].dtau_reserve[0] = -1")
 
 
 def test_the_rate_of_n_takes_from_one_side_only(panda3):
@@ -228,27 +233,27 @@ def test_the_rate_of_n_takes_from_one_side_only(panda3):
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max)
     planner = mb.BrakePlanner(L, "critical")
     shift = 0.3 * L.dtau_max * np.array([1.0, -1.0, 1.0])
-    signed = planner.plan(state, dtau_shift=shift)
-    symmetric = planner.plan(state, dtau_reserve=np.abs(shift))
+    signed = planner.plan(state, mb.StopModel(dtau_shift=shift))
+    symmetric = planner.plan(state, mb.StopModel(dtau_reserve=np.abs(shift)))
     assert signed.core.critical and symmetric.core.critical
     assert signed.duration < symmetric.duration
     s = signed.sample_many(np.linspace(0.0, signed.duration, GRID))
     rate = np.array([state.M @ dddq + state.Mdot @ ddq + shift for ddq, dddq in zip(s.ddq, s.dddq)])
     assert np.max(np.abs(rate) / L.dtau_max) <= 1 + LIMIT_TOL
     with pytest.raises(mb.InfeasibleLimitsError) as error:
-        planner.plan(state, dtau_shift=1.5 * L.dtau_max)
+        planner.plan(state, mb.StopModel(dtau_shift=1.5 * L.dtau_max))
     assert error.value.field == "dtau_reserve" and str(error.value).startswith("no torque rate left: dtau_reserve[0]")
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, M_path=[state.M], dtau_shift_path=[np.zeros(2)])
-    assert error.value.field == "dtau_shift"
-    with pytest.raises(ValueError, match="dtau_shift"):
-        mb.BrakePlanner(L, "conservative").plan(state, dtau_shift=shift)
+        planner.plan(state, mb.StopModel([mb.ModelInstant(state.M, dtau_shift=np.zeros(2))]))
+    assert (error.value.field, error.value.instant) == ("dtau_shift", 0)
+    with pytest.raises(ValueError, match="StopModel"):
+        mb.BrakePlanner(L, "conservative").plan(state, mb.StopModel(dtau_shift=shift))
 
 
 def test_the_rate_of_n_growing_with_the_acceleration_is_held(panda3):
     """dn_dv (dn/d(dq) at the trigger, from the model): the stop keeps M dddq + (Mdot +
     dn_dv) ddq + dtau_shift within the limit, which the stop without it breaks; a
-    non-finite dn_dv, an Mdot_path given in part and a dn_dv_path of the wrong size are
+    non-finite dn_dv, an instant's Mdot with a NaN and its dn_dv of the wrong size are
     refused naming the field."""
     L = panda3.limits
     state = panda3.state(PANDA_READY[[0, 1, 3]], 0.8 * L.dq_max, 0.2 * L.ddq_max)
@@ -261,21 +266,21 @@ def test_the_rate_of_n_growing_with_the_acceleration_is_held(panda3):
         return max(np.max(np.abs(state.M @ dddq + (state.Mdot + dn_dv) @ ddq + shift) / L.dtau_max)
                    for ddq, dddq in zip(s.ddq, s.dddq))
 
-    assert worst_rate(planner.plan(state, dtau_shift=shift, dn_dv=dn_dv)) <= 1 + LIMIT_TOL
-    assert worst_rate(planner.plan(state, dtau_shift=shift)) > 1 + 1e-3
+    assert worst_rate(planner.plan(state, mb.StopModel(dtau_shift=shift, dn_dv=dn_dv))) <= 1 + LIMIT_TOL
+    assert worst_rate(planner.plan(state, mb.StopModel(dtau_shift=shift))) > 1 + 1e-3
     bad = dn_dv.copy()
     bad[1, 2] = np.inf
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, dn_dv=bad)
+        planner.plan(state, mb.StopModel(dn_dv=bad))
     assert error.value.field == "dn_dv" and (error.value.index, error.value.column) == (1, 2)
-    partial = np.full((3, 3), np.nan)
-    partial[0, 0] = 1.0
+    partial = np.zeros((3, 3))
+    partial[0, 1] = np.nan
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, M_path=[state.M], M_path_times=[0.1], Mdot_path=[partial])
-    assert error.value.field == "Mdot_path"
+        planner.plan(state, mb.StopModel([mb.ModelInstant(state.M, 0.1, Mdot=partial)]))
+    assert (error.value.field, error.value.instant, error.value.index, error.value.column) == ("Mdot", 0, 0, 1)
     with pytest.raises(mb.InvalidInputError) as error:
-        planner.plan(state, M_path=[state.M], dn_dv_path=[np.zeros((2, 2))])
-    assert error.value.field == "dn_dv"
+        planner.plan(state, mb.StopModel([mb.ModelInstant(state.M), mb.ModelInstant(state.M, dn_dv=np.zeros((2, 2)))]))
+    assert (error.value.field, error.value.instant) == ("dn_dv", 1)
 
 
 def test_a_work_budget_too_small_for_the_search_gives_the_direct_stop_flagged(panda3):

@@ -131,7 +131,7 @@ def test_position_limit_splits_the_stop_and_keeps_every_joint_inside(panda3):
     r = ratios(panda3, state, plan)
     assert max(r.values()) <= 1 + LIMIT_TOL, r
     # Planned through the model, the split holds the torque rate under M(q(t)) along the stop
-    # too (M_path at both groups' ramps); frozen at the trigger it does not.
+    # too (instants at both groups' ramps); frozen at the trigger it does not.
     def rate_under_moving_M(p):
         s = p.sample_many(np.linspace(0.0, p.duration, 400))
         return max(np.max(np.abs(panda3.mass_matrix(q) @ dddq) / L.dtau_max) for q, dddq in zip(s.q, s.dddq))

@@ -41,7 +41,7 @@ class RampLps {
 
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
   /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
-  static Index max_rows(Index n) { return (1 + DirectModel<N>::kMaxMassMatrices) * 6 * n + 3 * n; }
+  static Index max_rows(Index n) { return (1 + StopModel<N>::kMaxInstants) * 6 * n + 3 * n; }
 
   /// Starts a plan's budget: the LPs after this spend it, and fail once it is spent.
   void start() noexcept {

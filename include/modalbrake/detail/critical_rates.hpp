@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "modalbrake/brake_io.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/types.hpp"
 
@@ -34,7 +34,7 @@ struct RateRows {
 /// The rows one phase is held under: `used[k]` for each mass matrix k < count.
 template <int N>
 struct PhaseRows {
-  static constexpr int kSlots = 1 + DirectModel<N>::kMaxMassMatrices;
+  static constexpr int kSlots = 1 + StopModel<N>::kMaxInstants;
   int count = 0;
   bool used[kSlots] = {};
   RateRows<N> rows[kSlots];
@@ -58,42 +58,34 @@ class CriticalRates {
     }
   }
 
-  /// The rows of each mass matrix k for the trigger `in` and `model`: D_[k] (Mdot +
-  /// dn_dv, n's rate growing with ddq) and the limits above and below, R_up_[k] and
-  /// R_down_[k], less the reserve and the rest of n's rate (dtau_shift). With every
-  /// model time given each instant has its own (NaN: the trigger's); without, the
-  /// trigger's hold under every matrix. Keeps references to all three. Real-time safe.
-  void set(const JointLimits<N>& limits, const BrakeInput<N>& in, const DirectModel<N>& model) noexcept {
+  /// The rows of the trigger (k = 0: `in` with the rates of `model`) and of each instant
+  /// k - 1 of `model`: D_[k] (Mdot + dn_dv, n's rate growing with ddq), the limits above
+  /// and below, R_up_[k] and R_down_[k], less the reserve and the rest of n's rate
+  /// (dtau_shift), and the bounds on M ddq with that n. Keeps references to all three.
+  /// Real-time safe.
+  void set(const JointLimits<N>& limits, const BrakeInput<N>& in, const StopModel<N>& model) noexcept {
     limits_ = &limits;
     in_ = &in;
     model_ = &model;
     Mdot_t_ = in.Mdot.transpose();
-    timed_ = count() > 1;  // without instants, the trigger's everywhere
-    for (int k = 1; k < count(); ++k) timed_ &= std::isfinite(time(k));
+    timed_ = model.timed && model.instants > 0;
     for (int k = 0; k < count(); ++k) {
-      const int p = timed_ ? k - 1 : -1;  // the instant's own values, if any
-      const bool own_Mdot = p >= 0 && !std::isnan(model.Mdot_path[p](0, 0));
-      const bool own_dn_dv = p >= 0 && !std::isnan(model.dn_dv_path[p](0, 0));
-      D_[k] = (own_Mdot ? model.Mdot_path[p] : in.Mdot) + (own_dn_dv ? model.dn_dv_path[p] : model.dn_dv);
+      const ModelInstant<N>* at = k > 0 ? &model.instant[k - 1] : nullptr;
+      D_[k] = at ? at->Mdot + at->dn_dv : in.Mdot + model.dn_dv;
       Dt_[k] = D_[k].transpose();
-      for (Index j = 0; j < limits.dofs(); ++j) {
-        const double r = p >= 0 ? model.dtau_reserve_path[p][j] : model.dtau_reserve[j];
-        const double s = p >= 0 ? model.dtau_shift_path[p][j] : model.dtau_shift[j];
-        const double free = limits.dtau_max[j] - (std::isnan(r) ? model.dtau_reserve[j] : r);
-        const double shift = std::isnan(s) ? model.dtau_shift[j] : s;
-        R_up_[k][j] = free - shift;
-        R_down_[k][j] = free + shift;
-      }
-      const bool own_n = k > 0 && !std::isnan(model.n_path[k - 1][0]);
-      bounds_on_Mddq(limits, own_n ? model.n_path[k - 1] : in.n, lo_[k], hi_[k]);
+      const Vector<N>& reserve = at ? at->dtau_reserve : model.dtau_reserve;
+      const Vector<N>& shift = at ? at->dtau_shift : model.dtau_shift;
+      R_up_[k] = limits.dtau_max - reserve - shift;
+      R_down_[k] = limits.dtau_max - reserve + shift;
+      bounds_on_Mddq(limits, at ? at->n : in.n, lo_[k], hi_[k]);
     }
   }
 
   /// The mass matrices the limits are held under: M at the trigger (at t = 0), then the
-  /// model's (at model.t).
-  [[nodiscard]] int count() const noexcept { return 1 + model_->mass_matrices; }
-  [[nodiscard]] const Matrix<N>& mass(int k) const noexcept { return k == 0 ? in_->M : model_->M[k - 1]; }
-  [[nodiscard]] double time(int k) const noexcept { return k == 0 ? 0.0 : model_->t[k - 1]; }
+  /// model's instants'.
+  [[nodiscard]] int count() const noexcept { return 1 + model_->instants; }
+  [[nodiscard]] const Matrix<N>& mass(int k) const noexcept { return k == 0 ? in_->M : model_->instant[k - 1].M; }
+  [[nodiscard]] double time(int k) const noexcept { return k == 0 ? 0.0 : model_->instant[k - 1].t; }
 
   /// Whether the rows of mass matrix k hold at the trigger (t = 0): the trigger's, and
   /// without times every one (a matrix without a time holds anywhere).
@@ -139,8 +131,8 @@ class CriticalRates {
  private:
   const JointLimits<N>* limits_ = nullptr;
   const BrakeInput<N>* in_ = nullptr;
-  const DirectModel<N>* model_ = nullptr;
-  bool timed_ = false;  // every model instant has its time
+  const StopModel<N>* model_ = nullptr;
+  bool timed_ = false;  // the instants hold around their times
   Matrix<N> D_[kSlots], Dt_[kSlots], Mdot_t_;
   Vector<N> R_up_[kSlots], R_down_[kSlots];
   Vector<N> lo_[kSlots], hi_[kSlots];  // bounds on M ddq, with each instant's n

@@ -14,7 +14,7 @@
 #include "modalbrake/detail/critical_ramps.hpp"
 #include "modalbrake/detail/critical_rates.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/types.hpp"
@@ -41,7 +41,7 @@ class CriticalSearch {
 
   /// The critical-joint stop from the admitted trigger `in` under `model` into
   /// candidate(), if one is found. Real-time safe.
-  bool plan(const JointLimits<N>& L, const BrakeInput<N>& in, const DirectModel<N>& model) noexcept {
+  bool plan(const JointLimits<N>& L, const BrakeInput<N>& in, const StopModel<N>& model) noexcept {
     const Index n = L.dofs();
     ramps_.start();
     rates_.set(L, in, model);

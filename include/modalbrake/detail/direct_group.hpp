@@ -9,7 +9,7 @@
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/detail/direct_ramps.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/direct_model.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/math/quadratic_roots.hpp"
@@ -21,10 +21,10 @@ namespace modalbrake::detail {
 template <int N>
 struct MassMatrices {
   const Matrix<N>* trigger = nullptr;
-  const Matrix<N>* extra = nullptr;
+  const ModelInstant<N>* extra = nullptr;
   int count = 0;
   [[nodiscard]] int size() const noexcept { return 1 + count; }
-  [[nodiscard]] const Matrix<N>& operator[](int k) const noexcept { return k == 0 ? *trigger : extra[k - 1]; }
+  [[nodiscard]] const Matrix<N>& operator[](int k) const noexcept { return k == 0 ? *trigger : extra[k - 1].M; }
 };
 
 /// What every group of one direct stop is held under, at the whole share of the limits:
@@ -258,7 +258,7 @@ class DirectGroupPlanner {
 
   Vector<N> lo_, hi_, R_;  // the bounds at the group's share
   Vector<N> c_, Mdc_, delta_, Mdelta_, Md_e0_, Md_e1_, ddq_p_;
-  Vector<N> Mc_[1 + DirectModel<N>::kMaxMassMatrices];
+  Vector<N> Mc_[1 + StopModel<N>::kMaxInstants];
 };
 
 }  // namespace modalbrake::detail
