@@ -13,11 +13,12 @@ namespace modalbrake {
 
 /// Looks at every knot of `p`, with the jerk on either side of it, and inside every
 /// segment every `spacing` seconds (at most `most_inside` points); sets p.peak_ratio and
-/// p.flags (kPositionLimitCrossed or none). `work` is sized for the path. Real-time safe.
+/// p.flags (kPositionLimitCrossed or none). `per` holds the reciprocals of `L`; `work`
+/// is sized for the path. Real-time safe.
 template <int N>
-void check_path_plan(PathPlan<N>& p, const PathDynamics<N>& dynamics, const JointLimits<N>& L, double spacing,
-                     int most_inside, PathConstraints<N>& work) noexcept {
-  const LimitReciprocals<N> per(L);  // fixed storage: no allocation
+void check_path_plan(PathPlan<N>& p, const PathDynamics<N>& dynamics, const JointLimits<N>& L,
+                     const LimitReciprocals<N>& per, double spacing, int most_inside,
+                     PathConstraints<N>& work) noexcept {
   double peak = 0.0, j_before = 0.0;
   unsigned flags = kPlanOk;
   for (int k = 0; k < p.knots; ++k) {

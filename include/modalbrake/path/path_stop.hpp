@@ -47,7 +47,7 @@ class PathStopPlanner {
   /// Copies the limits and allocates the workspace; `target_steps`: the braking grid's
   /// steps over the estimated stop (more: closer to the limits, slower). Not real-time safe.
   explicit PathStopPlanner(const JointLimits<N>& limits, int target_steps = kTargetSteps)
-      : limits_(limits), c_(limits.dofs()), target_steps_(std::clamp(target_steps, 8, PathPlan<N>::kMaxKnots / 3)) {}
+      : limits_(limits), per_(limits), c_(limits.dofs()), target_steps_(std::clamp(target_steps, 8, PathPlan<N>::kMaxKnots / 3)) {}
 
   [[nodiscard]] const JointLimits<N>& limits() const noexcept { return limits_; }
 
@@ -247,7 +247,7 @@ class PathStopPlanner {
 
   /// peak_ratio and kPositionLimitCrossed of `p` (path_plan_check.hpp); returns the peak.
   [[nodiscard]] double verify(PathPlan<N>& p) noexcept {
-    check_path_plan(p, *dyn_, limits_, 0.5 * step_, kMaxVerifyPoints, c_);
+    check_path_plan(p, *dyn_, limits_, per_, 0.5 * step_, kMaxVerifyPoints, c_);
     return p.peak_ratio;
   }
 
@@ -286,6 +286,7 @@ class PathStopPlanner {
   }
 
   JointLimits<N> limits_;
+  LimitReciprocals<N> per_;  // of limits_, for the plan's check
   PathConstraints<N> c_;
   const PathDynamics<N>* dyn_ = nullptr;
   int target_steps_;
