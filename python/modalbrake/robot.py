@@ -337,8 +337,8 @@ class Robot:
         if planner.method not in JOINT_SPACE_METHODS:
             return planner.plan(state)
         args, start = planner.admitted(state)
-        if n_beyond_torque_bounds(planner.limits, state.n):
-            return planner.plan(state)
+        if n_beyond_torque_bounds(planner.limits, state.n):  # state.n admitted: the frozen stop under n taken inside
+            return BrakePlan(planner.core.plan(*args), start)
         if self._core_model is None:
             raise ValueError("Robot.plan needs the URDF of the robot for the joint-space methods: build it with "
                              "Robot.from_urdf, Robot.panda or modalbrake.catalogue.load")
