@@ -70,11 +70,22 @@ class ModelPass {
   /// pass, the settling passes and the direct stop's two.
   static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
   /// Points inside each segment at which a stop is checked with the model.
-  static constexpr int kCheckPoints = 4;
+  static constexpr int kCheckPoints = 5;
   /// A segment longer than this share of the stop is checked inside too, in every stop
   /// with the model: the instants hold the limits at points of the stop, and along a
   /// long plateau gravity (with a payload, most) can peak between them.
   static constexpr double kLongSegmentShare = 0.1;
+  /// Model evaluations of the check of one stop at most: one per knot, and kCheckPoints
+  /// inside every segment.
+  static constexpr int kMaxCheckEvaluations =
+      KnotPlan<N>::kMaxKnots + kCheckPoints * (KnotPlan<N>::kMaxKnots - 1);
+  /// Model evaluations of one plan() at most (the critical stop's; the direct stop's are
+  /// 1 + kMaxModelInstants and the check): the trigger, each pass's instants, an
+  /// unsettled pair's knots, the check, and the direct stop's trigger, instants and check
+  /// (an unsettled pair's direct stop, at its knots alone, takes fewer).
+  static constexpr int kMaxModelEvaluations = 1 + (1 + kMaxSettlingPasses) * kMaxModelInstants +
+                                              2 * KnotPlan<N>::kMaxKnots + kMaxCheckEvaluations +
+                                              (1 + kMaxModelInstants) + kMaxCheckEvaluations;
   /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
   static constexpr unsigned kBeyondLimitsFlags =
       kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
@@ -88,24 +99,28 @@ class ModelPass {
   [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
   /// How many times the planner was called by the last plan().
   [[nodiscard]] int planner_calls() const noexcept { return calls_; }
+  /// How many times the last plan() evaluated the model (at most kMaxModelEvaluations).
+  [[nodiscard]] int model_evaluations() const noexcept { return evaluations_; }
 
   /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
   /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
   /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
   /// It is checked with the model just inside the ends of its segments and at
-  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop, and
-  /// flagged kModelLimitExceeded where it goes beyond kModelLimitTolerance there.
+  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop (inside
+  /// every one where the trigger state takes it beyond the velocity or acceleration
+  /// limits, as the critical stop), and flagged kModelLimitExceeded where it goes beyond
+  /// kModelLimitTolerance there.
   template <class Model>
   [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 DirectPlan<N>& out) noexcept {
     calls_ = 0;
+    evaluations_ = 0;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
     if (direct_[1].duration > 0.0) {
       knots_[0].assign(direct_[1], in.dq, sample_);
       bool beyond = false;
-      if (auto e = beyond_with_model(knots_[0], planner.limits(), model, kLongSegmentShare * direct_[1].duration,
-                                     beyond);
+      if (auto e = beyond_with_model(knots_[0], planner.limits(), model, checked_longer_than(knots_[0]), beyond);
           !e)
         return e;
       if (beyond) direct_[1].flags |= kModelLimitExceeded;
@@ -115,25 +130,38 @@ class ModelPass {
   }
 
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
-  /// as the direct one, with at most kMaxPlannerCalls planner calls: the direct stop's
-  /// two where an unsettled pair keeps neither plan within the limits at its knots.
-  /// It is checked with the model just inside the ends of its segments and at
-  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop, or
-  /// inside every segment where the trigger state takes it beyond the velocity or
-  /// acceleration limits (kBeyondLimitsFlags: a joint accelerating along its motion near
-  /// its speed limit, where the rate of n peaks between the instants the rows hold it
-  /// at); flagged kModelLimitExceeded where it goes beyond kModelLimitTolerance.
+  /// as the direct one, with at most kMaxPlannerCalls planner calls. It is checked with
+  /// the model just inside the ends of its segments and at kCheckPoints points inside
+  /// those longer than kLongSegmentShare of the stop, or inside every segment where the
+  /// trigger state takes it beyond the velocity or acceleration limits
+  /// (kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit,
+  /// where the rate of n peaks between the instants the rows hold it at). Where it goes
+  /// beyond kModelLimitTolerance there, or an unsettled pair keeps neither plan within
+  /// the limits at its knots, the direct stop with the model, checked the same way, is
+  /// kept where it goes less far beyond (once per plan: the direct stop's two planner
+  /// calls); flagged kModelLimitExceeded where the stop kept is beyond.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
     calls_ = 0;
+    evaluations_ = 0;
+    direct_planned_ = false;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
     if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
-    const double checked = (out.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * out.duration;
-    bool beyond = false;
-    if (auto e = beyond_with_model(out, planner.limits(), model, checked, beyond); !e) return e;
-    if (beyond) out.flags |= kModelLimitExceeded;
+    double ratio = 0.0;
+    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints, checked_longer_than(out)); !e)
+      return e;
+    if (ratio <= 1.0 + kModelLimitTolerance) return {};
+    if (!direct_planned_) {
+      double ratio_direct = 0.0;
+      if (auto e = direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints); !e) return e;
+      if (ratio_direct < ratio) {
+        out = knots_[0];
+        ratio = ratio_direct;
+      }
+    }
+    if (ratio > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
   }
 
@@ -141,8 +169,11 @@ class ModelPass {
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` at its knots, with the jerk on either side
   /// (the model once per knot, just inside the segment after it: 1e-9 of the stop), and
-  /// at `interior` evenly spaced points inside each segment longer than `longer_than`
-  /// [s], into `ratio`. Real-time safe.
+  /// at `interior` points inside each segment longer than `longer_than` [s], into
+  /// `ratio`. The points are Chebyshev-spaced, closer together near the segment's ends:
+  /// the rows hold the plan at the knots, and where the rate of n moves fast after one
+  /// (an accelerating trigger's entry) the peak lies a tenth into the segment. Real-time
+  /// safe.
   template <class Model>
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
                                             double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
@@ -151,7 +182,7 @@ class ModelPass {
     for (int k = 0; k < p.knots; ++k) {
       const bool after = k + 1 < p.knots;
       p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
-      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      if (auto e = evaluate(model, sample_, at_); !e) return e;
       ratio = std::max(ratio, ratio_here(limits, sample_));
       if (k > 0 && after) {  // the segment before ends here with its own jerk
         p.sample(p.t[k] - eps, before_);
@@ -159,8 +190,9 @@ class ModelPass {
       }
       if (!after || !(p.t[k + 1] - p.t[k] > longer_than)) continue;
       for (int i = 1; i <= interior; ++i) {
-        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * double(i) / double(interior + 1), sample_);
-        if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+        const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(interior + 1)));
+        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_);
+        if (auto e = evaluate(model, sample_, at_); !e) return e;
         ratio = std::max(ratio, ratio_here(limits, sample_));
       }
     }
@@ -168,6 +200,8 @@ class ModelPass {
   }
 
  private:
+  static constexpr double kPi = 3.14159265358979323846;
+
   /// Whether `p`, checked with the model (ratio_with_model, kCheckPoints inside each
   /// segment longer than `longer_than` [s]), goes beyond kModelLimitTolerance.
   template <class Model>
@@ -206,7 +240,7 @@ class ModelPass {
       out = frozen;
       return {};
     }
-    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    if (auto e = evaluate(model, in, trigger_); !e) return e;
     // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint,
     // kept free everywhere: the model has no signed rate of n (dtau_shift, dn_dv zero).
     Vector<N>& reserve = direct_model_.dtau_reserve;
@@ -220,16 +254,7 @@ class ModelPass {
     rate_.noalias() += slope_ * sample_.ddq;
     reserve = reserve.cwiseMax(rate_.cwiseAbs());
     reserve += kRateMargin * planner.limits().dtau_max;
-    double t[kMaxModelInstants];
-    const int count = model_instants(frozen, t);
-    direct_model_.instants = 0;
-    for (int k = 0; k < count; ++k) {
-      frozen.sample(t[k], sample_);
-      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
-      ModelInstant<N>& at = direct_model_.add(t[k], at_.M, in);
-      at.Mdot = at_.Mdot;
-      at.n = at_.n;
-    }
+    if (auto e = model_along(frozen, in, model, nullptr, direct_model_); !e) return e;
     if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
     out = direct_[1];
     return {};
@@ -246,7 +271,7 @@ class ModelPass {
       out = *made_from;
       return {};
     }
-    if (auto e = model.dynamics(in.q, in.dq, trigger_); !e) return e;
+    if (auto e = evaluate(model, in, trigger_); !e) return e;
     critical_model_.timed = true;
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
     rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
@@ -267,13 +292,30 @@ class ModelPass {
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
     // Neither keeps the limits at its own knots: the direct stop with the model, whose
     // one pass holds the rate of n everywhere, where it does better.
-    if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
-    made_from->assign(direct_[1], in.dq, sample_);
     double ratio_direct = 0.0;
-    if (auto e = ratio_with_model(*made_from, planner.limits(), model, ratio_direct); !e) return e;
+    if (auto e = direct_with_model(planner, in, model, *made_from, ratio_direct, 0); !e) return e;
     if (ratio_direct < ratio) out = *made_from;
     if (std::min(ratio, ratio_direct) > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
+  }
+
+  /// The direct stop with the model as a knot plan into `plan`, and its ratio with the
+  /// model (ratio_with_model with `interior` points inside the segments
+  /// checked_longer_than picks) into `ratio`.
+  template <class Model>
+  [[nodiscard]] InputError direct_with_model(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                             KnotPlan<N>& plan, double& ratio, int interior) noexcept {
+    direct_planned_ = true;
+    if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
+    plan.assign(direct_[1], in.dq, sample_);
+    return ratio_with_model(plan, planner.limits(), model, ratio, interior, checked_longer_than(plan));
+  }
+
+  /// The segments of `p` the check looks inside: those longer than kLongSegmentShare of
+  /// the stop, or every one where the trigger state takes it beyond the velocity or
+  /// acceleration limits (kBeyondLimitsFlags) [s].
+  [[nodiscard]] static double checked_longer_than(const KnotPlan<N>& p) noexcept {
+    return (p.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * p.duration;
   }
 
   template <class Model, class Plan>
@@ -286,6 +328,13 @@ class ModelPass {
     return {};
   }
 
+  /// The model at the state `x` (a BrakeInput or a BrakeSample), counted.
+  template <class Model, class State>
+  [[nodiscard]] InputError evaluate(Model& model, const State& x, ModelState<N>& out) noexcept {
+    ++evaluations_;
+    return model.dynamics(x.q, x.dq, out);
+  }
+
   template <class Planner, class... Args>
   [[nodiscard]] InputError call(Planner& planner, Args&&... args) noexcept {
     ++calls_;
@@ -296,19 +345,29 @@ class ModelPass {
   template <class Model>
   [[nodiscard]] InputError critical_pass(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                          const KnotPlan<N>& from, KnotPlan<N>& plan) noexcept {
-    StopModel<N>& m = critical_model_;
+    const TorqueInterface torque = planner.limits().torque_interface;
+    if (auto e = model_along(from, in, model, &torque, critical_model_); !e) return e;
+    return call(planner, in, critical_model_, plan);
+  }
+
+  /// The instants of `p` (model_instants) into `m`, with M, Mdot and n there from the
+  /// model and, given the limits' torque interface, the signed rate of n there (else the
+  /// rates and reserve of `m` at the trigger).
+  template <class Model, class Plan>
+  [[nodiscard]] InputError model_along(const Plan& p, const BrakeInput<N>& in, Model& model,
+                                       const TorqueInterface* signed_rates, StopModel<N>& m) noexcept {
     double t[kMaxModelInstants];
-    const int count = model_instants(from, t);
+    const int count = model_instants(p, t);
     m.instants = 0;
     for (int k = 0; k < count; ++k) {
-      from.sample(t[k], sample_);
-      if (auto e = model.dynamics(sample_.q, sample_.dq, at_); !e) return e;
+      p.sample(t[k], sample_);
+      if (auto e = evaluate(model, sample_, at_); !e) return e;
       ModelInstant<N>& at = m.add(t[k], at_.M, in);
       at.Mdot = at_.Mdot;
       at.n = at_.n;
-      rate_beyond_Mddq(at_, planner.limits().torque_interface, at.dtau_shift, at.dn_dv);
+      if (signed_rates) rate_beyond_Mddq(at_, *signed_rates, at.dtau_shift, at.dn_dv);
     }
-    return call(planner, in, m, plan);
+    return {};
   }
 
   StopModel<N> direct_model_, critical_model_;
@@ -319,6 +378,8 @@ class ModelPass {
   Vector<N> rate_, shift_;
   Matrix<N> slope_;
   int calls_ = 0;
+  int evaluations_ = 0;
+  bool direct_planned_ = false;  // whether this plan() has planned the direct stop with the model
 };
 
 }  // namespace modalbrake

@@ -98,6 +98,44 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
   EXPECT_GT(fewer, trials / 2);    // the frozen plan mostly breaks the robot's torque rate where this one holds it
 }
 
+/// A model that counts its evaluations.
+struct CountingModel {
+  ToyModel<Dynamic>& model;
+  int evaluations = 0;
+  [[nodiscard]] Index dofs() const noexcept { return model.dofs(); }
+  [[nodiscard]] InputError dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
+                                    ModelState<Dynamic>& out) noexcept {
+    ++evaluations;
+    return model.dynamics(q, dq, out);
+  }
+};
+
+TEST(ModelPass, ModelEvaluationsAreCountedAndBounded) {
+  std::mt19937 rng(options().seed + 3);
+  int most = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    Case c = make_case(rng, trial % 2 ? 7 : 3);
+    const Index n = c.in.q.size();
+    CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
+    ModelPass<Dynamic> pass(n);
+    KnotPlan<Dynamic> out(n);
+    CountingModel counted{c.model};
+    ASSERT_TRUE(pass.plan(planner, c.in, counted, out).ok());
+    EXPECT_EQ(pass.model_evaluations(), counted.evaluations) << "trial " << trial;
+    // The trigger, two passes' instants at least, and the check at every knot.
+    EXPECT_GE(counted.evaluations, 1 + 2 + out.knots) << "trial " << trial;
+    EXPECT_LE(counted.evaluations, ModelPass<Dynamic>::kMaxModelEvaluations) << "trial " << trial;
+    most = std::max(most, counted.evaluations);
+    DirectPlan<Dynamic> direct(n);
+    counted.evaluations = 0;
+    ASSERT_TRUE(pass.plan(planner.direct_planner(), c.in, counted, direct).ok());
+    EXPECT_EQ(pass.model_evaluations(), counted.evaluations) << "trial " << trial;
+    EXPECT_LE(counted.evaluations, 1 + kMaxModelInstants + ModelPass<Dynamic>::kMaxCheckEvaluations);
+  }
+  EXPECT_GT(most, 20);  // the check inside long segments takes its points
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 124);  // the bound docs/api.md and the README state
+}
+
 TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {
   std::mt19937 rng(options().seed + 2);
   Case c = make_case(rng, 7);
