@@ -37,10 +37,10 @@ def parse_args() -> argparse.Namespace:
 
 
 def starved_joint(limits, dq: np.ndarray, n: np.ndarray) -> tuple:
-    """(joint, share): the joint whose braking torque (the bound against its motion, less n)
-    is the smallest share of that bound, and the share."""
+    """(joint, share): of the moving joints, the one whose braking torque (the bound
+    against its motion, less n) is the smallest share of that bound, and the share."""
     against = np.where(dq > 0, limits.tau_min, limits.tau_max)
-    share = (against - n) / against
+    share = np.where(dq != 0, (against - n) / against, np.inf)
     j = int(np.argmin(share))
     return j, float(share[j])
 
@@ -53,7 +53,7 @@ def main() -> int:
 
     s = setting(args.robot, None, args.payload, args.index + 1)
     robot = s.build()
-    phase = begin("fallback cliff", f"CasADi/IPOPT (modalbrake.optimal)",
+    phase = begin("fallback cliff", "CasADi/IPOPT (modalbrake.optimal)",
                   f"{s.label}, {s.payload_label}, state #{args.index} of the attainment sequence (seed 0, ddq along)")
     states, indices = admitted_states(robot, args.index + 1, 0, "along")
     if args.index not in indices:

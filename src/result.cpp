@@ -128,8 +128,8 @@ int format_message(const InputError& e, char* buffer, std::size_t size) noexcept
     case Result::ErrorInfeasibleLimits:
       if (e.field == Field::dtau_reserve)  // a joint-space stop's model (StopModel)
         return std::snprintf(buffer, size,
-                             "no torque rate left: %s (with the largest |dtau_shift|, the rate of n) leaves "
-                             "%g of dtau_max, must leave > 0 [%s]",
+                             "no torque rate left: %s (the largest of the trigger's and the instants', with "
+                             "the largest |dtau_shift|, the rate of n) leaves %g of dtau_max, must leave > 0 [%s]",
                              where, e.value, u);
       return std::snprintf(buffer, size,
                            "no admissible modal box: %s has %g left after the current motion "

@@ -23,10 +23,10 @@
 #include "modalbrake/detail/critical_frame.hpp"
 #include "modalbrake/detail/critical_middle.hpp"
 #include "modalbrake/detail/critical_search.hpp"
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/mass_matrix_check.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/trigger_check.hpp"
 
 namespace modalbrake {

@@ -23,11 +23,11 @@
 #include "modalbrake/detail/direct_group.hpp"
 #include "modalbrake/detail/direct_ramps.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/mass_matrix_check.hpp"
 #include "modalbrake/plan_checks.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/trigger_check.hpp"
 
 namespace modalbrake {

@@ -104,15 +104,6 @@ template <class Derived>
   return check_finite(A, field);
 }
 
-/// Size of a square matrix that is either not given (NaN throughout) or finite throughout.
-template <class Derived>
-[[nodiscard]] InputError check_optional_matrix(const Eigen::DenseBase<Derived>& A, Eigen::Index n,
-                                               Field field) noexcept {
-  if (auto e = check_square(A, n, field); !e) return e;
-  if (A.derived().array().isNaN().all()) return {};
-  return check_finite(A, field);
-}
-
 /// Size and finiteness of a vector in one call.
 template <class Derived>
 [[nodiscard]] InputError check_vector(const Eigen::DenseBase<Derived>& x, Eigen::Index n, Field field) noexcept {

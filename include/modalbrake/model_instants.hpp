@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
+#include "modalbrake/stop_model.hpp"
 
 namespace modalbrake {
 

@@ -6,9 +6,10 @@
 /// "the rate of n" below is the rate beyond M ddq's of that torque (rate_beyond_Mddq),
 /// and the torque bounds carry n at each instant where the bounded torque carries n.
 ///
-/// - Direct stop: one pass. M and n at the end of the first ramp, the start of the last
-///   and rest (for a position-limit split, the later first-ramp end and the start of
-///   each group's last ramp), every torque and torque-rate limit held under each; the
+/// - Direct stop: one pass. M and n at the end of the first ramp, the middle of the
+///   plateau, the start of the last ramp and rest (for a position-limit split, the later
+///   first-ramp end, the start of each group's last ramp and rest: model_instants.hpp),
+///   every torque and torque-rate limit held under each; the
 ///   rate of n kept free, as its largest magnitude at the trigger state with the
 ///   accelerations it reaches first (ddq0 and the plateau: n's rate is linear in ddq),
 ///   plus kRateMargin.
@@ -21,6 +22,10 @@
 ///   kRestPositionTolerance) of the plan it came from, at most kMaxSettlingPasses times;
 ///   where two plans keep taking turns, the one whose rated torque rate just inside its
 ///   knots is lower is kept.
+/// - Both are then checked with the model between the instants (ratio_with_model): at
+///   every knot and at kCheckPoints points inside the long segments. A critical stop
+///   beyond its limits there gives way to the direct stop with the model where that goes
+///   less far beyond; a stop still beyond is flagged kModelLimitExceeded.
 ///
 /// The modal stops keep the paper's frozen M and are not planned here.
 #include <algorithm>
@@ -40,10 +45,10 @@ namespace modalbrake {
 /// rides the torque-rate limit for most of its ramps; without it the study's closed loop
 /// reached 1.000002 of it.
 constexpr double kRateMargin = 1e-3;
-/// How far beyond its limits, with the model, a critical-joint stop may go unflagged
-/// (kModelLimitExceeded): the share its torque-rate rows keep free (kRateMargin). An
-/// unsettled stop beyond it at its knots is compared with the direct stop with the model
-/// (the instants of an unsettled plan come from the other plan of the pair).
+/// How far beyond its limits, with the model, a stop may go unflagged
+/// (kModelLimitExceeded): the share its torque-rate rows keep free (kRateMargin). A
+/// critical stop beyond it (unsettled, at its knots: its instants come from the other
+/// plan of the pair; or in the check) is compared with the direct stop with the model.
 constexpr double kModelLimitTolerance = kRateMargin;
 
 /// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
@@ -79,13 +84,16 @@ class ModelPass {
   /// inside every segment.
   static constexpr int kMaxCheckEvaluations =
       KnotPlan<N>::kMaxKnots + kCheckPoints * (KnotPlan<N>::kMaxKnots - 1);
-  /// Model evaluations of one plan() at most (the critical stop's; the direct stop's are
-  /// 1 + kMaxModelInstants and the check): the trigger, each pass's instants, an
-  /// unsettled pair's knots, the check, and the direct stop's trigger, instants and check
-  /// (an unsettled pair's direct stop, at its knots alone, takes fewer).
+  /// Model evaluations of the direct stop's plan() at most: the trigger, the instants
+  /// and the check.
+  static constexpr int kMaxDirectModelEvaluations = 1 + kMaxModelInstants + kMaxCheckEvaluations;
+  /// Model evaluations of the critical stop's plan() at most: the trigger, each pass's
+  /// instants, an unsettled pair's knots, the check, and the direct stop's (reached where
+  /// one plan of the pair keeps the limits at its knots and the check finds it beyond;
+  /// the direct stop an unsettled pair takes is checked at its knots alone).
   static constexpr int kMaxModelEvaluations = 1 + (1 + kMaxSettlingPasses) * kMaxModelInstants +
                                               2 * KnotPlan<N>::kMaxKnots + kMaxCheckEvaluations +
-                                              (1 + kMaxModelInstants) + kMaxCheckEvaluations;
+                                              kMaxDirectModelEvaluations;
   /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
   static constexpr unsigned kBeyondLimitsFlags =
       kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
@@ -99,7 +107,8 @@ class ModelPass {
   [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
   /// How many times the planner was called by the last plan().
   [[nodiscard]] int planner_calls() const noexcept { return calls_; }
-  /// How many times the last plan() evaluated the model (at most kMaxModelEvaluations).
+  /// How many times the last plan() evaluated the model (at most kMaxModelEvaluations,
+  /// kMaxDirectModelEvaluations for the direct stop).
   [[nodiscard]] int model_evaluations() const noexcept { return evaluations_; }
 
   /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
@@ -136,10 +145,13 @@ class ModelPass {
   /// trigger state takes it beyond the velocity or acceleration limits
   /// (kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit,
   /// where the rate of n peaks between the instants the rows hold it at). Where it goes
-  /// beyond kModelLimitTolerance there, or an unsettled pair keeps neither plan within
-  /// the limits at its knots, the direct stop with the model, checked the same way, is
-  /// kept where it goes less far beyond (once per plan: the direct stop's two planner
-  /// calls); flagged kModelLimitExceeded where the stop kept is beyond.
+  /// beyond kModelLimitTolerance there, the direct stop with the model, checked the same
+  /// way, is kept where it goes less far beyond (where an unsettled pair keeps neither
+  /// plan within the limits at its knots, that comparison is made at the knots, and not
+  /// again: the direct stop's two planner calls, once per plan); flagged
+  /// kModelLimitExceeded where the stop kept is beyond. A direct stop refused with the
+  /// model (its reserve of the rate of n at its largest leaves no torque rate) or a model
+  /// error along it leaves the critical stop, flagged.
   template <class Model>
   [[nodiscard]] InputError plan(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 KnotPlan<N>& out) noexcept {
@@ -153,13 +165,11 @@ class ModelPass {
     if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints, checked_longer_than(out)); !e)
       return e;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
-    if (!direct_planned_) {
-      double ratio_direct = 0.0;
-      if (auto e = direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints); !e) return e;
-      if (ratio_direct < ratio) {
-        out = knots_[0];
-        ratio = ratio_direct;
-      }
+    double ratio_direct = 0.0;
+    if (!direct_planned_ && direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints).ok() &&
+        ratio_direct < ratio) {
+      out = knots_[0];
+      ratio = ratio_direct;
     }
     if (ratio > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
@@ -293,9 +303,10 @@ class ModelPass {
     // Neither keeps the limits at its own knots: the direct stop with the model, whose
     // one pass holds the rate of n everywhere, where it does better.
     double ratio_direct = 0.0;
-    if (auto e = direct_with_model(planner, in, model, *made_from, ratio_direct, 0); !e) return e;
-    if (ratio_direct < ratio) out = *made_from;
-    if (std::min(ratio, ratio_direct) > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
+    const bool direct = direct_with_model(planner, in, model, *made_from, ratio_direct, 0).ok();
+    if (direct && ratio_direct < ratio) out = *made_from;
+    const double kept = direct ? std::min(ratio, ratio_direct) : ratio;
+    if (kept > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
   }
 
@@ -362,7 +373,7 @@ class ModelPass {
     for (int k = 0; k < count; ++k) {
       p.sample(t[k], sample_);
       if (auto e = evaluate(model, sample_, at_); !e) return e;
-      ModelInstant<N>& at = m.add(t[k], at_.M, in);
+      ModelInstant<N>& at = *m.add(t[k], at_.M, in);  // count <= kMaxModelInstants
       at.Mdot = at_.Mdot;
       at.n = at_.n;
       if (signed_rates) rate_beyond_Mddq(at_, *signed_rates, at.dtau_shift, at.dn_dv);

@@ -44,8 +44,9 @@ struct ModelInstant {
 /// rate of n and the reserve at the trigger (where M, Mdot and n are the BrakeInput's).
 ///
 /// - Timed (`timed`, every instant's t set): the critical-joint stop holds each phase
-///   under the trigger's rows and those of the instants around it (critical_rates.hpp),
-///   each instant with all of its values. Untimed: every instant's rows everywhere.
+///   under the trigger's rows and those of the instants around it (critical_rates.hpp).
+///   Untimed: under every instant's rows everywhere. Either way each instant's rows have
+///   all of its own values (M, Mdot + dn_dv, n, shift, reserve).
 /// - The direct stop holds every instant's M and n everywhere, and keeps free the largest
 ///   reserve plus the largest |dtau_shift| of the trigger and the instants, with the
 ///   trigger's Mdot + dn_dv: its one time scale has no phases to hold them in.
@@ -66,10 +67,12 @@ struct StopModel {
     for (auto& at : instant) at = ModelInstant<N>(dofs);
   }
 
-  /// Appends an instant at `t` [s] with mass matrix `M` and the trigger's Mdot and n
-  /// (`trigger`) and rates; returns it to change more. At most kMaxInstants (the caller
-  /// counts). Real-time safe.
-  ModelInstant<N>& add(double t, const Matrix<N>& M, const BrakeInput<N>& trigger) noexcept {
+  /// Appends an instant at `t` [s] with mass matrix `M`, the trigger's Mdot and n
+  /// (`trigger`) and this model's rates and reserve at the trigger as they are now (set
+  /// those first); returns it to change more, or nullptr where kMaxInstants are used. The
+  /// times are read only where `timed` is set. Real-time safe.
+  ModelInstant<N>* add(double t, const Matrix<N>& M, const BrakeInput<N>& trigger) noexcept {
+    if (instants < 0 || instants >= kMaxInstants) return nullptr;
     ModelInstant<N>& at = instant[instants++];
     at.t = t;
     at.M = M;
@@ -78,7 +81,7 @@ struct StopModel {
     at.dtau_shift = dtau_shift;
     at.dn_dv = dn_dv;
     at.dtau_reserve = dtau_reserve;
-    return at;
+    return &at;
   }
 };
 

@@ -232,5 +232,6 @@ class BrakePlanner:
         args, start = self.admitted(state)
         if isinstance(self._core, _core.CoreModalPlanner):  # the modal methods
             return BrakePlan(self._core.plan(*args), start)
-        core_model = None if model is None else model.core(self.limits.dofs, args[4], args[5])
+        _, _, _, _, Mdot, held = args  # the core's n: taken inside the torque bounds
+        core_model = None if model is None else model.core(self.limits.dofs, Mdot, held)
         return BrakePlan(self._core.plan(*args, core_model), start)

@@ -23,10 +23,6 @@ from . import _core
 from .errors import InvalidInputError
 from .validation import float_vector, matrix
 
-#: Most instants of one StopModel (the C++ StopModel::kMaxInstants).
-MAX_INSTANTS = 4
-
-
 @dataclass(frozen=True)
 class ModelInstant:
     """The robot model at one instant of the stop. A field left None takes the trigger's:
@@ -54,9 +50,9 @@ class StopModel:
     [Nm s/rad]); None: zero.
 
     Every instant with its ``t``: the critical stop holds each phase under the instants
-    around it. None without: every instant everywhere. The direct stop holds every
-    instant's M and n everywhere and keeps the largest reserve and |dtau_shift| free on
-    both sides."""
+    around it; every instant without one: each of them everywhere. The direct stop holds
+    every instant's M and n everywhere and keeps the largest reserve and |dtau_shift| free
+    on both sides."""
 
     instants: Sequence[ModelInstant] = ()
     dtau_reserve: Optional[ArrayLike] = None
@@ -66,17 +62,16 @@ class StopModel:
     def core(self, dofs: int, Mdot: np.ndarray, n: np.ndarray) -> "_core.CoreStopModel":
         """The core's StopModel for ``dofs`` joints, None fields filled with the trigger's
         (``Mdot``, ``n`` of the state as the planner takes it). Raises InvalidInputError
-        for more than MAX_INSTANTS instants or a ``t`` given for some instants only."""
-        if len(self.instants) > MAX_INSTANTS:
-            raise InvalidInputError(f"instants has size {len(self.instants)}, expected at most {MAX_INSTANTS}",
-                                    code=_core.Result.ErrorWrongSize.value, field="instants",
-                                    value=float(len(self.instants)), bound=float(MAX_INSTANTS))
+        naming the field and the instant: more instants than the core holds, a ``t`` given
+        for some instants only, a matrix that is not 2-D (sizes and values are the core's
+        to check)."""
         given = [at.t is not None for at in self.instants]
         if any(given) and not all(given):
             k = given.index(False)
-            raise InvalidInputError(f"instants[{k}].t is None, but other instants have theirs: give every "
-                                    "instant its t, or none", code=_core.Result.ErrorNotFinite.value,
-                                    field="t", instant=k)
+            raise InvalidInputError(f"instants[{k}].t is None, but {sum(given)} of the {len(given)} instants have "
+                                    "theirs: give every instant its t, or none",
+                                    code=_core.Result.ErrorWrongSize.value, field="t", instant=k,
+                                    value=float(sum(given)), bound=float(len(given)))
         out = _core.CoreStopModel(dofs)
         if self.dtau_reserve is not None:
             out.dtau_reserve = float_vector(self.dtau_reserve)
@@ -84,16 +79,21 @@ class StopModel:
             out.dtau_shift = float_vector(self.dtau_shift)
         if self.dn_dv is not None:
             out.dn_dv = matrix(self.dn_dv, "dn_dv")
-
         def vector(x, trigger):
             return trigger if x is None else float_vector(x)
 
-        def square(A, trigger, name):
-            return trigger if A is None else matrix(A, name)
+        def square(A, trigger, name, k):
+            if A is None and trigger is not None:
+                return trigger
+            A = np.asarray(A, dtype=float)
+            if A.ndim != 2:
+                raise InvalidInputError(f"instants[{k}].{name} must be a square matrix, got shape {A.shape}",
+                                        code=_core.Result.ErrorWrongSize.value, field=name, instant=k)
+            return A
 
-        for at in self.instants:
-            out.add(0.0 if at.t is None else float(at.t), matrix(at.M, "M"), square(at.Mdot, Mdot, "Mdot"),
-                    vector(at.n, n), vector(at.dtau_shift, out.dtau_shift), square(at.dn_dv, out.dn_dv, "dn_dv"),
-                    vector(at.dtau_reserve, out.dtau_reserve))
+        for k, at in enumerate(self.instants):
+            out.add(0.0 if at.t is None else float(at.t), square(at.M, None, "M", k),
+                    square(at.Mdot, Mdot, "Mdot", k), vector(at.n, n), vector(at.dtau_shift, out.dtau_shift),
+                    square(at.dn_dv, out.dn_dv, "dn_dv", k), vector(at.dtau_reserve, out.dtau_reserve))
         out.timed = bool(self.instants) and all(given)
         return out

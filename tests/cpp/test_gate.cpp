@@ -261,6 +261,8 @@ TEST(Gate, ModelCountBeyondCapacityIsRefusedBeforeAnyPathIsRead) {
   model.timed = true;
   model.dtau_reserve.setConstant(1.0);
   for (int k = 0; k < StopModel<Dynamic>::kMaxInstants; ++k) model.add(0.01 * (k + 1), s.M, trigger_input(s));
+  EXPECT_EQ(model.add(0.05, s.M, trigger_input(s)), nullptr);  // full: nothing written
+  EXPECT_EQ(model.instants, StopModel<Dynamic>::kMaxInstants);
   for (int count : {StopModel<Dynamic>::kMaxInstants + 1, 1000, -1}) {
     model.instants = count;
     for (Method m : {Method::Direct, Method::Critical})

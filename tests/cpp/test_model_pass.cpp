@@ -48,21 +48,23 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     // and the plateau) kept free.
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     StopModel<Dynamic> model(n);
-    double t[4];
-    const int count = model_instants(frozen, t);
-    BrakeSample<Dynamic> x(n);
     ModelState<Dynamic> at(n), trigger(n);
-    for (int k = 0; k < count; ++k) {
-      frozen.sample(t[k], x);
-      ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
-      model.add(t[k], at.M, c.in).n = at.n;
-    }
     ASSERT_TRUE(c.model.dynamics(c.in.q, c.in.dq, trigger).ok());
     const Eigen::MatrixXd dn_dq_dq = trigger.dn_dq_dq, dn_dv = trigger.dn_dv;
     Eigen::VectorXd plateau = frozen.group[0].ddq_p;
     if (frozen.groups > 1) plateau += frozen.group[1].ddq_p;
     const Eigen::VectorXd at_ddq0 = dn_dq_dq + dn_dv * c.s.ddq, at_plateau = dn_dq_dq + dn_dv * plateau;
     model.dtau_reserve = at_ddq0.cwiseAbs().cwiseMax(at_plateau.cwiseAbs()) + kRateMargin * c.s.L.dtau_max;
+    double t[4];
+    const int count = model_instants(frozen, t);
+    BrakeSample<Dynamic> x(n);
+    for (int k = 0; k < count; ++k) {
+      frozen.sample(t[k], x);
+      ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
+      ModelInstant<Dynamic>* instant = model.add(t[k], at.M, c.in);
+      instant->Mdot = at.Mdot;
+      instant->n = at.n;
+    }
     ASSERT_TRUE(planner.plan(c.in, model, expected).ok());
     EXPECT_EQ(out.duration, expected.duration);
     EXPECT_EQ(out.q_stop, expected.q_stop);
@@ -130,10 +132,11 @@ TEST(ModelPass, ModelEvaluationsAreCountedAndBounded) {
     counted.evaluations = 0;
     ASSERT_TRUE(pass.plan(planner.direct_planner(), c.in, counted, direct).ok());
     EXPECT_EQ(pass.model_evaluations(), counted.evaluations) << "trial " << trial;
-    EXPECT_LE(counted.evaluations, 1 + kMaxModelInstants + ModelPass<Dynamic>::kMaxCheckEvaluations);
+    EXPECT_LE(counted.evaluations, ModelPass<Dynamic>::kMaxDirectModelEvaluations);
   }
   EXPECT_GT(most, 20);  // the check inside long segments takes its points
-  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 124);  // the bound docs/api.md and the README state
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 124);  // the bounds docs/api.md and the README state
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxDirectModelEvaluations, 48);
 }
 
 TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {

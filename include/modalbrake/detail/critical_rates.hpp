@@ -8,8 +8,8 @@
 #include <cmath>
 
 #include "modalbrake/brake_io.hpp"
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/limits.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake::detail {
@@ -88,16 +88,16 @@ class CriticalRates {
   [[nodiscard]] double time(int k) const noexcept { return k == 0 ? 0.0 : model_->instant[k - 1].t; }
 
   /// Whether the rows of mass matrix k hold at the trigger (t = 0): the trigger's, and
-  /// without times every one (a matrix without a time holds anywhere).
+  /// in an untimed model every one (an untimed instant holds anywhere).
   [[nodiscard]] bool at_trigger(int k) const noexcept { return k == 0 || !timed_; }
 
   /// The matrices the limits of `phase` are held under, with their torque-rate rows: M
-  /// at the trigger always (the plan keeps its frozen-M promise), and, with every model
-  /// time given (the first plan's instants: entry's end, the middle's ramp ends, rest),
+  /// at the trigger always (the plan keeps its frozen-M promise), and, in a timed model
+  /// (the first plan's instants: entry's end, the middle's ramp ends, rest),
   /// those of the instants around the phase: the first for the entry, the last two for
   /// the exit, all for the middle (between two points of the stop M moves from one to
-  /// the other, and every limit is linear in M); without times, all of them. With the
-  /// times, the trigger's rows after the lead are the frozen-M promise alone (Mdot at
+  /// the other, and every limit is linear in M); untimed, all of them. Timed, the
+  /// trigger's rows after the lead are the frozen-M promise alone (Mdot at
   /// the trigger, the whole limit): the robot there is the instants'.
   [[nodiscard]] PhaseRows<N> rows(Phase phase) const noexcept {
     PhaseRows<N> out;

@@ -14,9 +14,9 @@
 #include "modalbrake/detail/critical_ramps.hpp"
 #include "modalbrake/detail/critical_rates.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/knot_plan.hpp"
 #include "modalbrake/limits.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake::detail {

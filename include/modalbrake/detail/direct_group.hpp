@@ -9,10 +9,10 @@
 #include "modalbrake/brake_io.hpp"
 #include "modalbrake/detail/direct_ramps.hpp"
 #include "modalbrake/detail/tolerances.hpp"
-#include "modalbrake/stop_model.hpp"
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/limits.hpp"
 #include "modalbrake/math/quadratic_roots.hpp"
+#include "modalbrake/stop_model.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake::detail {
