@@ -128,11 +128,9 @@ class ModelPass {
     if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
     if (direct_[1].duration > 0.0) {
       knots_[0].assign(direct_[1], in.dq, sample_);
-      bool beyond = false;
-      if (auto e = beyond_with_model(knots_[0], planner.limits(), model, checked_longer_than(knots_[0]), beyond);
-          !e)
-        return e;
-      if (beyond) direct_[1].flags |= kModelLimitExceeded;
+      double ratio = 0.0;
+      if (auto e = checked_ratio(knots_[0], planner.limits(), model, ratio); !e) return e;
+      if (ratio > 1.0 + kModelLimitTolerance) direct_[1].flags |= kModelLimitExceeded;
     }
     out = direct_[1];
     return {};
@@ -162,8 +160,7 @@ class ModelPass {
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
     if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
     double ratio = 0.0;
-    if (auto e = ratio_with_model(out, planner.limits(), model, ratio, kCheckPoints, checked_longer_than(out)); !e)
-      return e;
+    if (auto e = checked_ratio(out, planner.limits(), model, ratio); !e) return e;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
     double ratio_direct = 0.0;
     if (!direct_planned_ && direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints).ok() &&
@@ -212,15 +209,12 @@ class ModelPass {
  private:
   static constexpr double kPi = 3.14159265358979323846;
 
-  /// Whether `p`, checked with the model (ratio_with_model, kCheckPoints inside each
-  /// segment longer than `longer_than` [s]), goes beyond kModelLimitTolerance.
+  /// ratio_with_model of `p` as the check takes it: kCheckPoints inside the segments
+  /// checked_longer_than picks.
   template <class Model>
-  [[nodiscard]] InputError beyond_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                             double longer_than, bool& beyond) noexcept {
-    double ratio = 0.0;
-    if (auto e = ratio_with_model(p, limits, model, ratio, kCheckPoints, longer_than); !e) return e;
-    beyond = ratio > 1.0 + kModelLimitTolerance;
-    return {};
+  [[nodiscard]] InputError checked_ratio(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                         double& ratio) noexcept {
+    return ratio_with_model(p, limits, model, ratio, kCheckPoints, checked_longer_than(p));
   }
 
   /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
