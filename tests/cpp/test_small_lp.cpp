@@ -1,8 +1,8 @@
 // The small dense simplex (small_lp.hpp): optimal solutions, from the two-phase simplex
 // and from the dual simplex (c <= 0), are feasible and match the optimum of the dual LP
 // (strong duality), infeasible and unbounded problems are told
-// apart, a degenerate problem on which the largest-coefficient rule cycles is solved, and
-// a problem larger than the workspace is refused.
+// apart, a degenerate problem on which the largest-coefficient rule cycles is solved, rows
+// dropped by keep_rows are gone, and a problem larger than the workspace is refused.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -73,6 +73,26 @@ TEST(SmallLp, DualSimplexFromTheOriginMeetsTheDualsOptimum) {
     expect_optimal_as_its_dual(primal, dual, A, b, c, k);  // the dual (-c >= 0) starts feasible: the primal simplex
   }
   EXPECT_GT(binding, 100);  // most LPs had to pivot
+}
+
+// Rows written past keep_rows(k) are gone: the LP is the one of the first k rows, even
+// where a dropped row would have bound (x_0 <= 0.1 against the kept x_0 <= 1).
+TEST(SmallLp, KeepRowsSolvesTheLpOfTheFirstRows) {
+  SmallLp lp(4, 2);
+  ASSERT_TRUE(lp.reset(4, 2));
+  const double rows[4][3] = {{1.0, 0.0, 1.0}, {0.0, 1.0, 2.0}, {1.0, 0.0, 0.1}, {1.0, 1.0, 0.5}};
+  for (int i = 0; i < 4; ++i) {
+    lp.a(i, 0) = rows[i][0];
+    lp.a(i, 1) = rows[i][1];
+    lp.b(i) = rows[i][2];
+  }
+  lp.keep_rows(2);
+  lp.c(0) = 1.0;
+  lp.c(1) = 1.0;
+  ASSERT_EQ(lp.solve(), LpStatus::Optimal);
+  EXPECT_NEAR(lp.x()[0], 1.0, 1e-12);
+  EXPECT_NEAR(lp.x()[1], 2.0, 1e-12);
+  EXPECT_NEAR(lp.objective(), 3.0, 1e-12);
 }
 
 TEST(SmallLp, ACyclingExampleIsSolved) {

@@ -23,6 +23,7 @@ namespace modalbrake::detail {
 template <int N>
 struct LpBox {
   Vector<N> lower, upper, origin, sign;
+  Vector<N> range;  // of y_j: upper_j - lower_j, and 0 for c
 };
 
 template <int N>
@@ -30,12 +31,15 @@ class RampLps {
  public:
   /// A jerk limit c's own ramp meets exactly is met within this fraction (rounding).
   static constexpr double kJerkRounding = 1e-12;
+  /// A row that holds by this margin (rows scaled to about 1) everywhere in the box of a
+  /// is left out of the LP: it cannot bind at the optimum, and most rows are such.
+  static constexpr double kRedundantMargin = 1e-9;
 
   /// Allocates for `dofs` joints. Not real-time safe.
   /// `budget`: what the LPs of each plan may spend (start()).
   RampLps(Index dofs, const CriticalBudget& budget) : lp_(max_rows(dofs), dofs), budget_(budget), left_(budget) {
-    for (Vector<N>* v : {&box_.lower, &box_.upper, &box_.origin, &box_.sign, &g_, &md_, &md_target_, &Mddq0_,
-                         &change_, &row_})
+    for (Vector<N>* v : {&box_.lower, &box_.upper, &box_.origin, &box_.sign, &box_.range, &g_, &md_, &md_target_,
+                         &Mddq0_, &change_, &row_, &scaled_})
       v->setZero(dofs);
   }
 
@@ -108,10 +112,11 @@ class RampLps {
     // t from t_c on: the simplex starts nearer the optimum than from t = 0.
     Index r = 0;
     ramp_rows(f, phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
-      add_row(f, box_, r++, g, h, d, scale, free, t_c);
+      r += add_row(f, box_, r, g, h, d, scale, free, t_c);
     });
-    assert(r == count_rows(f, phase, -1.0));
+    assert(r <= count_rows(f, phase, -1.0));
     add_upper_rows(f, box_, r);
+    lp_.keep_rows(r);
     lp_.c(free) = -1.0;  // maximise -t
     if (solve() != LpStatus::Optimal) return kInf;
     const double t = t_c + lp_.x()[free] * f.t_ref;
@@ -136,10 +141,11 @@ class RampLps {
     if (!lp_.reset(count_rows(f, phase, t) + free, free)) return false;
     Index r = 0;
     ramp_rows(f, phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
-      add_row(f, box_, r++, g, h, d, scale, -1, t);
+      r += add_row(f, box_, r, g, h, d, scale, -1, t);
     });
-    assert(r == count_rows(f, phase, t));
+    assert(r <= count_rows(f, phase, t));
     add_upper_rows(f, box_, r);
+    lp_.keep_rows(r);
     for (Index j = 0; j < L.dofs(); ++j)
       if (j != f.c) lp_.c(column(f.c, j)) = -1.0 / L.ddq_max[j];  // the distance grows with y_j
     if (solve() != LpStatus::Optimal) return false;
@@ -271,23 +277,33 @@ class RampLps {
       box.sign[j] = from_above ? -1.0 : 1.0;
     }
     box.origin[f.c] = f.a_c;  // fixed (add_row)
+    box.range = box.upper - box.lower;
+    box.range[f.c] = 0.0;
     return true;
   }
 
   /// Column of a_j in the LPs (-1 for c, whose a is fixed): the others in order.
   [[nodiscard]] static Index column(Index c, Index j) noexcept { return j == c ? -1 : (j < c ? j : j - 1); }
 
-  /// Adds row g'a + h t <= d to lp_ in the variables y_j >= 0 of a_j = origin_j +
-  /// sign_j y_j (`box`) and t = t_known, plus t_ref * x[t_column] if t_column >= 0.
-  void add_row(const CriticalFrame<N>& f, const LpBox<N>& box, Index r, const Vector<N>& g, double h, double d, double scale,
-               Index t_column, double t_known) noexcept {
-    const Index n = f.limits.dofs();
+  /// Writes row g'a + h t <= d as row r of lp_, in the variables y_j >= 0 of a_j =
+  /// origin_j + sign_j y_j (`box`) and t = t_known, plus t_ref * x[t_column] if
+  /// t_column >= 0; returns whether it did. A row that holds by kRedundantMargin on the
+  /// whole box (and for every t >= t_known) is left out.
+  bool add_row(const CriticalFrame<N>& f, const LpBox<N>& box, Index r, const Vector<N>& g, double h, double d,
+               double scale, Index t_column, double t_known) noexcept {
+    const Index n = f.limits.dofs(), c = f.c;
     const double inv = 1.0 / scale;
+    const double bound = (d - g.dot(box.origin) - h * t_known) * inv;  // origin_c = a_c
+    const double t_coefficient = h * f.t_ref * inv;
+    scaled_ = g.cwiseProduct(box.sign) * inv;
+    const double largest = scaled_.cwiseMax(0.0).dot(box.range);  // of the left side over the box
+    if ((t_column < 0 || t_coefficient <= 0.0) && largest <= bound - kRedundantMargin) return false;
     double* coefficients = lp_.row(r);
-    for (Index j = 0, col = 0; j < n; ++j)
-      if (j != f.c) coefficients[col++] = g[j] * box.sign[j] * inv;
-    if (t_column >= 0) coefficients[t_column] = h * f.t_ref * inv;
-    lp_.b(r) = (d - g.dot(box.origin) - h * t_known) * inv;  // origin_c = a_c
+    for (Index j = 0; j < c; ++j) coefficients[j] = scaled_[j];
+    for (Index j = c + 1; j < n; ++j) coefficients[j - 1] = scaled_[j];
+    if (t_column >= 0) coefficients[t_column] = t_coefficient;
+    lp_.b(r) = bound;
+    return true;
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -322,7 +338,7 @@ class RampLps {
   CriticalBudget budget_, left_;  // each plan's, and what is left of it since start()
   bool exhausted_ = false;
   LpBox<N> box_;  // the box of the LP in lp_ (workspace: set_box writes it, the rows and the solution read it)
-  Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;
+  Vector<N> g_, md_, md_target_, Mddq0_, change_, row_, scaled_;
 };
 
 }  // namespace modalbrake::detail

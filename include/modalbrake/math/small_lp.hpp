@@ -43,6 +43,14 @@ class SmallLp {
     return true;
   }
 
+  /// Shrinks the problem to its first `rows` rows (at most those of reset()), before any
+  /// cost is set: the rows after them are cleared. Real-time safe.
+  void keep_rows(Eigen::Index rows) noexcept {
+    rows = std::clamp<Eigen::Index>(rows, 0, m_);
+    D_.middleRows(rows, m_ + 2 - rows).setZero();
+    m_ = rows;
+  }
+
   /// Row i of A (contiguous, `cols` entries), coefficient A(i, j), bound b(i) and cost
   /// c(j) of the current problem.
   double* row(Eigen::Index i) noexcept { return &D_(i, 0); }
