@@ -22,7 +22,7 @@
 ///   kRestPositionTolerance) of the plan it came from, at most kMaxSettlingPasses times;
 ///   where two plans keep taking turns, the one whose rated torque rate just inside its
 ///   knots is lower is kept.
-/// - Both are then checked with the model between the instants (ratio_with_model): at
+/// - Both are then checked with the model between the instants (model_check.hpp): at
 ///   every knot and at kCheckPoints points inside the long segments. A critical stop
 ///   beyond its limits there gives way to the direct stop with the model where that goes
 ///   less far beyond; a stop still beyond is flagged kModelLimitExceeded.
@@ -34,6 +34,7 @@
 #include "modalbrake/critical_stop.hpp"
 #include "modalbrake/direct_stop.hpp"
 #include "modalbrake/knot_plan.hpp"
+#include "modalbrake/model_check.hpp"
 #include "modalbrake/model_instants.hpp"
 #include "modalbrake/model/robot_model.hpp"
 
@@ -51,21 +52,6 @@ constexpr double kRateMargin = 1e-3;
 /// plan of the pair; or in the check) is compared with the direct stop with the model.
 constexpr double kModelLimitTolerance = kRateMargin;
 
-/// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
-/// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
-/// less dg/dq dq (WithoutGravity), or none (Compensated). Real-time safe.
-template <int N>
-void rate_beyond_Mddq(const ModelState<N>& at, TorqueInterface torque, Vector<N>& shift, Matrix<N>& slope) noexcept {
-  if (!rate_carries_coriolis(torque)) {
-    shift.setZero();
-    slope.setZero();
-    return;
-  }
-  shift = at.dn_dq_dq;
-  if (!rate_carries_gravity(torque)) shift -= at.dg_dq_dq;
-  slope = at.dn_dv;
-}
-
 template <int N>
 class ModelPass {
  public:
@@ -74,16 +60,9 @@ class ModelPass {
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
   /// pass, the settling passes and the direct stop's two.
   static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
-  /// Points inside each segment at which a stop is checked with the model.
-  static constexpr int kCheckPoints = 5;
-  /// A segment longer than this share of the stop is checked inside too, in every stop
-  /// with the model: the instants hold the limits at points of the stop, and along a
-  /// long plateau gravity (with a payload, most) can peak between them.
-  static constexpr double kLongSegmentShare = 0.1;
-  /// Model evaluations of the check of one stop at most: one per knot, and kCheckPoints
-  /// inside every segment.
-  static constexpr int kMaxCheckEvaluations =
-      KnotPlan<N>::kMaxKnots + kCheckPoints * (KnotPlan<N>::kMaxKnots - 1);
+  /// Points inside each segment at which a stop is checked with the model (model_check.hpp).
+  static constexpr int kCheckPoints = ModelCheck<N>::kCheckPoints;
+  static constexpr int kMaxCheckEvaluations = ModelCheck<N>::kMaxEvaluations;
   /// Model evaluations of the direct stop's plan() at most: the trigger, the instants
   /// and the check.
   static constexpr int kMaxDirectModelEvaluations = 1 + kMaxModelInstants + kMaxCheckEvaluations;
@@ -94,14 +73,10 @@ class ModelPass {
   static constexpr int kMaxModelEvaluations = 1 + (1 + kMaxSettlingPasses) * kMaxModelInstants +
                                               2 * KnotPlan<N>::kMaxKnots + kMaxCheckEvaluations +
                                               kMaxDirectModelEvaluations;
-  /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
-  static constexpr unsigned kBeyondLimitsFlags =
-      kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
-
   /// Allocates every workspace for `dofs` joints. Not real-time safe.
   explicit ModelPass(Index dofs)
       : direct_model_(checked_dofs<N>(dofs)), critical_model_(dofs), direct_{DirectPlan<N>(dofs), DirectPlan<N>(dofs)},
-        knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, trigger_(dofs), at_(dofs), sample_(dofs), before_(dofs),
+        knots_{KnotPlan<N>(dofs), KnotPlan<N>(dofs)}, check_(dofs), trigger_(dofs), at_(dofs), sample_(dofs),
         rate_(Vector<N>::Zero(dofs)), shift_(Vector<N>::Zero(dofs)), slope_(Matrix<N>::Zero(dofs, dofs)) {}
 
   [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
@@ -109,13 +84,13 @@ class ModelPass {
   [[nodiscard]] int planner_calls() const noexcept { return calls_; }
   /// How many times the last plan() evaluated the model (at most kMaxModelEvaluations,
   /// kMaxDirectModelEvaluations for the direct stop).
-  [[nodiscard]] int model_evaluations() const noexcept { return evaluations_; }
+  [[nodiscard]] int model_evaluations() const noexcept { return evaluations_ + check_.evaluations(); }
 
   /// The direct stop from `in` with `model` (the top of this file) into `out`. `in` is
   /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
   /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
   /// It is checked with the model just inside the ends of its segments and at
-  /// kCheckPoints points inside those longer than kLongSegmentShare of the stop (inside
+  /// kCheckPoints points inside those longer than ModelCheck::kLongSegmentShare of the stop (inside
   /// every one where the trigger state takes it beyond the velocity or acceleration
   /// limits, as the critical stop), and flagged kModelLimitExceeded where it goes beyond
   /// kModelLimitTolerance there.
@@ -124,12 +99,13 @@ class ModelPass {
                                 DirectPlan<N>& out) noexcept {
     calls_ = 0;
     evaluations_ = 0;
+    check_.start();
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
     if (direct_[1].duration > 0.0) {
       knots_[0].assign(direct_[1], in.dq, sample_);
       double ratio = 0.0;
-      if (auto e = checked_ratio(knots_[0], planner.limits(), model, ratio); !e) return e;
+      if (auto e = check_.checked_ratio(knots_[0], planner.limits(), model, ratio); !e) return e;
       if (ratio > 1.0 + kModelLimitTolerance) direct_[1].flags |= kModelLimitExceeded;
     }
     out = direct_[1];
@@ -139,9 +115,9 @@ class ModelPass {
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
   /// as the direct one, with at most kMaxPlannerCalls planner calls. It is checked with
   /// the model just inside the ends of its segments and at kCheckPoints points inside
-  /// those longer than kLongSegmentShare of the stop, or inside every segment where the
+  /// those longer than ModelCheck::kLongSegmentShare of the stop, or inside every segment where the
   /// trigger state takes it beyond the velocity or acceleration limits
-  /// (kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit,
+  /// (ModelCheck::kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit,
   /// where the rate of n peaks between the instants the rows hold it at). Where it goes
   /// beyond kModelLimitTolerance there, the direct stop with the model, checked the same
   /// way, is kept where it goes less far beyond (where an unsettled pair keeps neither
@@ -155,12 +131,13 @@ class ModelPass {
                                 KnotPlan<N>& out) noexcept {
     calls_ = 0;
     evaluations_ = 0;
+    check_.start();
     direct_planned_ = false;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
     if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
     double ratio = 0.0;
-    if (auto e = checked_ratio(out, planner.limits(), model, ratio); !e) return e;
+    if (auto e = check_.checked_ratio(out, planner.limits(), model, ratio); !e) return e;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
     double ratio_direct = 0.0;
     if (!direct_planned_ && direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints).ok() &&
@@ -172,68 +149,7 @@ class ModelPass {
     return {};
   }
 
-  /// The largest ratio to its limit, with the model, of the bounded torque and of the
-  /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
-  /// M(q) ddq + n(q, dq) and its rate) of `p` at its knots, with the jerk on either side
-  /// (the model once per knot, just inside the segment after it: 1e-9 of the stop), and
-  /// at `interior` points inside each segment longer than `longer_than` [s], into
-  /// `ratio`. The points are Chebyshev-spaced, closer together near the segment's ends:
-  /// the rows hold the plan at the knots, and where the rate of n moves fast after one
-  /// (an accelerating trigger's entry) the peak lies a tenth into the segment. Real-time
-  /// safe.
-  template <class Model>
-  [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                            double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
-    ratio = 0.0;
-    const double eps = 1e-9 * p.duration;
-    for (int k = 0; k < p.knots; ++k) {
-      const bool after = k + 1 < p.knots;
-      p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
-      if (auto e = evaluate(model, sample_, at_); !e) return e;
-      ratio = std::max(ratio, ratio_here(limits, sample_));
-      if (k > 0 && after) {  // the segment before ends here with its own jerk
-        p.sample(p.t[k] - eps, before_);
-        ratio = std::max(ratio, ratio_here(limits, before_));
-      }
-      if (!after || !(p.t[k + 1] - p.t[k] > longer_than)) continue;
-      for (int i = 1; i <= interior; ++i) {
-        const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(interior + 1)));
-        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_);
-        if (auto e = evaluate(model, sample_, at_); !e) return e;
-        ratio = std::max(ratio, ratio_here(limits, sample_));
-      }
-    }
-    return {};
-  }
-
  private:
-  static constexpr double kPi = 3.14159265358979323846;
-
-  /// ratio_with_model of `p` as the check takes it: kCheckPoints inside the segments
-  /// checked_longer_than picks.
-  template <class Model>
-  [[nodiscard]] InputError checked_ratio(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
-                                         double& ratio) noexcept {
-    return ratio_with_model(p, limits, model, ratio, kCheckPoints, checked_longer_than(p));
-  }
-
-  /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
-  /// `x`, with the model evaluated into at_ there.
-  [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x) noexcept {
-    double ratio = 0.0;
-    const bool carries_n = bound_carries_n(limits.torque_interface);
-    for (Index j = 0; j < dofs(); ++j) {
-      const double torque = at_.M.row(j).dot(x.ddq) + (carries_n ? at_.n[j] : 0.0);
-      ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
-    }
-    rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
-    rate_ = shift_;
-    rate_.noalias() += slope_ * x.ddq;
-    rate_.noalias() += at_.M * x.dddq;
-    rate_.noalias() += at_.Mdot * x.ddq;
-    return std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
-  }
-
   /// plan(DirectPlanner) once the sizes are checked.
   template <class Model>
   [[nodiscard]] InputError plan_direct(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
@@ -289,8 +205,8 @@ class ModelPass {
       }
     }
     double ratio_plan = 0.0, ratio_made_from = 0.0;
-    if (auto e = ratio_with_model(*plan, planner.limits(), model, ratio_plan); !e) return e;
-    if (auto e = ratio_with_model(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
+    if (auto e = check_.ratio_with_model(*plan, planner.limits(), model, ratio_plan); !e) return e;
+    if (auto e = check_.ratio_with_model(*made_from, planner.limits(), model, ratio_made_from); !e) return e;
     const double ratio = std::min(ratio_plan, ratio_made_from);
     out = ratio_plan < ratio_made_from ? *plan : *made_from;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
@@ -305,7 +221,7 @@ class ModelPass {
   }
 
   /// The direct stop with the model as a knot plan into `plan`, and its ratio with the
-  /// model (ratio_with_model with `interior` points inside the segments
+  /// model (ModelCheck::ratio_with_model with `interior` points inside the segments
   /// checked_longer_than picks) into `ratio`.
   template <class Model>
   [[nodiscard]] InputError direct_with_model(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
@@ -313,14 +229,8 @@ class ModelPass {
     direct_planned_ = true;
     if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
     plan.assign(direct_[1], in.dq, sample_);
-    return ratio_with_model(plan, planner.limits(), model, ratio, interior, checked_longer_than(plan));
-  }
-
-  /// The segments of `p` the check looks inside: those longer than kLongSegmentShare of
-  /// the stop, or every one where the trigger state takes it beyond the velocity or
-  /// acceleration limits (kBeyondLimitsFlags) [s].
-  [[nodiscard]] static double checked_longer_than(const KnotPlan<N>& p) noexcept {
-    return (p.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * p.duration;
+    return check_.ratio_with_model(plan, planner.limits(), model, ratio, interior,
+                                   ModelCheck<N>::checked_longer_than(plan));
   }
 
   template <class Model, class Plan>
@@ -378,8 +288,9 @@ class ModelPass {
   StopModel<N> direct_model_, critical_model_;
   DirectPlan<N> direct_[2];
   KnotPlan<N> knots_[2];
+  ModelCheck<N> check_;
   ModelState<N> trigger_, at_;
-  BrakeSample<N> sample_, before_;
+  BrakeSample<N> sample_;
   Vector<N> rate_, shift_;
   Matrix<N> slope_;
   int calls_ = 0;

@@ -81,6 +81,7 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
     const Index n = c.in.q.size();
     CriticalPlanner<Dynamic> planner(JointLimits<Dynamic>(c.s.L));
     ModelPass<Dynamic> pass(n);
+    ModelCheck<Dynamic> check(n);
     KnotPlan<Dynamic> out(n), frozen(n);
     const InputError e = pass.plan(planner, c.in, c.model, out);
     ASSERT_TRUE(e.ok()) << message(e);
@@ -89,8 +90,8 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
     settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     double with_model = 0.0, without = 0.0;
-    ASSERT_TRUE(pass.ratio_with_model(out, planner.limits(), c.model, with_model).ok());
-    ASSERT_TRUE(pass.ratio_with_model(frozen, planner.limits(), c.model, without).ok());
+    ASSERT_TRUE(check.ratio_with_model(out, planner.limits(), c.model, with_model).ok());
+    ASSERT_TRUE(check.ratio_with_model(frozen, planner.limits(), c.model, without).ok());
     // The rate keeps kRateMargin free; the torque holds at the model instants, which lie
     // within kInstantTolerance of the stop from the knots once settled.
     EXPECT_LE(with_model, 1.0 + 1e-4) << "trial " << trial;

@@ -1,0 +1,142 @@
+#pragma once
+/// The check of a joint-space stop with the robot model (model_pass.hpp): how far the
+/// stop goes beyond its torque and torque-rate limits on the real, changing M(q), Mdot
+/// and n, between the instants its rows hold them at. The limits' torque interface
+/// (torque_interface.hpp) says which torque is bounded and whose rate is limited.
+#include <algorithm>
+#include <cmath>
+
+#include "modalbrake/brake_io.hpp"
+#include "modalbrake/knot_plan.hpp"
+#include "modalbrake/limits.hpp"
+#include "modalbrake/model/robot_model.hpp"
+#include "modalbrake/torque_interface.hpp"
+#include "modalbrake/types.hpp"
+
+namespace modalbrake {
+
+/// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
+/// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
+/// less dg/dq dq (WithoutGravity), or none (Compensated). Real-time safe.
+template <int N>
+void rate_beyond_Mddq(const ModelState<N>& at, TorqueInterface torque, Vector<N>& shift, Matrix<N>& slope) noexcept {
+  if (!rate_carries_coriolis(torque)) {
+    shift.setZero();
+    slope.setZero();
+    return;
+  }
+  shift = at.dn_dq_dq;
+  if (!rate_carries_gravity(torque)) shift -= at.dg_dq_dq;
+  slope = at.dn_dv;
+}
+
+template <int N>
+class ModelCheck {
+ public:
+  /// Points inside each segment at which a stop is checked with the model.
+  static constexpr int kCheckPoints = 5;
+  /// A segment longer than this share of the stop is checked inside too, in every stop
+  /// with the model: the instants hold the limits at points of the stop, and along a
+  /// long plateau gravity (with a payload, most) can peak between them.
+  static constexpr double kLongSegmentShare = 0.1;
+  /// Model evaluations of the check of one stop at most: one per knot, and kCheckPoints
+  /// inside every segment.
+  static constexpr int kMaxEvaluations = KnotPlan<N>::kMaxKnots + kCheckPoints * (KnotPlan<N>::kMaxKnots - 1);
+  /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
+  static constexpr unsigned kBeyondLimitsFlags =
+      kStartAboveVelocityLimit | kStartAboveAccelerationLimit | kVelocityLimitExceeded;
+
+  /// Allocates every workspace for `dofs` joints. Not real-time safe.
+  explicit ModelCheck(Index dofs)
+      : at_(checked_dofs<N>(dofs)), sample_(dofs), before_(dofs), rate_(Vector<N>::Zero(dofs)),
+        shift_(Vector<N>::Zero(dofs)), slope_(Matrix<N>::Zero(dofs, dofs)) {}
+
+  [[nodiscard]] Index dofs() const noexcept { return rate_.size(); }
+  /// Starts counting the model evaluations anew.
+  void start() noexcept { evaluations_ = 0; }
+  /// How many times the model was evaluated since start().
+  [[nodiscard]] int evaluations() const noexcept { return evaluations_; }
+
+  /// The largest ratio to its limit, with the model, of the bounded torque and of the
+  /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
+  /// M(q) ddq + n(q, dq) and its rate) of `p` at its knots, with the jerk on either side
+  /// (the model once per knot, just inside the segment after it: 1e-9 of the stop), and
+  /// at `interior` points inside each segment longer than `longer_than` [s], into
+  /// `ratio`. The points are Chebyshev-spaced, closer together near the segment's ends:
+  /// the rows hold the plan at the knots, and where the rate of n moves fast after one
+  /// (an accelerating trigger's entry) the peak lies a tenth into the segment. Real-time
+  /// safe.
+  template <class Model>
+  [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                            double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
+    ratio = 0.0;
+    const double eps = 1e-9 * p.duration;
+    for (int k = 0; k < p.knots; ++k) {
+      const bool after = k + 1 < p.knots;
+      p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
+      if (auto e = evaluate(model, sample_); !e) return e;
+      ratio = std::max(ratio, ratio_here(limits, sample_));
+      if (k > 0 && after) {  // the segment before ends here with its own jerk
+        p.sample(p.t[k] - eps, before_);
+        ratio = std::max(ratio, ratio_here(limits, before_));
+      }
+      if (!after || !(p.t[k + 1] - p.t[k] > longer_than)) continue;
+      for (int i = 1; i <= interior; ++i) {
+        const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(interior + 1)));
+        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_);
+        if (auto e = evaluate(model, sample_); !e) return e;
+        ratio = std::max(ratio, ratio_here(limits, sample_));
+      }
+    }
+    return {};
+  }
+
+  /// ratio_with_model of `p` as a stop is checked: kCheckPoints inside the segments
+  /// checked_longer_than picks.
+  template <class Model>
+  [[nodiscard]] InputError checked_ratio(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
+                                         double& ratio) noexcept {
+    return ratio_with_model(p, limits, model, ratio, kCheckPoints, checked_longer_than(p));
+  }
+
+  /// The segments of `p` the check looks inside: those longer than kLongSegmentShare of
+  /// the stop, or every one where the trigger state takes it beyond the velocity or
+  /// acceleration limits (kBeyondLimitsFlags) [s].
+  [[nodiscard]] static double checked_longer_than(const KnotPlan<N>& p) noexcept {
+    return (p.flags & kBeyondLimitsFlags) ? 0.0 : kLongSegmentShare * p.duration;
+  }
+
+ private:
+  static constexpr double kPi = 3.14159265358979323846;
+
+  template <class Model>
+  [[nodiscard]] InputError evaluate(Model& model, const BrakeSample<N>& x) noexcept {
+    ++evaluations_;
+    return model.dynamics(x.q, x.dq, at_);
+  }
+
+  /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
+  /// `x`, with the model evaluated into at_ there.
+  [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x) noexcept {
+    double ratio = 0.0;
+    const bool carries_n = bound_carries_n(limits.torque_interface);
+    for (Index j = 0; j < dofs(); ++j) {
+      const double torque = at_.M.row(j).dot(x.ddq) + (carries_n ? at_.n[j] : 0.0);
+      ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
+    }
+    rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
+    rate_ = shift_;
+    rate_.noalias() += slope_ * x.ddq;
+    rate_.noalias() += at_.M * x.dddq;
+    rate_.noalias() += at_.Mdot * x.ddq;
+    return std::max(ratio, (rate_.cwiseAbs().cwiseQuotient(limits.dtau_max)).maxCoeff());
+  }
+
+  ModelState<N> at_;
+  BrakeSample<N> sample_, before_;
+  Vector<N> rate_, shift_;
+  Matrix<N> slope_;
+  int evaluations_ = 0;
+};
+
+}  // namespace modalbrake
