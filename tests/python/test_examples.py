@@ -11,6 +11,7 @@ EXAMPLES = sorted((pathlib.Path(__file__).parents[2] / "examples").glob("*.py"))
 EXPECTED = {
     "01_modal_limits.py": "refused: ddq_max[0] = 0 must be > 0 [rad/s^2]",
     "02_brake_plan.py": "BrakePlan(method='conservative', duration=0.3",
+    "04_own_model.py": "your three instants: stops in",
 }
 
 
