@@ -3,7 +3,7 @@
 
 One command (see bench/README.md)::
 
-    python bench/path_stop.py [--paths 1000] [--repeats 5] [--seed 0]
+    PYTHONPATH=python python -m bench.path_stop [--paths 1000] [--repeats 5] [--seed 0]
 
 Seeded random paths (the natural cubic spline through five joint waypoints around the
 ready pose, mb.Path) and trigger points (a third to a half along it, at 60-100 % of the
@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from common import ROOT, machine_context
+from .common import machine_context
 
 
 def parse_args() -> argparse.Namespace:
@@ -81,7 +81,6 @@ def toppra_stop(robot, path, s0, ds0, s_stop):
 
 def main() -> int:
     args = parse_args()
-    sys.path.insert(0, str(ROOT / "python"))
     import modalbrake as mb
     from modalbrake.optimal.path_stop import solve_optimal_path_stop
     from modalbrake.sim.path_demo import largest_path_speed
