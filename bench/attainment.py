@@ -109,6 +109,7 @@ def optimal_stops(robot, states, indices, args, torque_bounds: str, key: str, ca
               flush=True)
         if cache is not None:
             order = sorted(known)
+            cache.parent.mkdir(parents=True, exist_ok=True)
             np.savez(cache, key=np.array(key), indices=np.array(order), T=np.array([known[i][0] for i in order]),
                      clean=np.array([known[i][1] for i in order]))
     T = np.array([known[i][0] for i in indices])
