@@ -60,7 +60,8 @@ class ModelPass {
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
   /// pass, the settling passes and the direct stop's two.
   static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
-  /// Points inside each segment at which a stop is checked with the model (model_check.hpp).
+  /// Points inside each segment at which a stop is checked with the model, and the
+  /// check's model evaluations at most (model_check.hpp).
   static constexpr int kCheckPoints = ModelCheck<N>::kCheckPoints;
   static constexpr int kMaxCheckEvaluations = ModelCheck<N>::kMaxEvaluations;
   /// Model evaluations of the direct stop's plan() at most: the trigger, the instants
@@ -90,10 +91,10 @@ class ModelPass {
   /// used as given (its M, Mdot and n too); `model` is evaluated at the trigger state and
   /// along the plan. Real-time safe. A refused input or model error leaves `out` untouched.
   /// It is checked with the model just inside the ends of its segments and at
-  /// kCheckPoints points inside those longer than ModelCheck::kLongSegmentShare of the stop (inside
-  /// every one where the trigger state takes it beyond the velocity or acceleration
-  /// limits, as the critical stop), and flagged kModelLimitExceeded where it goes beyond
-  /// kModelLimitTolerance there.
+  /// kCheckPoints points inside those longer than ModelCheck::kLongSegmentShare of the
+  /// stop (inside every one where the trigger state takes it beyond the velocity or
+  /// acceleration limits, as the critical stop), and flagged kModelLimitExceeded where it
+  /// goes beyond kModelLimitTolerance there.
   template <class Model>
   [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 DirectPlan<N>& out) noexcept {
@@ -115,10 +116,10 @@ class ModelPass {
   /// The critical-joint stop from `in` with `model` (the top of this file) into `out`;
   /// as the direct one, with at most kMaxPlannerCalls planner calls. It is checked with
   /// the model just inside the ends of its segments and at kCheckPoints points inside
-  /// those longer than ModelCheck::kLongSegmentShare of the stop, or inside every segment where the
-  /// trigger state takes it beyond the velocity or acceleration limits
-  /// (ModelCheck::kBeyondLimitsFlags: a joint accelerating along its motion near its speed limit,
-  /// where the rate of n peaks between the instants the rows hold it at). Where it goes
+  /// those longer than ModelCheck::kLongSegmentShare of the stop, or inside every segment
+  /// where the trigger state takes it beyond the velocity or acceleration limits
+  /// (ModelCheck::kBeyondLimitsFlags: a joint accelerating along its motion near its
+  /// speed limit, where the rate of n peaks between the instants the rows hold it at). Where it goes
   /// beyond kModelLimitTolerance there, the direct stop with the model, checked the same
   /// way, is kept where it goes less far beyond (where an unsettled pair keeps neither
   /// plan within the limits at its knots, that comparison is made at the knots, and not
