@@ -30,7 +30,7 @@ class SmallLp {
 
   /// Allocates for up to `max_rows` rows and `max_cols` columns. Not real-time safe.
   SmallLp(Eigen::Index max_rows, Eigen::Index max_cols, int max_pivots = 400)
-      : D_(max_rows + 2, (max_cols + 2 + 3) / 4 * 4), basis_(max_rows), nonbasis_(max_cols + 1), x_(max_cols),
+      : D_(max_rows + 2, padded(max_cols + 2)), basis_(max_rows), nonbasis_(max_cols + 1), x_(max_cols),
         max_rows_(max_rows), max_cols_(max_cols), max_pivots_(max_pivots), limit_(max_pivots) {}
 
   /// Starts a problem of `rows` x `cols` (all coefficients, bounds and costs zero).
@@ -44,10 +44,11 @@ class SmallLp {
   }
 
   /// Shrinks the problem to its first `rows` rows (at most those of reset()), before any
-  /// cost is set: the rows after them are cleared. Real-time safe.
+  /// cost is set. The two rows after them become the cost rows and are cleared; a solve
+  /// reads no row past those. Real-time safe.
   void keep_rows(Eigen::Index rows) noexcept {
     rows = std::clamp<Eigen::Index>(rows, 0, m_);
-    D_.middleRows(rows, m_ + 2 - rows).setZero();
+    D_.middleRows(rows, 2).setZero();
     m_ = rows;
   }
 
@@ -108,6 +109,9 @@ class SmallLp {
     return phase2;
   }
 
+  /// `cols` rounded up to a multiple of four doubles (aligned row starts).
+  static constexpr Eigen::Index padded(Eigen::Index cols) noexcept { return (cols + 3) / 4 * 4; }
+
   /// The cost row lives in D_(m, :) while the problem is set up.
   double& cost_(Eigen::Index j) noexcept { return D_(m_, j); }
 
@@ -117,18 +121,22 @@ class SmallLp {
   [[nodiscard]] bool by_bland() const noexcept { return pivots_ > m_ + n_; }
 
   void pivot(Eigen::Index r, Eigen::Index s) noexcept {
-    const Eigen::Index rows = rows_, cols = n_ + 2;
+    // The problem's columns padded to whole SIMD widths (the padding stays zero).
+    const Eigen::Index rows = rows_, width = padded(n_ + 2);
     const double inv = 1.0 / D_(r, s);
     double* pivot_row = &D_(r, 0);  // row-major: rows are contiguous
     for (Eigen::Index i = 0; i < rows; ++i) {
       double* row = &D_(i, 0);
-      if (i == r || std::abs(row[s]) <= kEpsilon) continue;
+      if (i == r) continue;
+      if (std::abs(row[s]) <= kEpsilon) {
+        row[s] *= -inv;
+        continue;
+      }
       const double f = row[s] * inv;
-      for (Eigen::Index j = 0; j < cols; ++j) row[j] -= f * pivot_row[j];
-      row[s] = pivot_row[s] * f;
+      for (Eigen::Index j = 0; j < width; ++j) row[j] -= f * pivot_row[j];
+      row[s] = (pivot_row[s] * f) * -inv;
     }
-    for (Eigen::Index j = 0; j < cols; ++j) pivot_row[j] *= inv;
-    for (Eigen::Index i = 0; i < rows; ++i) D_(i, s) *= -inv;
+    for (Eigen::Index j = 0; j < width; ++j) pivot_row[j] *= inv;
     D_(r, s) = inv;
     std::swap(basis_[r], nonbasis_[s]);
     ++pivots_;
