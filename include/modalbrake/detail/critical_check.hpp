@@ -81,7 +81,7 @@ class CriticalCheck {
       const Vector<N>& a = p.ddq[k];
       if (k > 0) {
         if ((a.cwiseAbs().array() > kLimitSlack * L.ddq_max.array()).any()) return false;
-        const PhaseRows<N> knot = f.rates.rows(phase_of_knot(p, k));
+        const PhaseRows<N>& knot = f.rates.rows(phase_of_knot(p, k));
         for (int m = 0; m < knot.count; ++m) {
           if (!knot.used[m]) continue;
           row_.noalias() = f.rates.mass(m) * a;
@@ -94,7 +94,7 @@ class CriticalCheck {
       if (k + 1 == p.knots || !(p.t[k + 1] > p.t[k])) continue;
       change_ = (p.ddq[k + 1] - a) / (p.t[k + 1] - p.t[k]);  // the segment's jerk
       if ((change_.cwiseAbs().array() > kLimitSlack * L.dddq_max.array()).any()) return false;
-      const PhaseRows<N> segment =
+      const PhaseRows<N>& segment =
           f.rates.rows(k == 0 ? Phase::Entry : k == 1 ? Phase::Lead : k + 2 == p.knots ? Phase::Exit : Phase::Middle);
       // The last two segments end near rest, where Mdot and n's rate (linear in dq)
       // nearly vanish: also with D = 0 (the rows are linear in D).

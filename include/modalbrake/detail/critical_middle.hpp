@@ -68,7 +68,7 @@ class CriticalMiddle {
     products_[0][2] = a_pre;
     int pairs = 0;
     for (const Phase phase : {Phase::Lead, Phase::Middle}) {
-      const PhaseRows<N> phase_rows = f.rates.rows(phase);
+      const PhaseRows<N>& phase_rows = f.rates.rows(phase);
       for (int k = 0; k < phase_rows.count; ++k) {
         if (!phase_rows.used[k]) continue;
         const RateRows<N>& rows = phase_rows.rows[k];

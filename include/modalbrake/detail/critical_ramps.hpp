@@ -26,20 +26,32 @@ struct LpBox {
   Vector<N> range;  // of y_j: upper_j - lower_j, and 0 for c
 };
 
+/// A row's left side g'a in the variables y of an LpBox (add_row): g o sign, g'origin,
+/// and the largest and smallest (g o sign)'y over the box.
+template <int N>
+struct RowDirection {
+  Vector<N> signed_g;
+  double at_origin = 0.0, largest = 0.0, smallest = 0.0;
+};
+
+/// What add_row did with a row.
+enum class RowFate { Kept, Redundant, Infeasible };
+
 template <int N>
 class RampLps {
  public:
   /// A jerk limit c's own ramp meets exactly is met within this fraction (rounding).
   static constexpr double kJerkRounding = 1e-12;
   /// A row that holds by this margin (rows scaled to about 1) everywhere in the box of a
-  /// is left out of the LP: it cannot bind at the optimum, and most rows are such.
+  /// is left out of the LP: it cannot bind at the optimum, and most rows are such. A row
+  /// that fails by it everywhere in the box makes the LP infeasible before it is solved.
   static constexpr double kRedundantMargin = 1e-9;
 
   /// Allocates for `dofs` joints. Not real-time safe.
   /// `budget`: what the LPs of each plan may spend (start()).
   RampLps(Index dofs, const CriticalBudget& budget) : lp_(max_rows(dofs), dofs), budget_(budget), left_(budget) {
     for (Vector<N>* v : {&box_.lower, &box_.upper, &box_.origin, &box_.sign, &box_.range, &g_, &md_, &md_target_,
-                         &Mddq0_, &change_, &row_, &scaled_})
+                         &Mddq0_, &change_, &row_, &along_M_.signed_g, &along_exact_.signed_g})
       v->setZero(dofs);
   }
 
@@ -64,7 +76,7 @@ class RampLps {
   double line_ramp(const CriticalFrame<N>& f, Phase phase) noexcept {
     const JointLimits<N>& L = f.limits;
     const Index n = L.dofs();
-    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    const PhaseRows<N>& phase_rows = f.rates.rows(phase);
     if (phase == Phase::Entry) {
       change_ = f.target - f.in.ddq;
     } else {
@@ -111,9 +123,10 @@ class RampLps {
     if (!lp_.reset(count_rows(f, phase, -1.0) + free, free + 1)) return kInf;
     // t from t_c on: the simplex starts nearer the optimum than from t = 0.
     Index r = 0;
-    ramp_rows(f, phase, -1.0, [&](const Vector<N>& g, double h, double d, double scale) {
-      r += add_row(f, box_, r, g, h, d, scale, free, t_c);
+    const bool feasible = ramp_rows(f, phase, -1.0, [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
+      return keep(add_row(f, r, g, s, h, d, scale, free, t_c), r);
     });
+    if (!feasible) return kInf;
     assert(r <= count_rows(f, phase, -1.0));
     add_upper_rows(f, box_, r);
     lp_.keep_rows(r);
@@ -140,9 +153,10 @@ class RampLps {
     if (!(t > 0.0) || !set_box(f, phase, t, a, box_)) return false;
     if (!lp_.reset(count_rows(f, phase, t) + free, free)) return false;
     Index r = 0;
-    ramp_rows(f, phase, t, [&](const Vector<N>& g, double h, double d, double scale) {
-      r += add_row(f, box_, r, g, h, d, scale, -1, t);
+    const bool feasible = ramp_rows(f, phase, t, [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
+      return keep(add_row(f, r, g, s, h, d, scale, -1, t), r);
     });
+    if (!feasible) return false;
     assert(r <= count_rows(f, phase, t));
     add_upper_rows(f, box_, r);
     lp_.keep_rows(r);
@@ -167,19 +181,20 @@ class RampLps {
     return status;
   }
 
-  /// Emits the rows of a ramp in (a, t) as row(g, h, d, scale): g'a + h t <= d. For the
-  /// entry a is the acceleration at its end (ramp from ddq0 to a), for the exit the
-  /// acceleration at its start (ramp from a to rest); a_c = f.a_c is fixed. With
-  /// t_known > 0 the rows are exact at that t; otherwise the D a term of the torque
-  /// rate (D: Mdot and n's rate, CriticalRates) is taken at the straight-line plateau
-  /// f.target (it is bilinear in a and t).
+  /// Emits the rows of a ramp in (a, t) as row(g, s, h, d, scale): s g'a + h t <= d,
+  /// with g a RowDirection (direction()) and s = +1 or -1; stops when row returns false,
+  /// and returns whether it went through. For the entry a is the acceleration at its
+  /// end (ramp from ddq0 to a), for the exit the acceleration at its start (ramp from a
+  /// to rest); a_c = f.a_c is fixed. With t_known > 0 the rows are exact at that t;
+  /// otherwise the D a term of the torque rate (D: Mdot and n's rate, CriticalRates) is
+  /// taken at the straight-line plateau f.target (it is bilinear in a and t).
   template <class Row>
-  void ramp_rows(const CriticalFrame<N>& f, Phase phase, double t_known, Row&& row) noexcept {
+  bool ramp_rows(const CriticalFrame<N>& f, Phase phase, double t_known, Row&& row) noexcept {
     const JointLimits<N>& L = f.limits;
     const BrakeInput<N>& in = f.in;
     const Index n = L.dofs();
     const bool exact = t_known > 0.0;
-    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    const PhaseRows<N>& phase_rows = f.rates.rows(phase);
     for (int k = 0; k < phase_rows.count; ++k) {
       if (!phase_rows.used[k]) continue;
       const RateRows<N>& rows = phase_rows.rows[k];
@@ -187,60 +202,56 @@ class RampLps {
       // (7 % of the plan time against strided rows).
       const Matrix<N>& M = *rows.M;
       const Matrix<N>& Dt = *rows.Dt;  // the torque rate's ddq term (Mdot, and n's rate)
-      if (phase == Phase::Entry) {
-        Mddq0_.noalias() = M * in.ddq;
-        if (f.rates.at_trigger(k)) md_.noalias() = *rows.D * in.ddq;
-      }
+      const bool at_trigger = phase == Phase::Entry && f.rates.at_trigger(k);
+      if (phase == Phase::Entry) Mddq0_.noalias() = M * in.ddq;
+      if (at_trigger) md_.noalias() = *rows.D * in.ddq;
       if (!exact) md_target_.noalias() = *rows.D * f.target;
       for (Index i = 0; i < n; ++i) {
+        // Every row of joint i is +-M_i, but the exact torque rate at the ramp's far end:
+        // M_i + t Dt_i (entry), -M_i + t Dt_i (exit).
+        direction(M.col(i), along_M_);
+        if (exact) {
+          g_ = (phase == Phase::Entry ? 1.0 : -1.0) * M.col(i);
+          g_ += t_known * Dt.col(i);
+          direction(g_, along_exact_);
+        }
         for (double s : {1.0, -1.0}) {
           const double R = s > 0.0 ? (*rows.up)[i] : (*rows.down)[i];  // the side s of the torque rate
           if (phase == Phase::Entry) {
             // Trigger end: s [M_i (a - ddq0) + (D ddq0)_i t] <= R t.
-            g_ = s * M.col(i);
-            if (f.rates.at_trigger(k)) row(g_, s * md_[i] - R, s * Mddq0_[i], R);
+            if (at_trigger && !row(along_M_, s, s * md_[i] - R, s * Mddq0_[i], R)) return false;
             // Entry's end: s [M_i (a - ddq0) + t (D a)_i] <= R t.
-            if (exact) {
-              g_ += (s * t_known) * Dt.col(i);
-              row(g_, -R, s * Mddq0_[i], R);
-            } else {
-              row(g_, s * md_target_[i] - R, s * Mddq0_[i], R);
-            }
+            if (!(exact ? row(along_exact_, s, -R, s * Mddq0_[i], R)
+                        : row(along_M_, s, s * md_target_[i] - R, s * Mddq0_[i], R)))
+              return false;
           } else {
             // Exit's start: s [-M_i a + t (D a)_i] <= R t; at rest: s [-M_i a] <= R t.
-            g_ = -s * M.col(i);
-            row(g_, -R, 0.0, R);
-            if (exact) {
-              g_ += (s * t_known) * Dt.col(i);
-              row(g_, -R, 0.0, R);
-            } else {
-              row(g_, s * md_target_[i] - R, 0.0, R);
-            }
+            if (!row(along_M_, -s, -R, 0.0, R)) return false;
+            if (!(exact ? row(along_exact_, s, -R, 0.0, R) : row(along_M_, -s, s * md_target_[i] - R, 0.0, R)))
+              return false;
           }
         }
         // Torque at a (the entry's end, the exit's start): lo <= M_i a <= hi.
-        const Vector<N>& lo = *rows.lo;
-        const Vector<N>& hi = *rows.hi;
-        g_ = M.col(i);
-        row(g_, 0.0, hi[i], hi[i]);
-        g_ = -g_;
-        row(g_, 0.0, -lo[i], -lo[i]);
+        const double lo = (*rows.lo)[i], hi = (*rows.hi)[i];
+        if (!row(along_M_, 1.0, 0.0, hi, hi) || !row(along_M_, -1.0, 0.0, -lo, -lo)) return false;
       }
     }
-    if (exact) return;  // the jerk is then a bound on each a_j (set_box)
+    if (exact) return true;  // the jerk is then a bound on each a_j (set_box)
     for (Index j = 0; j < n; ++j) {
       // Jerk: |a_j - start_j| <= J_j t (start: ddq0 for the entry, rest for the exit).
       const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
       g_.setZero();
       if (j == f.c) {
-        row(g_, -L.dddq_max[j], -std::abs(f.a_c - start), L.dddq_max[j]);
+        direction(g_, along_exact_);
+        if (!row(along_exact_, 1.0, -L.dddq_max[j], -std::abs(f.a_c - start), L.dddq_max[j])) return false;
         continue;
       }
-      for (double s : {1.0, -1.0}) {
-        g_[j] = s;
-        row(g_, -L.dddq_max[j], s * start, L.dddq_max[j]);
-      }
+      g_[j] = 1.0;
+      direction(g_, along_exact_);
+      for (double s : {1.0, -1.0})
+        if (!row(along_exact_, s, -L.dddq_max[j], s * start, L.dddq_max[j])) return false;
     }
+    return true;
   }
 
   /// The box [lower, upper] of the others' a in the LPs of `phase` into `box`: the
@@ -285,25 +296,44 @@ class RampLps {
   /// Column of a_j in the LPs (-1 for c, whose a is fixed): the others in order.
   [[nodiscard]] static Index column(Index c, Index j) noexcept { return j == c ? -1 : (j < c ? j : j - 1); }
 
-  /// Writes row g'a + h t <= d as row r of lp_, in the variables y_j >= 0 of a_j =
-  /// origin_j + sign_j y_j (`box`) and t = t_known, plus t_ref * x[t_column] if
-  /// t_column >= 0; returns whether it did. A row that holds by kRedundantMargin on the
-  /// whole box (and for every t >= t_known) is left out.
-  bool add_row(const CriticalFrame<N>& f, const LpBox<N>& box, Index r, const Vector<N>& g, double h, double d,
-               double scale, Index t_column, double t_known) noexcept {
+  /// g in the variables y of box_ (the LP's, set_box), for the rows s g'a + ... of
+  /// add_row: g o sign, g'origin, and the largest and smallest (g o sign)'y over the box.
+  void direction(const Vector<N>& g, RowDirection<N>& out) const noexcept {
+    out.signed_g = g.cwiseProduct(box_.sign);
+    out.at_origin = g.dot(box_.origin);  // origin_c = a_c
+    out.largest = out.signed_g.cwiseMax(0.0).dot(box_.range);
+    out.smallest = out.signed_g.cwiseMin(0.0).dot(box_.range);
+  }
+
+  /// Writes row s g'a + h t <= d (g: direction()) as row r of lp_, scaled by 1 / scale,
+  /// in the variables y_j >= 0 of a_j = origin_j + sign_j y_j (box_) and t = t_known,
+  /// plus t_ref * x[t_column] if t_column >= 0: Kept. A row that holds by
+  /// kRedundantMargin on the whole box (and for every t >= t_known) is left out
+  /// (Redundant), one that fails by it on the whole box (and for every t >= t_known) is
+  /// Infeasible.
+  RowFate add_row(const CriticalFrame<N>& f, Index r, const RowDirection<N>& g, double s, double h, double d,
+                  double scale, Index t_column, double t_known) noexcept {
     const Index n = f.limits.dofs(), c = f.c;
     const double inv = 1.0 / scale;
-    const double bound = (d - g.dot(box.origin) - h * t_known) * inv;  // origin_c = a_c
+    const double bound = (d - s * g.at_origin - h * t_known) * inv;
     const double t_coefficient = h * f.t_ref * inv;
-    scaled_ = g.cwiseProduct(box.sign) * inv;
-    const double largest = scaled_.cwiseMax(0.0).dot(box.range);  // of the left side over the box
-    if ((t_column < 0 || t_coefficient <= 0.0) && largest <= bound - kRedundantMargin) return false;
+    const double largest = (s > 0.0 ? g.largest : -g.smallest) * inv;  // of the left side over the box
+    const double smallest = (s > 0.0 ? g.smallest : -g.largest) * inv;
+    if ((t_column < 0 || t_coefficient <= 0.0) && largest <= bound - kRedundantMargin) return RowFate::Redundant;
+    if ((t_column < 0 || t_coefficient >= 0.0) && smallest >= bound + kRedundantMargin) return RowFate::Infeasible;
     double* coefficients = lp_.row(r);
-    for (Index j = 0; j < c; ++j) coefficients[j] = scaled_[j];
-    for (Index j = c + 1; j < n; ++j) coefficients[j - 1] = scaled_[j];
+    for (Index j = 0; j < c; ++j) coefficients[j] = (s * g.signed_g[j]) * inv;
+    for (Index j = c + 1; j < n; ++j) coefficients[j - 1] = (s * g.signed_g[j]) * inv;
     if (t_column >= 0) coefficients[t_column] = t_coefficient;
     lp_.b(r) = bound;
-    return true;
+    return RowFate::Kept;
+  }
+
+  /// ramp_rows' row callback's answer for a row of `fate` written (or not) as row r:
+  /// the next row's index in r, and whether to go on.
+  static bool keep(RowFate fate, Index& r) noexcept {
+    r += fate == RowFate::Kept;
+    return fate != RowFate::Infeasible;
   }
 
   /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
@@ -311,7 +341,7 @@ class RampLps {
   /// without t_known the jerk's 2 n - 1.
   Index count_rows(const CriticalFrame<N>& f, Phase phase, double t_known) noexcept {
     const Index n = f.limits.dofs();
-    const PhaseRows<N> phase_rows = f.rates.rows(phase);
+    const PhaseRows<N>& phase_rows = f.rates.rows(phase);
     Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
     for (int k = 0; k < phase_rows.count; ++k)
       if (phase_rows.used[k]) rows += (phase == Phase::Entry && !f.rates.at_trigger(k) ? 4 : 6) * n;
@@ -338,7 +368,8 @@ class RampLps {
   CriticalBudget budget_, left_;  // each plan's, and what is left of it since start()
   bool exhausted_ = false;
   LpBox<N> box_;  // the box of the LP in lp_ (workspace: set_box writes it, the rows and the solution read it)
-  Vector<N> g_, md_, md_target_, Mddq0_, change_, row_, scaled_;
+  Vector<N> g_, md_, md_target_, Mddq0_, change_, row_;
+  RowDirection<N> along_M_, along_exact_;  // ramp_rows' rows of one joint
 };
 
 }  // namespace modalbrake::detail

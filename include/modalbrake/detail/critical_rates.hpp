@@ -79,6 +79,7 @@ class CriticalRates {
       R_down_[k] = limits.dtau_max - reserve + shift;
       bounds_on_Mddq(limits, at ? at->n : in.n, lo_[k], hi_[k]);
     }
+    for (Phase phase : {Phase::Entry, Phase::Lead, Phase::Middle, Phase::Exit}) set_rows(phase, phase_rows_[int(phase)]);
   }
 
   /// The mass matrices the limits are held under: M at the trigger (at t = 0), then the
@@ -99,22 +100,7 @@ class CriticalRates {
   /// the other, and every limit is linear in M); untimed, all of them. Timed, the
   /// trigger's rows after the lead are the frozen-M promise alone (Mdot at
   /// the trigger, the whole limit): the robot there is the instants'.
-  [[nodiscard]] PhaseRows<N> rows(Phase phase) const noexcept {
-    PhaseRows<N> out;
-    out.count = count();
-    for (int k = 0; k < count(); ++k) {
-      int rank = 0;  // of the matrix by time (0: the trigger)
-      for (int m = 0; m < count(); ++m) rank += time(m) < time(k) || (time(m) == time(k) && m < k);
-      const bool near = phase == Phase::Middle || phase == Phase::Lead ||
-                        (phase == Phase::Entry ? rank <= 1 : rank >= count() - 2);
-      out.used[k] = !timed_ || near || k == 0;
-      const bool promise = timed_ && k == 0 && (phase == Phase::Middle || phase == Phase::Exit);
-      out.rows[k] = promise ? RateRows<N>{&in_->M, &in_->Mdot, &Mdot_t_, &limits_->dtau_max, &limits_->dtau_max,
-                                          &lo_[0], &hi_[0]}
-                            : RateRows<N>{&mass(k), &D_[k], &Dt_[k], &R_up_[k], &R_down_[k], &lo_[k], &hi_[k]};
-    }
-    return out;
-  }
+  [[nodiscard]] const PhaseRows<N>& rows(Phase phase) const noexcept { return phase_rows_[int(phase)]; }
 
   /// The shortest time over which torque-rate row i of `rows` may change by `change`
   /// (M times the acceleration's change) with (D ddq)_i within [md_lo, md_hi] at the
@@ -129,6 +115,22 @@ class CriticalRates {
   static constexpr double kRoomFloor = 1e-12;
 
  private:
+  /// rows(phase) of the plan set() starts, into `out`.
+  void set_rows(Phase phase, PhaseRows<N>& out) const noexcept {
+    out.count = count();
+    for (int k = 0; k < count(); ++k) {
+      int rank = 0;  // of the matrix by time (0: the trigger)
+      for (int m = 0; m < count(); ++m) rank += time(m) < time(k) || (time(m) == time(k) && m < k);
+      const bool near = phase == Phase::Middle || phase == Phase::Lead ||
+                        (phase == Phase::Entry ? rank <= 1 : rank >= count() - 2);
+      out.used[k] = !timed_ || near || k == 0;
+      const bool promise = timed_ && k == 0 && (phase == Phase::Middle || phase == Phase::Exit);
+      out.rows[k] = promise ? RateRows<N>{&in_->M, &in_->Mdot, &Mdot_t_, &limits_->dtau_max, &limits_->dtau_max,
+                                          &lo_[0], &hi_[0]}
+                            : RateRows<N>{&mass(k), &D_[k], &Dt_[k], &R_up_[k], &R_down_[k], &lo_[k], &hi_[k]};
+    }
+  }
+
   const JointLimits<N>* limits_ = nullptr;
   const BrakeInput<N>* in_ = nullptr;
   const StopModel<N>* model_ = nullptr;
@@ -136,6 +138,7 @@ class CriticalRates {
   Matrix<N> D_[kSlots], Dt_[kSlots], Mdot_t_;
   Vector<N> R_up_[kSlots], R_down_[kSlots];
   Vector<N> lo_[kSlots], hi_[kSlots];  // bounds on M ddq, with each instant's n
+  PhaseRows<N> phase_rows_[4];  // rows(phase), by Phase
 };
 
 }  // namespace modalbrake::detail
