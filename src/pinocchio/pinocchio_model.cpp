@@ -41,13 +41,41 @@ struct PinocchioModel::Impl {
     dg_dq.setZero(model.nv, model.nv);
   }
 
-  /// Copies (q, dq) into Pinocchio's vectors after checking them.
-  InputError load(const Vector<Dynamic>& q_in, const Vector<Dynamic>* dq_in) noexcept {
+  /// Copies q, or (q, dq), into Pinocchio's vectors after checking them.
+  template <class V>
+  InputError load(const V& q_in) noexcept {
     if (auto e = check_vector(q_in, model.nq, Field::q); !e) return e;
     q = q_in;
-    if (dq_in == nullptr) return {};
-    if (auto e = check_vector(*dq_in, model.nv, Field::dq); !e) return e;
-    v = *dq_in;
+    return {};
+  }
+  template <class V>
+  InputError load(const V& q_in, const V& dq_in) noexcept {
+    if (auto e = load(q_in); !e) return e;
+    if (auto e = check_vector(dq_in, model.nv, Field::dq); !e) return e;
+    v = dq_in;
+    return {};
+  }
+
+  /// PinocchioModel::dynamics, for any joint count.
+  template <int N>
+  InputError dynamics(const Vector<N>& q_in, const Vector<N>& dq_in, ModelState<N>& out) noexcept {
+    if (auto e = load(q_in, dq_in); !e) return e;
+    if (out.dofs() != model.nv)
+      return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(model.nv));
+    // One RNEA-derivative pass at zero acceleration gives M (its upper triangle), n (the
+    // torque it computes) and n's partial derivatives. n's velocity part is the quadratic
+    // form dq' Gamma_i dq of the Christoffel symbols, so dn/d(dq) = 2 C and
+    // Mdot = C + C^T is its symmetric part: no CRBA, Coriolis-matrix or NLE pass.
+    pin::computeRNEADerivatives(model, data, q, v, zero);
+    out.M.template triangularView<Eigen::Upper>() = data.M;
+    out.M.template triangularView<Eigen::StrictlyLower>() = data.M.transpose();
+    out.n = data.tau;
+    out.dn_dq_dq.noalias() = data.dtau_dq * v;
+    out.dn_dv = data.dtau_dv;
+    out.Mdot = 0.5 * (out.dn_dv + out.dn_dv.transpose());
+    dg_dq.setZero();  // Pinocchio accumulates into it
+    pin::computeGeneralizedGravityDerivatives(model, data, q, dg_dq);
+    out.dg_dq_dq.noalias() = dg_dq * v;
     return {};
   }
 };
@@ -153,30 +181,21 @@ Index PinocchioModel::dofs() const noexcept { return impl_->model.nv; }
 
 InputError PinocchioModel::dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
                                     ModelState<Dynamic>& out) noexcept {
-  Impl& m = *impl_;
-  if (auto e = m.load(q, &dq); !e) return e;
-  if (out.dofs() != m.model.nv)
-    return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(m.model.nv));
-  // One RNEA-derivative pass at zero acceleration gives M (its upper triangle), n (the
-  // torque it computes) and n's partial derivatives. n's velocity part is the quadratic
-  // form dq' Gamma_i dq of the Christoffel symbols, so dn/d(dq) = 2 C and
-  // Mdot = C + C^T is its symmetric part: no CRBA, Coriolis-matrix or NLE pass.
-  pin::computeRNEADerivatives(m.model, m.data, m.q, m.v, m.zero);
-  out.M.triangularView<Eigen::Upper>() = m.data.M;
-  out.M.triangularView<Eigen::StrictlyLower>() = m.data.M.transpose();
-  out.n = m.data.tau;
-  out.dn_dq_dq.noalias() = m.data.dtau_dq * m.v;
-  out.dn_dv = m.data.dtau_dv;
-  out.Mdot = 0.5 * (out.dn_dv + out.dn_dv.transpose());
-  m.dg_dq.setZero();  // Pinocchio accumulates into it
-  pin::computeGeneralizedGravityDerivatives(m.model, m.data, m.q, m.dg_dq);
-  out.dg_dq_dq.noalias() = m.dg_dq * m.v;
-  return {};
+  return impl_->dynamics(q, dq, out);
 }
+
+template <int N>
+InputError PinocchioModel::dynamics(const Vector<N>& q, const Vector<N>& dq, ModelState<N>& out) noexcept {
+  return impl_->dynamics(q, dq, out);
+}
+
+template InputError PinocchioModel::dynamics<3>(const Vector<3>&, const Vector<3>&, ModelState<3>&) noexcept;
+template InputError PinocchioModel::dynamics<6>(const Vector<6>&, const Vector<6>&, ModelState<6>&) noexcept;
+template InputError PinocchioModel::dynamics<7>(const Vector<7>&, const Vector<7>&, ModelState<7>&) noexcept;
 
 InputError PinocchioModel::end_effector(const Vector<Dynamic>& q, ModelState<Dynamic>& out) noexcept {
   Impl& m = *impl_;
-  if (auto e = m.load(q, nullptr); !e) return e;
+  if (auto e = m.load(q); !e) return e;
   if (out.dofs() != m.model.nv)
     return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(m.model.nv));
   m.J.setZero();
@@ -189,7 +208,7 @@ InputError PinocchioModel::end_effector(const Vector<Dynamic>& q, ModelState<Dyn
 InputError PinocchioModel::forward_dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
                                             const Vector<Dynamic>& tau, Vector<Dynamic>& ddq) noexcept {
   Impl& m = *impl_;
-  if (auto e = m.load(q, &dq); !e) return e;
+  if (auto e = m.load(q, dq); !e) return e;
   if (auto e = check_vector(tau, m.model.nv, Field::tau); !e) return e;
   m.a = tau;
   ddq = pin::aba(m.model, m.data, m.q, m.v, m.a, pin::Convention::LOCAL);

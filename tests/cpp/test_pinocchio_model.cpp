@@ -1,7 +1,9 @@
 // The Pinocchio model (pinocchio_model.hpp) on the Panda: its derivatives are those of its
 // own M and n (finite differences along the motion), M is symmetric and changes with the
 // locked pose and the payload, ABA inverts M ddq + n, and bad input is a result or an
-// error string, never an exception. (tests/python/test_core_model.py compares it with pin.)
+// error string, never an exception; a planner of a fixed joint count evaluates it without
+// converting the state and plans the stop the dynamic one plans. (tests/python/test_core_model.py
+// compares it with pin.)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <random>
 #include <sstream>
 
+#include "modalbrake/model_pass.hpp"
 #include "modalbrake/pinocchio/pinocchio_model.hpp"
 #include "test_support.hpp"
 
@@ -150,6 +153,84 @@ TEST(PinocchioModel, XmlAndFileGiveTheSameModel) {
   ASSERT_TRUE(from_file->dynamics(q, dq, b).ok());
   EXPECT_EQ(a.M, b.M);
   EXPECT_EQ(a.n, b.n);
+}
+
+/// The Panda's joint limits (Franka's datasheet) for the joints `moving` (1-based),
+/// under its torque interface: the torque command without gravity.
+JointLimits<Dynamic> panda_limits(const std::vector<int>& moving) {
+  const double q_min[] = {-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973};
+  const double q_max[] = {2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973};
+  const double dq_max[] = {2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61};
+  const double ddq_max[] = {15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0};
+  const double dddq_max[] = {7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0};
+  const double tau_max[] = {87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0};
+  const Index n = Index(moving.size());
+  JointLimits<Dynamic> L(n);
+  for (Index k = 0; k < n; ++k) {
+    const int j = moving[size_t(k)] - 1;
+    L.q_min[k] = q_min[j];
+    L.q_max[k] = q_max[j];
+    L.dq_max[k] = dq_max[j];
+    L.ddq_max[k] = ddq_max[j];
+    L.dddq_max[k] = dddq_max[j];
+    L.tau_max[k] = tau_max[j];
+    L.tau_min[k] = -tau_max[j];
+    L.dtau_max[k] = 1000.0;
+  }
+  L.torque_interface = TorqueInterface::WithoutGravity;
+  return L;
+}
+
+template <int N>
+void fixed_size_plans_the_dynamic_stop(const std::vector<int>& moving) {
+  auto model = load(panda(moving));
+  ASSERT_TRUE(model);
+  ASSERT_EQ(model->dofs(), N);
+  const JointLimits<Dynamic> L = panda_limits(moving);
+  CriticalPlanner<N> fixed_planner{JointLimits<N>(L)};
+  CriticalPlanner<Dynamic> planner(L);
+  ModelPass<N> fixed_pass(N);
+  ModelPass<Dynamic> pass(N);
+  KnotPlan<N> fixed_stop(N);
+  KnotPlan<Dynamic> stop(N);
+  ModelState<N> fixed_at(N);
+  ModelState<Dynamic> at(N);
+  std::mt19937 rng(options().seed + 5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    BrakeInput<N> fixed_in(N);
+    for (Index j = 0; j < N; ++j) {
+      fixed_in.q[j] = 0.5 * (L.q_min[j] + L.q_max[j]) + 0.4 * u(rng) * (L.q_max[j] - L.q_min[j]);
+      fixed_in.dq[j] = 0.8 * u(rng) * L.dq_max[j];
+    }
+    fixed_in.ddq.setZero();
+    BrakeInput<Dynamic> in(N);
+    in.q = fixed_in.q;
+    in.dq = fixed_in.dq;
+    ASSERT_TRUE(model->dynamics(fixed_in.q, fixed_in.dq, fixed_at).ok());
+    ASSERT_TRUE(model->dynamics(in.q, in.dq, at).ok());
+    // The same Pinocchio pass: the same values, bit for bit.
+    EXPECT_TRUE(fixed_at.M == at.M && fixed_at.Mdot == at.Mdot && fixed_at.n == at.n);
+    EXPECT_TRUE(fixed_at.dn_dq_dq == at.dn_dq_dq && fixed_at.dn_dv == at.dn_dv && fixed_at.dg_dq_dq == at.dg_dq_dq);
+    fixed_in.M = in.M = at.M;
+    fixed_in.Mdot = in.Mdot = at.Mdot;
+    fixed_in.n = in.n = at.n;
+    ASSERT_TRUE(fixed_pass.plan(fixed_planner, fixed_in, *model, fixed_stop).ok());
+    ASSERT_TRUE(pass.plan(planner, in, *model, stop).ok());
+    ASSERT_EQ(fixed_stop.knots, stop.knots) << "trial " << trial;
+    EXPECT_EQ(fixed_stop.critical, stop.critical);
+    EXPECT_EQ(fixed_stop.flags, stop.flags);
+    EXPECT_NEAR(fixed_stop.duration, stop.duration, 1e-9);
+    for (int k = 0; k < stop.knots; ++k) {
+      EXPECT_NEAR(fixed_stop.t[k], stop.t[k], 1e-9);
+      EXPECT_LT((fixed_stop.ddq[k] - stop.ddq[k]).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + L.ddq_max.maxCoeff()));
+    }
+  }
+}
+
+TEST(PinocchioModel, FixedSizeModelPassPlansTheDynamicStop) {
+  fixed_size_plans_the_dynamic_stop<7>({1, 2, 3, 4, 5, 6, 7});
+  fixed_size_plans_the_dynamic_stop<3>({1, 2, 4});
 }
 
 }  // namespace

@@ -59,6 +59,11 @@ class PinocchioModel final : public RobotModel<Dynamic> {
   [[nodiscard]] Index dofs() const noexcept override;
   [[nodiscard]] InputError dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
                                     ModelState<Dynamic>& out) noexcept override;
+  /// The same for a fixed joint count N (3, 6 or 7, as the planners compiled into the
+  /// library: instantiations.hpp), so that ModelPass<N> of a CriticalPlanner<N> evaluates
+  /// the model without converting the state. Real-time safe.
+  template <int N>
+  [[nodiscard]] InputError dynamics(const Vector<N>& q, const Vector<N>& dq, ModelState<N>& out) noexcept;
   [[nodiscard]] InputError end_effector(const Vector<Dynamic>& q, ModelState<Dynamic>& out) noexcept override;
 
   /// The joint acceleration under joint torques tau [Nm] at (q, dq) (Pinocchio's ABA)
