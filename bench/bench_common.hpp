@@ -75,12 +75,23 @@ inline Eigen::MatrixXd read_matrix(std::istream& in, const char* label, int n) {
   return A;
 }
 
+/// The limits' torque interface, by the name python/modalbrake/limits.py gives it.
+inline mb::TorqueInterface read_torque_interface(std::istream& in) {
+  expect(in, "torque_interface");
+  std::string name;
+  in >> name;
+  if (name == "actuator") return mb::TorqueInterface::Actuator;
+  if (name == "without_gravity") return mb::TorqueInterface::WithoutGravity;
+  if (name == "compensated") return mb::TorqueInterface::Compensated;
+  fail("states file: unknown torque_interface '" + name + "'");
+}
+
 inline std::vector<Block> read_states(const char* path) {
   std::ifstream in(path);
   if (!in) fail(std::string("cannot open ") + path);
   expect(in, "modalbrake-bench-states");
   int version = 0;
-  if (!(in >> version) || version != 1) fail("states file: unsupported version");
+  if (!(in >> version) || version != 2) fail("states file: unsupported version");
   std::vector<Block> blocks;
   std::string word;
   while (in >> word) {
@@ -101,6 +112,7 @@ inline std::vector<Block> read_states(const char* path) {
     b.limits.tau_min = read_vector(in, "tau_min", b.dofs);
     b.limits.tau_max = read_vector(in, "tau_max", b.dofs);
     b.limits.dtau_max = read_vector(in, "dtau_max", b.dofs);
+    b.limits.torque_interface = read_torque_interface(in);
     b.states.resize(count);
     for (auto& s : b.states) {
       expect(in, "state");

@@ -1,11 +1,14 @@
 // C++ benchmark of the model-checked critical-joint stop: ModelPass::plan with the
-// Pinocchio model of the Panda evaluated at every instant of every pass. Run it through
-// bench/model_stop.py, which writes the states file and times the Python path and Ruckig
-// in the same run (bench/README.md).
+// Pinocchio model of the Panda evaluated at every instant of every pass, under the
+// Panda's limits and torque interface. Run it through bench/model_stop.py, which writes
+// the states file and times the Python path and Ruckig in the same run (bench/README.md).
 //
 // Usage: bench_model_stop STATES PANDA_URDF [--repeats R]
-// Prints one CSV row per block: dofs, median_us, p99_us, worst_state_us, max_call_us,
-// calls_mean, calls_max, critical (stops that kept the critical structure), failures.
+// Prints one CSV row per block and instantiation: dofs, size ("fixed": CriticalPlanner<N>
+// and ModelPass<N> for the block's N, 3 or 7, as a C++ caller who knows its robot writes
+// them; "dynamic": the Eigen::Dynamic ones the Python binding uses), median_us, p99_us,
+// worst_state_us, max_call_us, calls_mean, calls_max, critical (stops that kept the
+// critical structure), failures.
 #include <cstdlib>
 #include <cstring>
 
@@ -13,8 +16,50 @@
 #include "modalbrake/model_pass.hpp"
 #include "modalbrake/pinocchio/pinocchio_model.hpp"
 
+namespace {
+
+using namespace bench;
+
+/// Times the model-checked critical stop of every state of `block` with planners of N
+/// joints, and prints its CSV row.
+template <int N>
+void time_block(const Block& block, mb::pinocchio::PinocchioModel& model, int repeats, const char* size) {
+  const int n = block.dofs;
+  mb::CriticalPlanner<N> planner{mb::JointLimits<N>(block.limits)};
+  mb::ModelPass<N> pass(n);
+  mb::KnotPlan<N> out(n);
+  std::vector<mb::BrakeInput<N>, Eigen::aligned_allocator<mb::BrakeInput<N>>> inputs;
+  for (const State& s : block.states) {
+    mb::BrakeInput<N> in(n);
+    in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+    inputs.push_back(in);
+  }
+  std::vector<int> calls(inputs.size());
+  auto plan = [&](std::size_t s, int) {
+    const bool ok = pass.plan(planner, inputs[s], model, out).ok();
+    escape(&out);
+    calls[s] = pass.planner_calls();
+    return ok;
+  };
+  warm_up(200, [&] {
+    for (std::size_t s = 0; s < inputs.size(); ++s) plan(s, 0);
+  });
+  const Timing t = time_calls(inputs.size(), repeats, plan);
+  double calls_sum = 0.0;
+  int calls_max = 0, critical = 0;
+  for (std::size_t s = 0; s < inputs.size(); ++s) {
+    (void)pass.plan(planner, inputs[s], model, out);
+    critical += out.critical;
+    calls_sum += calls[s];
+    calls_max = std::max(calls_max, calls[s]);
+  }
+  std::printf("%d,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu\n", n, size, t.median_us, t.p99_us, t.worst_state_us,
+              t.max_call_us, calls_sum / double(inputs.size()), calls_max, critical, t.failures);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  using namespace bench;
   program_name = "bench_model_stop";
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s STATES PANDA_URDF [--repeats R]\n", argv[0]);
@@ -23,7 +68,7 @@ int main(int argc, char** argv) {
   int repeats = 20;
   for (int i = 3; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::atoi(argv[i + 1]);
-  std::printf("dofs,median_us,p99_us,worst_state_us,max_call_us,calls_mean,calls_max,critical,failures\n");
+  std::printf("dofs,size,median_us,p99_us,worst_state_us,max_call_us,calls_mean,calls_max,critical,failures\n");
   for (const Block& block : read_states(argv[1])) {
     mb::pinocchio::ModelSpec spec;
     if (block.dofs == 3) spec.moving_joints = {1, 2, 4};  // the study's robot; 7: every arm joint
@@ -31,39 +76,14 @@ int main(int argc, char** argv) {
     spec.ee_frame = "panda_hand_tcp";
     mb::pinocchio::LoadResult loaded = mb::pinocchio::PinocchioModel::from_urdf_file(argv[2], spec);
     if (!loaded) fail(loaded.error);
-    mb::pinocchio::PinocchioModel& model = *loaded.model;
-    const int n = block.dofs;
-    mb::CriticalPlanner<mb::Dynamic> planner(block.limits);
-    mb::ModelPass<mb::Dynamic> pass(n);
-    mb::KnotPlan<mb::Dynamic> out(n);
-    std::vector<mb::BrakeInput<mb::Dynamic>> inputs;
-    for (const State& s : block.states) {
-      mb::BrakeInput<mb::Dynamic> in(n);
-      in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
-      inputs.push_back(in);
+    if (block.dofs == 7) {
+      time_block<7>(block, *loaded.model, repeats, "fixed");
+    } else if (block.dofs == 3) {
+      time_block<3>(block, *loaded.model, repeats, "fixed");
+    } else {
+      fail("bench_model_stop times the Panda's 3- and 7-DoF blocks, not " + std::to_string(block.dofs));
     }
-    std::vector<int> calls(inputs.size());
-    int critical = 0;
-    auto plan = [&](std::size_t s, int) {
-      const bool ok = pass.plan(planner, inputs[s], model, out).ok();
-      escape(&out);
-      calls[s] = pass.planner_calls();
-      return ok;
-    };
-    warm_up(200, [&] {
-      for (std::size_t s = 0; s < inputs.size(); ++s) plan(s, 0);
-    });
-    const Timing t = time_calls(inputs.size(), repeats, plan);
-    double calls_sum = 0.0;
-    int calls_max = 0;
-    for (std::size_t s = 0; s < inputs.size(); ++s) {
-      (void)pass.plan(planner, inputs[s], model, out);
-      critical += out.critical;
-      calls_sum += calls[s];
-      calls_max = std::max(calls_max, calls[s]);
-    }
-    std::printf("%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu\n", n, t.median_us, t.p99_us, t.worst_state_us, t.max_call_us,
-                calls_sum / double(inputs.size()), calls_max, critical, t.failures);
+    time_block<mb::Dynamic>(block, *loaded.model, repeats, "dynamic");
   }
   return 0;
 }

@@ -160,17 +160,19 @@ def draw_blocks(count: int, seed: int, ddq_fraction: float,
 
 
 def write_states(path: Path, blocks: list[tuple[object, list[dict]]]) -> None:
-    """Text format read by bench_common.hpp: labelled rows, matrices row-major, %.17g."""
+    """Text format read by bench_common.hpp: labelled rows, matrices row-major, %.17g; each
+    block's limits with their torque interface (which torque the robot takes: limits.py)."""
     def row(label, values):
         return label + " " + " ".join(f"{v:.17g}" for v in np.ravel(values)) + "\n"
 
     with open(path, "w") as f:
-        f.write("modalbrake-bench-states 1\n")
+        f.write("modalbrake-bench-states 2\n")
         for robot, states in blocks:
             L = robot.limits
             f.write(f"block dofs {robot.dofs} states {len(states)}\n")
             for name in ("q_min", "q_max", "dq_max", "ddq_max", "dddq_max", "tau_min", "tau_max", "dtau_max"):
                 f.write(row(name, getattr(L, name)))
+            f.write(f"torque_interface {L.torque_interface}\n")
             for i, s in enumerate(states):
                 f.write(f"state {i}\n")
                 for name in ("q", "dq", "ddq", "n", "M", "Mdot"):

@@ -8,8 +8,9 @@ One command (see bench/README.md)::
 
 Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with joints 1,
 2, 4 moving; bench/common.py), write them to a text file, build and run
-``bench_model_stop`` (ModelPass<Dynamic>::plan of the critical stop with the C++
-Pinocchio model at every instant of every pass, timed per call in C++). Then, in the
+``bench_model_stop`` (ModelPass::plan of the critical stop with the C++ Pinocchio model at
+every instant of every pass, timed per call in C++, with planners of the robot's fixed
+joint count and with the Eigen::Dynamic ones the binding uses). Then, in the
 same process and on the same states: ``robot.plan(planner, state)`` (the same C++ call
 through the binding, argument conversion included), the model pass written in Python on
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
@@ -87,7 +88,7 @@ def main() -> None:
     sys.stderr.write(done.stderr)
     if done.returncode != 0:
         sys.exit(f"bench_model_stop failed ({done.returncode})")
-    cpp = {int(r["dofs"]): r for r in csv.DictReader(io.StringIO(done.stdout))}
+    cpp = {(int(r["dofs"]), r["size"]): r for r in csv.DictReader(io.StringIO(done.stdout))}
 
     rows = {}
     for robot, states in blocks:
@@ -107,22 +108,26 @@ def main() -> None:
     phase("done")
 
     print("\n-- Model-checked critical stop (times in us; x = ratio to Ruckig's calculate in the same run) --")
-    header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'robot.plan':>10} "
-              f"{'worst':>8} {'Python ref':>10} {'worst':>8} {'Py/C++':>6} {'Ruckig':>7} {'worst':>7}")
+    header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'dynamic':>8} "
+              f"{'worst':>8} {'robot.plan':>10} {'worst':>8} {'Python ref':>10} {'worst':>8} {'Py/C++':>6} "
+              f"{'Ruckig':>7} {'worst':>7}")
     print_header(header)
     for n in sorted(rows, reverse=True):
-        c, r = cpp[n], rows[n]
+        c, d, r = cpp[n, "fixed"], cpp[n, "dynamic"], rows[n]
         med, worst = float(c["median_us"]), float(c["worst_state_us"])
         R = r["ruckig"]
         print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['worst']:7.1f} "
-              f"{float(c['calls_mean']):5.2f} {r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
+              f"{float(c['calls_mean']):5.2f} {float(d['median_us']):8.1f} {float(d['worst_state_us']):8.1f} "
+              f"{r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
               f"{r['python']['median']:10.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
               f"{R['median']:7.2f} {R['worst']:7.2f}")
-    print("C++ = ModelPass::plan in bench_model_stop (median over calls, worst = slowest state's median); "
-          "calls = planner calls per stop (mean);\nrobot.plan = the same from Python through the binding; "
-          "Python ref = the model pass in Python on pin (prototypes/python_model_pass.py), median over its states;\n"
-          "Py/C++ = its median over the C++ median; Ruckig = otg.calculate from Python (velocity interface).")
-    c7 = cpp.get(7)
+    print("C++ = ModelPass<N>::plan with CriticalPlanner<N> of the robot's joint count N in bench_model_stop "
+          "(median over calls, worst = slowest state's median);\ncalls = planner calls per stop (mean); "
+          "dynamic = the same with N = Eigen::Dynamic, as the binding plans; robot.plan = that from Python through "
+          "the binding;\nPython ref = the model pass in Python on pin (prototypes/python_model_pass.py), median over "
+          "its states; Py/C++ = its median over the C++ median;\nRuckig = otg.calculate from Python (velocity "
+          "interface).")
+    c7 = cpp.get((7, "fixed"))
     if c7:
         R = rows[7]["ruckig"]
         print(f"Target, n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
