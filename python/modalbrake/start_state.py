@@ -86,9 +86,8 @@ def admit_torque(n, dofs: int, joints: Optional[Sequence[int]] = None) -> np.nda
 def _within_range(value, name: str, dofs: int, joints) -> np.ndarray:
     x = finite_vector(value, name, dofs)
     bound, unit = CORE_RANGES[name]
-    beyond = np.flatnonzero(np.abs(x) > bound)
-    if beyond.size:
-        j = int(beyond[0])
+    if np.abs(x).max() > bound:
+        j = int(np.flatnonzero(np.abs(x) > bound)[0])
         raise InvalidInputError(f"{name} of joint {joints[j]} = {x[j]:g} {unit} is out of range: the planners "
                                 f"take |{name}| <= {bound:g} {unit}, beyond any robot arm's state",
                                 code=Result.ErrorOutOfRange.value, field=name, index=j, value=float(x[j]),
@@ -105,22 +104,27 @@ def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optiona
     L = limits
     q, dq, ddq = (np.asarray(x, dtype=float).reshape(-1) for x in (q, dq, ddq))
     joints = range(1, L.dofs + 1) if joints is None else list(joints)
-    # (quantity, value, beyond, bound, unit), one vector operation each: the check runs on every plan.
-    checks = [("q", q, (q < L.q_min) | (q > L.q_max), np.where(q < L.q_min, L.q_min, L.q_max), "rad"),
-              ("dq", np.abs(dq), np.abs(dq) > L.dq_max, L.dq_max, "rad/s"),
-              ("ddq", np.abs(ddq), np.abs(ddq) > L.ddq_max, L.ddq_max, "rad/s^2")]
+    # (quantity, value, beyond, bound, unit), one vector operation each, the bound only where
+    # a joint is beyond: the check runs on every plan, and nearly every start is inside.
+    checks = [("q", q, (q < L.q_min) | (q > L.q_max), lambda: np.where(q < L.q_min, L.q_min, L.q_max), "rad"),
+              ("dq", np.abs(dq), np.abs(dq) > L.dq_max, lambda: L.dq_max, "rad/s"),
+              ("ddq", np.abs(ddq), np.abs(ddq) > L.ddq_max, lambda: L.ddq_max, "rad/s^2")]
     n_beyond = np.zeros(L.dofs, dtype=bool)
     if n is not None:
         n = np.asarray(n, dtype=float).reshape(-1)
         n_beyond = ~_inside_torque_bounds(L, n)
-        checks.append(("n", n, n_beyond, _torque_bound(L, n), "Nm"))
+        checks.append(("n", n, n_beyond, lambda: _torque_bound(L, n), "Nm"))
     if M is not None and np.shape(M) == (L.dofs, L.dofs):  # another size: the core refuses it
         # without n, the planners take n = 0: the torque they bound is M ddq
         n_or_zero = np.zeros(L.dofs) if n is None else n
         tau = L.bounded_torque(np.asarray(M, dtype=float) @ ddq + n_or_zero, n_or_zero)
-        checks.append(("tau", tau, ~n_beyond & ~_inside_torque_bounds(L, tau), _torque_bound(L, tau), "Nm"))
-    return [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit)
-            for quantity, value, beyond, bound, unit in checks for j in np.flatnonzero(beyond)]
+        checks.append(("tau", tau, ~n_beyond & ~_inside_torque_bounds(L, tau), lambda: _torque_bound(L, tau), "Nm"))
+    found = []
+    for quantity, value, beyond, bound_of, unit in checks:
+        if beyond.any():
+            bound = bound_of()
+            found += [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit) for j in np.flatnonzero(beyond)]
+    return found
 
 
 def n_beyond_torque_bounds(limits, n) -> bool:
@@ -142,8 +146,11 @@ def torque_inside(limits, n: np.ndarray) -> np.ndarray:
     the span inside the bound it passes. The planners bound M ddq by [tau_min - n, tau_max - n],
     empty for such an n: the actuators cannot hold the start's torque, and the stop planned
     under the n taken inside keeps braking torque of both signs."""
+    inside = _inside_torque_bounds(limits, n)
+    if inside.all():
+        return n
     margin = TORQUE_INSIDE_SHARE * (limits.tau_max - limits.tau_min)
-    return np.where(_inside_torque_bounds(limits, n), n, np.clip(n, limits.tau_min + margin, limits.tau_max - margin))
+    return np.where(inside, n, np.clip(n, limits.tau_min + margin, limits.tau_max - margin))
 
 
 def flags(found: list) -> frozenset:

@@ -36,9 +36,8 @@ def finite_vector(value, name: str, size: int) -> np.ndarray:
 def check_finite(x: np.ndarray, name: str, unit: Optional[str] = None, label: Optional[str] = None) -> None:
     """InvalidInputError naming the first NaN or infinite entry of the vector ``x``, its unit
     in brackets unless ``unit`` is None; the message names it ``label`` (default ``name``)."""
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
-        i = int(bad[0])
+    if not np.isfinite(x).all():
+        i = int(np.flatnonzero(~np.isfinite(x))[0])
         unit_text = "" if unit is None else f" [{unit}]"
         raise InvalidInputError(f"{label or name}[{i}] = {x[i]:g} must be finite{unit_text}",
                                 code=Result.ErrorNotFinite.value, field=name, index=i, value=float(x[i]))
