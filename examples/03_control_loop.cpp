@@ -6,7 +6,10 @@
 // RK4 at 4 kHz with the torque held over each 1 ms cycle. A computed-torque controller,
 // shaped like a libfranka torque callback, tracks the reference motion; at the trigger
 // the same callback plans the critical-joint stop with the robot model (ModelPass,
-// Pinocchio at every instant of every pass) inside that one cycle and tracks it.
+// Pinocchio at every instant of every pass) inside that one cycle and tracks it. As with
+// libfranka, the callback returns the joint torque command without gravity, the robot
+// adds g(q), and the limits are held in that interface (TorqueInterface::WithoutGravity):
+// the joint torque within tau_max, the command's rate within dtau_max.
 //
 // Usage: example_03_control_loop PANDA_URDF
 #include <algorithm>
@@ -91,6 +94,7 @@ int main(int argc, char** argv) {
   limits.tau_max.setConstant(87.0);
   limits.tau_min = -limits.tau_max;
   limits.dtau_max.setConstant(1000.0);
+  limits.torque_interface = TorqueInterface::WithoutGravity;  // libfranka's torque command
 
   // Everything the loop touches is allocated here, once.
   CriticalPlanner<Dynamic> planner(limits);
@@ -99,7 +103,8 @@ int main(int argc, char** argv) {
   BrakeInput<Dynamic> trigger_state(n);
   BrakeSample<Dynamic> now(n), next(n);
   ModelState<Dynamic> at(n);
-  Vec q_d(n), dq_d(n), ddq_d(n), dq_next(n), ddq_next(n), q_next(n), ddq_c(n), tau(n), tau_last(n), ddq_plant(n);
+  Vec q_d(n), dq_d(n), ddq_d(n), dq_next(n), ddq_next(n), q_next(n), ddq_c(n), command(n), g(n), joint(n),
+      tau_last(n), command_last(n), ddq_plant(n);
 
   Motion motion;
   motion.dq_cruise = 0.99 * limits.dq_max;
@@ -113,7 +118,8 @@ int main(int argc, char** argv) {
   std::vector<double> cycle_times;
   cycle_times.reserve(4000);
 
-  // The torque callback: called once per cycle with the measured state, returns tau_J.
+  // The torque callback: called once per cycle with the measured state, returns the joint
+  // torque command without gravity (the robot adds it).
   auto callback = [&](const RobotState& robot, double t) -> const Vec& {
     if (!braking && t >= t_trigger) {
       // Measured q, dq and the acceleration the held torque gives (the plant's, as the
@@ -143,32 +149,37 @@ int main(int argc, char** argv) {
       ddq_d = (dq_next - dq_d) / kCycle;
     }
     (void)model.dynamics(robot.q, robot.dq, at);
+    (void)model.gravity(robot.q, g);
     ddq_c = ddq_d + kKp * (q_d - robot.q) + kKd * (dq_d - robot.dq);
-    tau.noalias() = at.M * ddq_c;
-    tau += at.n;
-    return tau;
+    command.noalias() = at.M * ddq_c;
+    command += at.n - g;
+    return command;
   };
 
   RobotState robot{Vec(n), Vec(n)};
   motion.sample(0.0, robot.q, robot.dq, ddq_d);
   tau_last.setZero();
+  command_last.setZero();
   Vec k1q(n), k1v(n), k2q(n), k2v(n), k3q(n), k3v(n), k4q(n), k4v(n), qs(n), vs(n);
   for (int k = 0;; ++k) {
     const double t = k * kCycle;
     if (braking && (!planned.ok() || t - trigger_time > stop.duration + kSettle)) break;
     const auto start = std::chrono::steady_clock::now();
-    const Vec& command = callback(robot, t);
+    const Vec& sent = callback(robot, t);
     cycle_times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    const Vec applied = command.cwiseMax(limits.tau_min).cwiseMin(limits.tau_max);
+    (void)plant.gravity(robot.q, joint);  // the robot adds gravity to the command
+    joint += sent;
+    const Vec applied = joint.cwiseMax(limits.tau_min).cwiseMin(limits.tau_max);
     if (braking && t > trigger_time) {
       for (Index j = 0; j < n; ++j) {
-        worst_tau = std::max(worst_tau, std::abs(command[j]) / limits.tau_max[j]);
-        worst_dtau = std::max(worst_dtau, std::abs(command[j] - tau_last[j]) / kCycle / limits.dtau_max[j]);
+        worst_tau = std::max(worst_tau, std::abs(joint[j]) / limits.tau_max[j]);
+        worst_dtau = std::max(worst_dtau, std::abs(sent[j] - command_last[j]) / kCycle / limits.dtau_max[j]);
       }
       if (rest_time < 0.0 && robot.dq.cwiseAbs().maxCoeff() < kRest) rest_time = t - trigger_time;
       if (robot.dq.cwiseAbs().maxCoeff() >= kRest) rest_time = -1.0;  // rest means staying at rest
     }
     tau_last = applied;
+    command_last = sent;
     const double h = kCycle / kSubsteps;  // RK4 of the plant, torque held
     for (int s = 0; s < kSubsteps; ++s) {
       (void)plant.forward_dynamics(robot.q, robot.dq, applied, k1v);
@@ -205,7 +216,8 @@ int main(int argc, char** argv) {
               1e3 * (rest_time - stop.duration));
   std::printf("rest position error max |q - q_stop| = %.2e rad, end effector %.2e m from the prediction\n",
               (robot.q - stop.q_stop).cwiseAbs().maxCoeff(), (reached_ee.ee_position - planned_ee.ee_position).norm());
-  std::printf("largest |tau_J| / tau_max = %.4f, largest |dtau_J/dt| / dtau_max = %.4f (1 ms differences)\n",
+  std::printf("largest |tau_J| / tau_max = %.4f, largest rate of the command (without gravity) / dtau_max = %.4f "
+              "(1 ms differences)\n",
               worst_tau, worst_dtau);
   // The example fails where the robot does not come to rest where and when planned.
   const bool ok = rest_time > 0.0 && std::abs(rest_time - stop.duration) < 0.02 &&

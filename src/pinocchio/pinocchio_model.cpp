@@ -205,6 +205,15 @@ InputError PinocchioModel::end_effector(const Vector<Dynamic>& q, ModelState<Dyn
   return {};
 }
 
+InputError PinocchioModel::gravity(const Vector<Dynamic>& q, Vector<Dynamic>& g) noexcept {
+  Impl& m = *impl_;
+  if (auto e = m.load(q); !e) return e;
+  if (g.size() != m.model.nv)
+    return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(g.size()), double(m.model.nv));
+  g = pin::computeGeneralizedGravity(m.model, m.data, m.q);
+  return {};
+}
+
 InputError PinocchioModel::forward_dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
                                             const Vector<Dynamic>& tau, Vector<Dynamic>& ddq) noexcept {
   Impl& m = *impl_;

@@ -71,6 +71,9 @@ TEST(PinocchioModel, DerivativesAreThoseOfItsOwnMassMatrixAndN) {
       ASSERT_TRUE(model->dynamics(Vec(q - h * dq), zero, behind).ok());
       const Eigen::VectorXd dg = (ahead.n - behind.n) / (2 * h);
       EXPECT_LT((dg - at.dg_dq_dq).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + dg.cwiseAbs().maxCoeff()));
+      Vec g(n);
+      ASSERT_TRUE(model->gravity(Vec(q + h * dq), g).ok());
+      EXPECT_LT((g - ahead.n).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + g.cwiseAbs().maxCoeff()));
       // ABA inverts the dynamics M ddq + n.
       const Vec tau = at.M * ddq + at.n;
       Vec back(n);

@@ -66,6 +66,9 @@ class PinocchioModel final : public RobotModel<Dynamic> {
   [[nodiscard]] InputError dynamics(const Vector<N>& q, const Vector<N>& dq, ModelState<N>& out) noexcept;
   [[nodiscard]] InputError end_effector(const Vector<Dynamic>& q, ModelState<Dynamic>& out) noexcept override;
 
+  /// The gravity torque g(q) [Nm], the share of n that a robot which compensates gravity
+  /// itself adds to the command (Franka: torque_interface.hpp). Real-time safe.
+  [[nodiscard]] InputError gravity(const Vector<Dynamic>& q, Vector<Dynamic>& g) noexcept;
   /// The joint acceleration under joint torques tau [Nm] at (q, dq) (Pinocchio's ABA)
   /// [rad/s^2]: the plant of a simulation. Real-time safe.
   [[nodiscard]] InputError forward_dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
