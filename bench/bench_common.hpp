@@ -8,6 +8,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <fstream>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -147,22 +149,9 @@ inline double percentile(std::vector<double> v, double p) {  // nearest rank
   return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
 }
 
-/// Times `op(s, r)` for every state s, `repeats` cycles r over all states (state order
-/// inside each cycle), each call on its own. `op` returns false on a failed call.
+/// Statistics of `samples` (state s's repeat r at s * repeats + r) of `count` states.
 /// worst_state_us is the largest per-state median over the repeats.
-template <class Op>
-Timing time_calls(std::size_t count, int repeats, Op&& op) {
-  std::vector<double> samples(count * std::size_t(repeats));
-  std::size_t failures = 0;
-  for (int r = 0; r < repeats; ++r) {
-    for (std::size_t s = 0; s < count; ++s) {
-      const auto t0 = Clock::now();
-      const bool ok = op(s, r);
-      const auto t1 = Clock::now();
-      samples[s * std::size_t(repeats) + std::size_t(r)] = std::chrono::duration<double, std::micro>(t1 - t0).count();
-      if (!ok) ++failures;
-    }
-  }
+inline Timing summarize(const std::vector<double>& samples, std::size_t count, int repeats, std::size_t failures) {
   Timing t;
   t.calls = samples.size();
   t.failures = failures;
@@ -174,6 +163,41 @@ Timing time_calls(std::size_t count, int repeats, Op&& op) {
     t.worst_state_us = std::max(t.worst_state_us, percentile(std::move(mine), 0.5));
   }
   return t;
+}
+
+/// Times each of `ops` (op(s, r)) for every state s, `repeats` cycles r over all states
+/// (state order inside each cycle), each call on its own; the ops take turns on every
+/// state, so that a machine that slows down slows them alike. An op returns false on a
+/// failed call.
+template <class... Ops>
+std::array<Timing, sizeof...(Ops)> time_calls_side_by_side(std::size_t count, int repeats, Ops&&... ops) {
+  constexpr std::size_t kOps = sizeof...(Ops);
+  std::array<std::vector<double>, kOps> samples;
+  std::array<std::size_t, kOps> failures{};
+  for (auto& v : samples) v.resize(count * std::size_t(repeats));
+  for (int r = 0; r < repeats; ++r) {
+    for (std::size_t s = 0; s < count; ++s) {
+      std::size_t k = 0;
+      const auto time_one = [&](auto& op) {
+        const auto t0 = Clock::now();
+        const bool ok = op(s, r);
+        const auto t1 = Clock::now();
+        samples[k][s * std::size_t(repeats) + std::size_t(r)] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+        if (!ok) ++failures[k];
+        ++k;
+      };
+      (time_one(ops), ...);
+    }
+  }
+  std::array<Timing, kOps> out;
+  for (std::size_t k = 0; k < kOps; ++k) out[k] = summarize(samples[k], count, repeats, failures[k]);
+  return out;
+}
+
+/// time_calls_side_by_side of one op.
+template <class Op>
+Timing time_calls(std::size_t count, int repeats, Op&& op) {
+  return time_calls_side_by_side(count, repeats, std::forward<Op>(op))[0];
 }
 
 /// Runs `pass()` (every operation on every state) at least once, then until `warmup_ms`

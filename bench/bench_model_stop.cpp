@@ -4,8 +4,9 @@
 // the states file and times the Python path and Ruckig in the same run (bench/README.md).
 //
 // Usage: bench_model_stop STATES PANDA_URDF [--repeats R]
-// Prints one CSV row per block and instantiation: dofs, size ("fixed": CriticalPlanner<N>
-// and ModelPass<N> for the block's N, 3 or 7, as a C++ caller who knows its robot writes
+// Times the two instantiations side by side (they take turns on every state) and prints
+// one CSV row per block and instantiation: dofs, size ("fixed": CriticalPlanner<N> and
+// ModelPass<N> for the block's N, 3 or 7, as a C++ caller who knows its robot writes
 // them; "dynamic": the Eigen::Dynamic ones the Python binding uses), median_us, p99_us,
 // worst_state_us, max_call_us, calls_mean, calls_max, critical (stops that kept the
 // critical structure), failures.
@@ -20,41 +21,61 @@ namespace {
 
 using namespace bench;
 
-/// Times the model-checked critical stop of every state of `block` with planners of N
-/// joints, and prints its CSV row.
+/// The model-checked critical stop of every state of a block with planners of N joints.
 template <int N>
-void time_block(const Block& block, mb::pinocchio::PinocchioModel& model, int repeats, const char* size) {
-  const int n = block.dofs;
-  mb::CriticalPlanner<N> planner{mb::JointLimits<N>(block.limits)};
-  mb::ModelPass<N> pass(n);
-  mb::KnotPlan<N> out(n);
+struct ModelStop {
+  mb::CriticalPlanner<N> planner;
+  mb::ModelPass<N> pass;
+  mb::KnotPlan<N> out;
   std::vector<mb::BrakeInput<N>, Eigen::aligned_allocator<mb::BrakeInput<N>>> inputs;
-  for (const State& s : block.states) {
-    mb::BrakeInput<N> in(n);
-    in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
-    inputs.push_back(in);
+  std::vector<int> calls;
+
+  explicit ModelStop(const Block& block)
+      : planner(mb::JointLimits<N>(block.limits)), pass(block.dofs), out(block.dofs), calls(block.states.size()) {
+    for (const State& s : block.states) {
+      mb::BrakeInput<N> in(block.dofs);
+      in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
+      inputs.push_back(in);
+    }
   }
-  std::vector<int> calls(inputs.size());
-  auto plan = [&](std::size_t s, int) {
+
+  bool plan(std::size_t s, mb::pinocchio::PinocchioModel& model) {
     const bool ok = pass.plan(planner, inputs[s], model, out).ok();
     escape(&out);
     calls[s] = pass.planner_calls();
     return ok;
-  };
-  warm_up(200, [&] {
-    for (std::size_t s = 0; s < inputs.size(); ++s) plan(s, 0);
-  });
-  const Timing t = time_calls(inputs.size(), repeats, plan);
-  double calls_sum = 0.0;
-  int calls_max = 0, critical = 0;
-  for (std::size_t s = 0; s < inputs.size(); ++s) {
-    (void)pass.plan(planner, inputs[s], model, out);
-    critical += out.critical;
-    calls_sum += calls[s];
-    calls_max = std::max(calls_max, calls[s]);
   }
-  std::printf("%d,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu\n", n, size, t.median_us, t.p99_us, t.worst_state_us,
-              t.max_call_us, calls_sum / double(inputs.size()), calls_max, critical, t.failures);
+
+  /// Its CSV row: `t`, and untimed, the planner calls and the stops that kept the
+  /// critical structure.
+  void print(const Timing& t, mb::pinocchio::PinocchioModel& model, const char* size) {
+    double calls_sum = 0.0;
+    int calls_max = 0, critical = 0;
+    for (std::size_t s = 0; s < inputs.size(); ++s) {
+      (void)pass.plan(planner, inputs[s], model, out);
+      critical += out.critical;
+      calls_sum += calls[s];
+      calls_max = std::max(calls_max, calls[s]);
+    }
+    std::printf("%ld,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu\n", long(out.dofs()), size, t.median_us, t.p99_us,
+                t.worst_state_us, t.max_call_us, calls_sum / double(inputs.size()), calls_max, critical, t.failures);
+  }
+};
+
+/// Times the block with planners of its fixed joint count N and with Eigen::Dynamic
+/// ones, side by side, and prints both rows.
+template <int N>
+void time_block(const Block& block, mb::pinocchio::PinocchioModel& model, int repeats) {
+  ModelStop<N> fixed(block);
+  ModelStop<mb::Dynamic> dynamic(block);
+  const auto fixed_plan = [&](std::size_t s, int) { return fixed.plan(s, model); };
+  const auto dynamic_plan = [&](std::size_t s, int) { return dynamic.plan(s, model); };
+  warm_up(200, [&] {
+    for (std::size_t s = 0; s < fixed.inputs.size(); ++s) fixed_plan(s, 0), dynamic_plan(s, 0);
+  });
+  const auto [t_fixed, t_dynamic] = time_calls_side_by_side(fixed.inputs.size(), repeats, fixed_plan, dynamic_plan);
+  fixed.print(t_fixed, model, "fixed");
+  dynamic.print(t_dynamic, model, "dynamic");
 }
 
 }  // namespace
@@ -77,13 +98,12 @@ int main(int argc, char** argv) {
     mb::pinocchio::LoadResult loaded = mb::pinocchio::PinocchioModel::from_urdf_file(argv[2], spec);
     if (!loaded) fail(loaded.error);
     if (block.dofs == 7) {
-      time_block<7>(block, *loaded.model, repeats, "fixed");
+      time_block<7>(block, *loaded.model, repeats);
     } else if (block.dofs == 3) {
-      time_block<3>(block, *loaded.model, repeats, "fixed");
+      time_block<3>(block, *loaded.model, repeats);
     } else {
       fail("bench_model_stop times the Panda's 3- and 7-DoF blocks, not " + std::to_string(block.dofs));
     }
-    time_block<mb::Dynamic>(block, *loaded.model, repeats, "dynamic");
   }
   return 0;
 }
