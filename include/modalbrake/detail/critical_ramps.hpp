@@ -123,9 +123,10 @@ class RampLps {
     if (!lp_.reset(count_rows(f, phase, -1.0) + free, free + 1)) return kInf;
     // t from t_c on: the simplex starts nearer the optimum than from t = 0.
     Index r = 0;
-    const bool feasible = ramp_rows(f, phase, -1.0, [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
+    const auto row = [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
       return keep(add_row(f, r, g, s, h, d, scale, free, t_c), r);
-    });
+    };
+    const bool feasible = ramp_rows(f, phase, -1.0, row);
     if (!feasible) return kInf;
     assert(r <= count_rows(f, phase, -1.0));
     add_upper_rows(f, box_, r);
@@ -153,9 +154,10 @@ class RampLps {
     if (!(t > 0.0) || !set_box(f, phase, t, a, box_)) return false;
     if (!lp_.reset(count_rows(f, phase, t) + free, free)) return false;
     Index r = 0;
-    const bool feasible = ramp_rows(f, phase, t, [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
+    const auto row = [&](const RowDirection<N>& g, double s, double h, double d, double scale) {
       return keep(add_row(f, r, g, s, h, d, scale, -1, t), r);
-    });
+    };
+    const bool feasible = ramp_rows(f, phase, t, row);
     if (!feasible) return false;
     assert(r <= count_rows(f, phase, t));
     add_upper_rows(f, box_, r);
@@ -305,7 +307,7 @@ class RampLps {
     out.smallest = out.signed_g.cwiseMin(0.0).dot(box_.range);
   }
 
-  /// Writes row s g'a + h t <= d (g: direction()) as row r of lp_, scaled by 1 / scale,
+  /// Writes row s g'a + h t <= d (g: direction()) as row r of lp_, scaled by 1 / |scale|,
   /// in the variables y_j >= 0 of a_j = origin_j + sign_j y_j (box_) and t = t_known,
   /// plus t_ref * x[t_column] if t_column >= 0: Kept. A row that holds by
   /// kRedundantMargin on the whole box (and for every t >= t_known) is left out
@@ -314,7 +316,9 @@ class RampLps {
   RowFate add_row(const CriticalFrame<N>& f, Index r, const RowDirection<N>& g, double s, double h, double d,
                   double scale, Index t_column, double t_known) noexcept {
     const Index n = f.limits.dofs(), c = f.c;
-    const double inv = 1.0 / scale;
+    // By its magnitude: a limit the state already passes (a negative room) keeps the
+    // inequality's direction; an empty one is written unscaled.
+    const double inv = scale != 0.0 ? 1.0 / std::abs(scale) : 1.0;
     const double bound = (d - s * g.at_origin - h * t_known) * inv;
     const double t_coefficient = h * f.t_ref * inv;
     const double largest = (s > 0.0 ? g.largest : -g.smallest) * inv;  // of the left side over the box

@@ -79,7 +79,8 @@ class CriticalRates {
       R_down_[k] = limits.dtau_max - reserve + shift;
       bounds_on_Mddq(limits, at ? at->n : in.n, lo_[k], hi_[k]);
     }
-    for (Phase phase : {Phase::Entry, Phase::Lead, Phase::Middle, Phase::Exit}) set_rows(phase, phase_rows_[int(phase)]);
+    for (Phase phase : {Phase::Entry, Phase::Lead, Phase::Middle, Phase::Exit})
+      set_rows(phase, phase_rows_[int(phase)]);
   }
 
   /// The mass matrices the limits are held under: M at the trigger (at t = 0), then the
