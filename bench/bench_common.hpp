@@ -182,7 +182,8 @@ std::array<Timing, sizeof...(Ops)> time_calls_side_by_side(std::size_t count, in
         const auto t0 = Clock::now();
         const bool ok = op(s, r);
         const auto t1 = Clock::now();
-        samples[k][s * std::size_t(repeats) + std::size_t(r)] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+        samples[k][s * std::size_t(repeats) + std::size_t(r)] =
+            std::chrono::duration<double, std::micro>(t1 - t0).count();
         if (!ok) ++failures[k];
         ++k;
       };

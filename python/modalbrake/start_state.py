@@ -123,7 +123,8 @@ def excesses(limits, q, dq, ddq, n: Optional[np.ndarray] = None, joints: Optiona
     for quantity, value, beyond, bound_of, unit in checks:
         if beyond.any():
             bound = bound_of()
-            found += [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit) for j in np.flatnonzero(beyond)]
+            found += [Excess(quantity, joints[j], float(value[j]), float(bound[j]), unit)
+                      for j in np.flatnonzero(beyond)]
     return found
 
 
