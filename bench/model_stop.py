@@ -107,7 +107,8 @@ def main() -> None:
         rows[n] = dict(binding=binding, python=python, ruckig=ruck)
     phase("done")
 
-    print("\n-- Model-checked critical stop (times in us; x = ratio to Ruckig's calculate in the same run) --")
+    print("\n-- Model-checked critical stop (times in us; x = the median's and the slowest state's ratio to Ruckig's "
+          "median calculate in the same run) --")
     header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'dynamic':>8} "
               f"{'worst':>8} {'robot.plan':>10} {'worst':>8} {'Python ref':>10} {'worst':>8} {'Py/C++':>6} "
               f"{'Ruckig':>7} {'worst':>7}")
@@ -116,7 +117,7 @@ def main() -> None:
         c, d, r = cpp[n, "fixed"], cpp[n, "dynamic"], rows[n]
         med, worst = float(c["median_us"]), float(c["worst_state_us"])
         R = r["ruckig"]
-        print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['worst']:7.1f} "
+        print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['median']:7.1f} "
               f"{float(c['calls_mean']):5.2f} {float(d['median_us']):8.1f} {float(d['worst_state_us']):8.1f} "
               f"{r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
               f"{r['python']['median']:10.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
@@ -131,7 +132,7 @@ def main() -> None:
     if c7:
         R = rows[7]["ruckig"]
         print(f"Target, n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
-              f"slowest state <= 75x (measured {float(c7['worst_state_us']) / R['worst']:.1f}x), >= 20x faster "
+              f"slowest state <= 75x (measured {float(c7['worst_state_us']) / R['median']:.1f}x), >= 20x faster "
               f"than the Python path (measured {rows[7]['python']['median'] / float(c7['median_us']):.0f}x)")
 
 
