@@ -8,7 +8,8 @@ measure each other), takes its table from its output and writes it into the page
 the markers ``<!-- results_page: NAME -->`` and ``<!-- /results_page -->``, headed by the
 command, the date and the machine the benchmark printed at its start (CPU model, cores,
 load average). The prose around the tables is the page's own and is kept. It prints the
-README's "computation" row from the same run; ``--readme`` writes it into README.md too.
+README's "computation" row from the same run; ``--readme`` writes it into README.md too,
+and, from the planner and model-stop tables, the README's plan-time table.
 ``--quick`` runs CI-size counts: it shows the script works, its numbers are not the page's.
 
 ``--study DIR`` writes what a run of the paper's study (``modalbrake reproduce --out DIR``)
@@ -132,6 +133,53 @@ def readme_row(planner_table: str, model_table: str) -> str:
             f"{cell['critical']}{model} |")
 
 
+def fields(table: str, *first: str) -> list:
+    """The fields of the first line of ``table`` whose fields begin with ``first``."""
+    return next(line.split() for line in table.splitlines() if tuple(line.split()[:len(first)]) == first)
+
+
+def time_cell(us: float) -> str:
+    return f"{us:.2g} us" if us < 10 else f"{us:.0f} us"
+
+
+def ratio_cell(x: float) -> str:
+    return f"{x:.2g}" if x < 10 else f"{x:.0f}"
+
+
+def readme_timing(planner_table: str, model_table: str, machines: str) -> str:
+    """The README's plan-time table (n = 7) from the planner and model-stop tables of one
+    run: each time beside its ratio to Ruckig's median call in the same benchmark, the
+    issue's targets in brackets. The columns are those the two benchmarks print."""
+    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    rows = []
+    ruckig_planner = float(fields(planner_table, "7", "critical")[6])
+    for method, targets in (("direct", ""), ("critical", " (5, 20)")):
+        f = fields(planner_table, "7", method)
+        median, slowest = float(f[2]), float(f[4])
+        rows.append((f"`{method}`, frozen M (C++)", median, slowest,
+                     f"{ratio_cell(median / ruckig_planner)}, {ratio_cell(slowest / ruckig_planner)}{targets}"))
+    m = [float(x) for x in fields(model_table, "7")]
+    ruckig_model = m[13]
+    rows += [("`critical` with the Pinocchio model (C++ `ModelPass<7>`)", m[1], m[2],
+              f"{ratio_cell(m[3])}, {ratio_cell(m[4])} (25, 75)"),  # as bench/model_stop.py printed them
+             ("the same, `Eigen::Dynamic` sizes (the binding's)", m[6], m[7], ""),
+             ("the same from Python (`robot.plan`)", m[8], m[9], ""),
+             ("the model pass written in Python (the reference)", m[10], m[11],
+              f"{m[12]:.0f} times the C++ median (20)")]
+    lines = ["<!-- results_page: readme_timing -->",
+             f"Written by `bench/results_page.py --readme` on {date} from `bench/planner.py` and "
+             f"`bench/model_stop.py` ({machines}): n = 7, 1000 seeded Panda states; x Ruckig = the median's and "
+             f"the slowest state's ratio to Ruckig's median `calculate` call from Python in the same benchmark "
+             f"({time_cell(ruckig_planner)} and {time_cell(ruckig_model)}), the targets in brackets:",
+             "",
+             "| n = 7 | median | slowest state | x Ruckig |",
+             "|---|---|---|---|"]
+    lines += [f"| {name} | {time_cell(median)} | {time_cell(slowest)} | {ratios} |"
+              for name, median, slowest, ratios in rows]
+    lines.append("<!-- /results_page -->")
+    return "\n".join(lines)
+
+
 def write_readme(row: str) -> None:
     """Replaces the README's computation row's method cells, keeping its last (the NLP's) cell."""
     text = README.read_text()
@@ -164,7 +212,7 @@ def main() -> None:
     unknown = set(names) - set(BENCHMARKS)
     if unknown:
         p.error(f"--only: unknown benchmark(s) {', '.join(sorted(unknown))}; known: {', '.join(BENCHMARKS)}")
-    regions, tables, failed = {}, {}, []
+    regions, tables, machines, failed = {}, {}, {}, []
     for name in names:
         bench = BENCHMARKS[name]
         command, output = run(bench, args.quick, args.build_dir, args.no_build)
@@ -173,6 +221,7 @@ def main() -> None:
             continue
         regions[name] = region(name, command, output, bench, args.quick)
         tables[name] = table(bench, output)
+        machines[name] = machine(output)
     args.page.write_text(fill(args.page.read_text(), regions))
     print(f"wrote {args.page} ({', '.join(regions) or 'no table'})")
     if "planner" in tables:  # without model_stop's table the row has no "with the model" figure
@@ -181,6 +230,12 @@ def main() -> None:
         if args.readme:
             write_readme(row)
             print(f"wrote {README}")
+    if args.readme and {"planner", "model_stop"} <= set(tables):
+        load = machines["model_stop"].rpartition("load average ")[2]
+        timing = readme_timing(tables["planner"], tables["model_stop"],
+                               f"{machines['planner']}; the model-stop run's load average {load}")
+        README.write_text(fill(README.read_text(), {"readme_timing": timing}, README))
+        print(f"wrote {README} (plan-time table)")
     if failed:
         sys.exit(f"results_page: {', '.join(failed)} failed; their tables are unchanged")
 

@@ -61,6 +61,28 @@ def test_the_readme_row_takes_the_seven_joint_medians():
     assert cells[1:] == ["4.3 us", "15 us", "18 us", "0.74 us", "19 us; 200 us with the model"]
 
 
+MODEL_TABLE = """-- Model-checked critical stop (times in us) --
+ n  C++ med    worst  x med x worst calls  dynamic    worst robot.plan    worst Python ref    worst Py/C++  Ruckig   worst
+ 7    200.5    736.1   84.8   311.9  3.12    218.6    831.3      455.1   1604.6       1232     3712      6    2.36    3.00
+ 3     86.3    246.0  124.9   174.2  3.11    111.8    325.9      174.9    599.9        677     2894      8    0.69    1.41
+Target, n = 7: ..."""
+
+
+def test_the_readme_timing_table_takes_each_time_and_its_ratio_to_its_own_runs_ruckig():
+    planner = results_page.table(results_page.BENCHMARKS["planner"], OUTPUT.replace(
+        " 7 critical        19.23   51.42   58.53", " 7 critical        19.23   51.42   58.53   149.4    1.28"))
+    timing = results_page.readme_timing(planner, MODEL_TABLE, "the machine")
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")[1:]]
+            for line in timing.splitlines() if line.startswith("| `") or line.startswith("| the")}
+    assert rows["`critical`, frozen M (C++)"] == ["19 us", "59 us", "15, 46 (5, 20)"]  # 19.23 / 1.28, 58.53 / 1.28
+    assert rows["`critical` with the Pinocchio model (C++ `ModelPass<7>`)"] == ["200 us", "736 us", "85, 312 (25, 75)"]
+    assert rows["the same from Python (`robot.plan`)"] == ["455 us", "1605 us", ""]
+    assert rows["the model pass written in Python (the reference)"][2] == "6 times the C++ median (20)"
+    assert timing.startswith("<!-- results_page: readme_timing -->") and "the machine" in timing
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert "<!-- results_page: readme_timing -->" in readme
+
+
 # -- the study's table and numbers (bench/study_page.py, bench/study_numbers.py) -----------
 
 study_page = pytest.importorskip("bench.study_page")
