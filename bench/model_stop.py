@@ -11,8 +11,8 @@ Steps: draw seeded random Panda states (7-DoF, and the study's 3-DoF robot with 
 ``bench_model_stop`` (ModelPass::plan of the critical stop with the C++ Pinocchio model at
 every instant of every pass, timed per call in C++, with planners of the robot's fixed
 joint count and with the Eigen::Dynamic ones the binding uses). Then, in the
-same process and on the same states: ``robot.plan(planner, state)`` (the same C++ call
-through the binding, argument conversion included), the model pass written in Python on
+same process and on the same states: ``robot.plan(planner, state)`` (the dynamic-size C++
+call through the binding, argument conversion included), the model pass written in Python on
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
 times on different machines are divided by. Nothing asserts on time.
