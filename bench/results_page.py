@@ -120,12 +120,22 @@ def medians(output: str, first_column: str = "7") -> dict:
     return found
 
 
+def time_cell(us: float) -> str:
+    """A time for a README cell: two significant digits below 10 us, whole us above."""
+    return f"{us:.2g} us" if us < 10 else f"{us:.0f} us"
+
+
+def ratio_cell(x: float) -> str:
+    """A ratio for a README cell, rounded as time_cell rounds."""
+    return f"{x:.2g}" if x < 10 else f"{x:.0f}"
+
+
 def readme_row(planner_table: str, model_table: str) -> str:
     """The README's computation row from the planner and model-stop tables of one run."""
     frozen = medians(planner_table)
     with_model = next((float(line.split()[1]) for line in model_table.splitlines()
                        if line.split()[:1] == ["7"]), None)
-    cell = {m: f"{frozen[m]:.2g} us" if frozen[m] < 10 else f"{frozen[m]:.0f} us" for m in frozen}
+    cell = {m: time_cell(frozen[m]) for m in frozen}
     model = f"; {with_model:.0f} us with the model" if with_model is not None else ""
     return (f"| computation (C++ core, n = 7 median, frozen M: bench/planner.py; with the Pinocchio model: "
             f"bench/model_stop.py; machine and date in [docs/results.md](docs/results.md)) | "
@@ -136,14 +146,6 @@ def readme_row(planner_table: str, model_table: str) -> str:
 def fields(table: str, *first: str) -> list:
     """The fields of the first line of ``table`` whose fields begin with ``first``."""
     return next(line.split() for line in table.splitlines() if tuple(line.split()[:len(first)]) == first)
-
-
-def time_cell(us: float) -> str:
-    return f"{us:.2g} us" if us < 10 else f"{us:.0f} us"
-
-
-def ratio_cell(x: float) -> str:
-    return f"{x:.2g}" if x < 10 else f"{x:.0f}"
 
 
 def readme_timing(planner_table: str, model_table: str, machines: str) -> str:
