@@ -16,17 +16,16 @@
 namespace modalbrake {
 
 /// The rate of the torque that dtau_max bounds (torque_interface.hpp) beyond M dddq +
-/// Mdot ddq, as shift + slope ddq at `at`: the rate of n (Actuator), of C dq, n's rate
-/// less dg/dq dq (WithoutGravity), or none (Compensated). Real-time safe.
+/// Mdot ddq, as shift + slope ddq at `at`, evaluated for that torque (at.rated_torque):
+/// the rate of n (Actuator), of C dq (WithoutGravity), or none (Compensated). Real-time safe.
 template <int N>
-void rate_beyond_Mddq(const ModelState<N>& at, TorqueInterface torque, Vector<N>& shift, Matrix<N>& slope) noexcept {
-  if (!rate_carries_coriolis(torque)) {
+void rate_beyond_Mddq(const ModelState<N>& at, Vector<N>& shift, Matrix<N>& slope) noexcept {
+  if (!rate_carries_coriolis(at.rated_torque)) {
     shift.setZero();
     slope.setZero();
     return;
   }
   shift = at.dn_dq_dq;
-  if (!rate_carries_gravity(torque)) shift -= at.dg_dq_dq;
   slope = at.dn_dv;
 }
 
@@ -70,6 +69,7 @@ class ModelCheck {
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
                                             double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
     ratio = 0.0;
+    at_.rated_torque = limits.torque_interface;
     const double eps = 1e-9 * p.duration;
     for (int k = 0; k < p.knots; ++k) {
       const bool after = k + 1 < p.knots;
@@ -124,7 +124,7 @@ class ModelCheck {
       const double torque = at_.M.row(j).dot(x.ddq) + (carries_n ? at_.n[j] : 0.0);
       ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
     }
-    rate_beyond_Mddq(at_, limits.torque_interface, shift_, slope_);
+    rate_beyond_Mddq(at_, shift_, slope_);
     rate_ = shift_;
     rate_.noalias() += slope_ * x.ddq;
     rate_.noalias() += at_.M * x.dddq;

@@ -102,6 +102,7 @@ class ModelPass {
     evaluations_ = 0;
     check_.start();
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
+    rate_for(planner.limits().torque_interface);
     if (auto e = plan_direct(planner, in, model, direct_[1]); !e) return e;
     if (direct_[1].duration > 0.0) {
       knots_[0].assign(direct_[1], in.dq, sample_);
@@ -135,6 +136,7 @@ class ModelPass {
     check_.start();
     direct_planned_ = false;
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
+    rate_for(planner.limits().torque_interface);
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
     if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
     double ratio = 0.0;
@@ -165,7 +167,7 @@ class ModelPass {
     // The rate beyond M ddq's at ddq0 and at the plateau, largest magnitude per joint,
     // kept free everywhere: the model has no signed rate of n (dtau_shift, dn_dv zero).
     Vector<N>& reserve = direct_model_.dtau_reserve;
-    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, shift_, slope_);
+    rate_beyond_Mddq(trigger_, shift_, slope_);
     rate_ = shift_;
     rate_.noalias() += slope_ * in.ddq;
     reserve = rate_.cwiseAbs();
@@ -175,7 +177,7 @@ class ModelPass {
     rate_.noalias() += slope_ * sample_.ddq;
     reserve = reserve.cwiseMax(rate_.cwiseAbs());
     reserve += kRateMargin * planner.limits().dtau_max;
-    if (auto e = model_along(frozen, in, model, nullptr, direct_model_); !e) return e;
+    if (auto e = model_along(frozen, in, model, false, direct_model_); !e) return e;
     if (auto e = call(planner, in, direct_model_, direct_[1]); !e) return e;
     out = direct_[1];
     return {};
@@ -195,7 +197,7 @@ class ModelPass {
     if (auto e = evaluate(model, in, trigger_); !e) return e;
     critical_model_.timed = true;
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
-    rate_beyond_Mddq(trigger_, planner.limits().torque_interface, critical_model_.dtau_shift, critical_model_.dn_dv);
+    rate_beyond_Mddq(trigger_, critical_model_.dtau_shift, critical_model_.dn_dv);
     if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
     for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
       std::swap(made_from, plan);
@@ -244,6 +246,9 @@ class ModelPass {
     return {};
   }
 
+  /// Has the model evaluated for the rate of the torque that `torque` rate-limits (ModelState::rated_torque).
+  void rate_for(TorqueInterface torque) noexcept { trigger_.rated_torque = at_.rated_torque = torque; }
+
   /// The model at the state `x` (a BrakeInput or a BrakeSample), counted.
   template <class Model, class State>
   [[nodiscard]] InputError evaluate(Model& model, const State& x, ModelState<N>& out) noexcept {
@@ -261,17 +266,16 @@ class ModelPass {
   template <class Model>
   [[nodiscard]] InputError critical_pass(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                          const KnotPlan<N>& from, KnotPlan<N>& plan) noexcept {
-    const TorqueInterface torque = planner.limits().torque_interface;
-    if (auto e = model_along(from, in, model, &torque, critical_model_); !e) return e;
+    if (auto e = model_along(from, in, model, true, critical_model_); !e) return e;
     return call(planner, in, critical_model_, plan);
   }
 
   /// The instants of `p` (model_instants) into `m`, with M, Mdot and n there from the
-  /// model and, given the limits' torque interface, the signed rate of n there (else the
-  /// rates and reserve of `m` at the trigger).
+  /// model and, with `signed_rates`, the signed rate of n there (else the rates and
+  /// reserve of `m` at the trigger).
   template <class Model, class Plan>
-  [[nodiscard]] InputError model_along(const Plan& p, const BrakeInput<N>& in, Model& model,
-                                       const TorqueInterface* signed_rates, StopModel<N>& m) noexcept {
+  [[nodiscard]] InputError model_along(const Plan& p, const BrakeInput<N>& in, Model& model, bool signed_rates,
+                                       StopModel<N>& m) noexcept {
     double t[kMaxModelInstants];
     const int count = model_instants(p, t);
     m.instants = 0;
@@ -281,7 +285,7 @@ class ModelPass {
       ModelInstant<N>& at = *m.add(t[k], at_.M, in);  // count <= kMaxModelInstants
       at.Mdot = at_.Mdot;
       at.n = at_.n;
-      if (signed_rates) rate_beyond_Mddq(at_, *signed_rates, at.dtau_shift, at.dn_dv);
+      if (signed_rates) rate_beyond_Mddq(at_, at.dtau_shift, at.dn_dv);
     }
     return {};
   }

@@ -41,9 +41,7 @@ void bind_modal_limits(nb::module_& m) {
             L.dq_max = to_core(dq_max, n, Field::dq_max); L.ddq_max = to_core(ddq_max, n, Field::ddq_max);
             L.dddq_max = to_core(dddq_max, n, Field::dddq_max); L.tau_min = to_core(tau_min, n, Field::tau_min);
             L.tau_max = to_core(tau_max, n, Field::tau_max); L.dtau_max = to_core(dtau_max, n, Field::dtau_max);
-            if (torque_interface < 0 || torque_interface > int(TorqueInterface::Compensated))
-              throw nb::value_error("torque_interface must be 0 (actuator), 1 (without gravity) or 2 (compensated)");
-            L.torque_interface = TorqueInterface(torque_interface);
+            L.torque_interface = torque_interface_from(torque_interface);
             raise_if_error(validate(L));
             new (self) Limits(std::move(L));
           },

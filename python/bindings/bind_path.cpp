@@ -103,10 +103,8 @@ void bind_path(nb::module_& m) {
       .def(
           "__init__",
           [](Planner* self, const JointLimits<Dynamic>& limits, int torque_interface) {
-            if (torque_interface < 0 || torque_interface > 2)
-              throw nb::value_error("torque_interface must be 0 (Actuator), 1 (WithoutGravity) or 2 (Compensated)");
             JointLimits<Dynamic> L(limits);
-            L.torque_interface = TorqueInterface(torque_interface);
+            L.torque_interface = torque_interface_from(torque_interface);
             new (self) Planner(L);
           },
           "limits"_a, "torque_interface"_a = 0)

@@ -82,14 +82,16 @@ void bind_robot_model(nb::module_& m) {
       .def_prop_ro("locked_configuration", [](const Model& model) { return model.locked_configuration(); })
       .def(
           "dynamics",
-          [](Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& dq) {
+          [](Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& dq, int torque_interface) {
             ModelState<Dynamic> at(model.dofs());
+            at.rated_torque = torque_interface_from(torque_interface);
             raise_if_error(model.dynamics(state_vector(model, q, Field::q), state_vector(model, dq, Field::dq), at));
             return std::make_tuple(Eigen::MatrixXd(at.M), Eigen::MatrixXd(at.Mdot), Eigen::VectorXd(at.n),
-                                   Eigen::VectorXd(at.dn_dq_dq), Eigen::MatrixXd(at.dn_dv),
-                                   Eigen::VectorXd(at.dg_dq_dq));
+                                   Eigen::VectorXd(at.dn_dq_dq), Eigen::MatrixXd(at.dn_dv));
           },
-          "q"_a, "dq"_a, "(M, Mdot, n, dn/dq dq, dn/d(dq), dg/dq dq) at (q [rad], dq [rad/s]).")
+          "q"_a, "dq"_a, "torque_interface"_a = 0,
+          "(M, Mdot, n, dn_r/dq dq, dn/d(dq)) at (q [rad], dq [rad/s]), n_r the share of n whose rate "
+          "the interface limits (robot_model.hpp).")
       .def(
           "end_effector",
           [](Model& model, const Eigen::VectorXd& q) {

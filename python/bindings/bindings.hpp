@@ -10,6 +10,7 @@
 
 #include "modalbrake/input_check.hpp"
 #include "modalbrake/result.hpp"
+#include "modalbrake/torque_interface.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake::python {
@@ -36,6 +37,13 @@ inline Vector<Eigen::Dynamic> to_core(const Eigen::VectorXd& x, Index n, Field f
 inline Matrix<Eigen::Dynamic> to_core(const Eigen::MatrixXd& A, Index n, Field field) {
   raise_if_error(check_square(A, checked_dofs<Eigen::Dynamic>(n), field));
   return Matrix<Eigen::Dynamic>(A);
+}
+
+/// The torque interface from its code in Python (limits.py's TORQUE_INTERFACES order).
+inline TorqueInterface torque_interface_from(int code) {
+  if (code < 0 || code > int(TorqueInterface::Compensated))
+    throw nanobind::value_error("torque_interface must be 0 (actuator), 1 (without gravity) or 2 (compensated)");
+  return TorqueInterface(code);
 }
 
 /// A planner as Python holds it: a planner is a workspace, so each runs one plan at a

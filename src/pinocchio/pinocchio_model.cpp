@@ -30,15 +30,15 @@ struct PinocchioModel::Impl {
   // Pinocchio's own vector types, sized once: the state is copied in before each call.
   Eigen::VectorXd q, v, a, zero;
   Eigen::MatrixXd J;  // 6 x nv frame Jacobian
-  Eigen::MatrixXd dg_dq;  // nv x nv gravity derivative
+  pin::Motion gravity;  // the model's own: set to zero for the passes without gravity
 
-  Impl(pin::Model reduced, pin::FrameIndex ee) : model(std::move(reduced)), data(model), ee_id(ee) {
+  Impl(pin::Model reduced, pin::FrameIndex ee)
+      : model(std::move(reduced)), data(model), ee_id(ee), gravity(model.gravity) {
     q.setZero(model.nq);
     v.setZero(model.nv);
     a.setZero(model.nv);
     zero.setZero(model.nv);
     J.setZero(6, model.nv);
-    dg_dq.setZero(model.nv, model.nv);
   }
 
   /// Copies q, or (q, dq), into Pinocchio's vectors after checking them.
@@ -65,17 +65,23 @@ struct PinocchioModel::Impl {
     // One RNEA-derivative pass at zero acceleration gives M (its upper triangle), n (the
     // torque it computes) and n's partial derivatives. n's velocity part is the quadratic
     // form dq' Gamma_i dq of the Christoffel symbols, so dn/d(dq) = 2 C and
-    // Mdot = C + C^T is its symmetric part: no CRBA, Coriolis-matrix or NLE pass.
+    // Mdot = C + C^T is its symmetric part: no CRBA, Coriolis-matrix or NLE pass. Without
+    // gravity's rate, the pass runs without gravity (n_r = C dq and its derivatives) and
+    // g(q), a plain gravity pass, completes n: cheaper than g's derivative.
+    const bool without_gravity = out.rated_torque == TorqueInterface::WithoutGravity;
+    if (without_gravity) model.gravity.setZero();
     pin::computeRNEADerivatives(model, data, q, v, zero);
+    model.gravity = gravity;
     out.M.template triangularView<Eigen::Upper>() = data.M;
     out.M.template triangularView<Eigen::StrictlyLower>() = data.M.transpose();
     out.n = data.tau;
-    out.dn_dq_dq.noalias() = data.dtau_dq * v;
+    if (rate_carries_coriolis(out.rated_torque))
+      out.dn_dq_dq.noalias() = data.dtau_dq * v;
+    else
+      out.dn_dq_dq.setZero();
     out.dn_dv = data.dtau_dv;
     out.Mdot = 0.5 * (out.dn_dv + out.dn_dv.transpose());
-    dg_dq.setZero();  // Pinocchio accumulates into it
-    pin::computeGeneralizedGravityDerivatives(model, data, q, dg_dq);
-    out.dg_dq_dq.noalias() = dg_dq * v;
+    if (without_gravity) out.n += pin::computeGeneralizedGravity(model, data, q);
     return {};
   }
 };

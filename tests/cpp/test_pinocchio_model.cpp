@@ -65,12 +65,28 @@ TEST(PinocchioModel, DerivativesAreThoseOfItsOwnMassMatrixAndN) {
       at.nonlinear_effects_rate(ddq, rate);
       EXPECT_LT((dM - at.Mdot).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + at.Mdot.cwiseAbs().maxCoeff()));
       EXPECT_LT((dn - rate).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + rate.cwiseAbs().maxCoeff()));
-      // Gravity is n at rest: dg/dt along q + dq t is dg/dq dq.
+      // Evaluated for the rate without gravity: the same M, Mdot, n and dn/d(dq), and
+      // dn_dq_dq less dg/dq dq, gravity being n at rest (dg/dt along q + dq t).
       const Vec zero = Vec::Zero(n);
       ASSERT_TRUE(model->dynamics(Vec(q + h * dq), zero, ahead).ok());
       ASSERT_TRUE(model->dynamics(Vec(q - h * dq), zero, behind).ok());
       const Eigen::VectorXd dg = (ahead.n - behind.n) / (2 * h);
-      EXPECT_LT((dg - at.dg_dq_dq).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + dg.cwiseAbs().maxCoeff()));
+      ModelState<Dynamic> without_gravity(n), compensated(n);
+      without_gravity.rated_torque = TorqueInterface::WithoutGravity;
+      compensated.rated_torque = TorqueInterface::Compensated;
+      ASSERT_TRUE(model->dynamics(q, dq, without_gravity).ok());
+      ASSERT_TRUE(model->dynamics(q, dq, compensated).ok());
+      for (const ModelState<Dynamic>* other : {&without_gravity, &compensated}) {
+        EXPECT_LT((other->M - at.M).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + at.M.cwiseAbs().maxCoeff()));
+        EXPECT_LT((other->Mdot - at.Mdot).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + at.Mdot.cwiseAbs().maxCoeff()));
+        EXPECT_LT((other->n - at.n).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + at.n.cwiseAbs().maxCoeff()));
+        EXPECT_LT((other->dn_dv - at.dn_dv).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + at.dn_dv.cwiseAbs().maxCoeff()));
+      }
+      const Vec coriolis_rate = at.dn_dq_dq - dg;
+      EXPECT_LT((without_gravity.dn_dq_dq - coriolis_rate).cwiseAbs().maxCoeff(),
+                1e-6 * (1.0 + at.dn_dq_dq.cwiseAbs().maxCoeff()));
+      EXPECT_GT(dg.cwiseAbs().maxCoeff(), 1e-3);  // the two differ: gravity's rate is there
+      EXPECT_EQ(compensated.dn_dq_dq.cwiseAbs().maxCoeff(), 0.0);
       Vec g(n);
       ASSERT_TRUE(model->gravity(Vec(q + h * dq), g).ok());
       EXPECT_LT((g - ahead.n).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + g.cwiseAbs().maxCoeff()));
@@ -214,7 +230,7 @@ void fixed_size_plans_the_dynamic_stop(const std::vector<int>& moving) {
     ASSERT_TRUE(model->dynamics(in.q, in.dq, at).ok());
     // The same Pinocchio pass: the same values, bit for bit.
     EXPECT_TRUE(fixed_at.M == at.M && fixed_at.Mdot == at.Mdot && fixed_at.n == at.n);
-    EXPECT_TRUE(fixed_at.dn_dq_dq == at.dn_dq_dq && fixed_at.dn_dv == at.dn_dv && fixed_at.dg_dq_dq == at.dg_dq_dq);
+    EXPECT_TRUE(fixed_at.dn_dq_dq == at.dn_dq_dq && fixed_at.dn_dv == at.dn_dv);
     fixed_in.M = in.M = at.M;
     fixed_in.Mdot = in.Mdot = at.Mdot;
     fixed_in.n = in.n = at.n;

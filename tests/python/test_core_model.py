@@ -30,12 +30,19 @@ def test_the_core_model_is_pin_to_1e_12(name, robot, rng):
     for _ in range(20):
         q = rng.uniform(lo, hi)
         dq = rng.uniform(-1, 1, robot.dofs) * L.dq_max
-        M, Mdot, n, dn_dq_dq, dn_dv, dg_dq_dq = model.dynamics(q, dq)
+        M, Mdot, n, dn_dq_dq, dn_dv = model.dynamics(q, dq)
         dn_dq, dn_dv_pin = robot.nonlinear_effects_derivatives(q, dq)
+        # For the rate without gravity (1): the rate of C dq; compensated (2): none.
+        without_gravity, compensated = (model.dynamics(q, dq, torque_interface=code) for code in (1, 2))
         p, J = model.end_effector(q)
         expected = {"M": (M, robot.mass_matrix(q)), "Mdot": (Mdot, robot.mass_matrix_dot(q, dq)),
                     "n": (n, robot.nonlinear_effects(q, dq)), "dn/dq dq": (dn_dq_dq, dn_dq @ dq),
-                    "dn/d(dq)": (dn_dv, dn_dv_pin), "dg/dq dq": (dg_dq_dq, robot.gravity_derivative(q) @ dq),
+                    "dn/d(dq)": (dn_dv, dn_dv_pin),
+                    "d(C dq)/dq dq": (without_gravity[3], (dn_dq - robot.gravity_derivative(q)) @ dq),
+                    "n without gravity's rate": (without_gravity[2], n), "n compensated": (compensated[2], n),
+                    "M without gravity's rate": (without_gravity[0], M),
+                    "dn/d(dq) without gravity's rate": (without_gravity[4], dn_dv),
+                    "compensated's rate": (compensated[3], np.zeros(robot.dofs)),
                     "ee position": (p, robot.ee_position(q)),
                     "ee Jacobian": (J, robot.ee_jacobian(q))}
         for what, (core, python) in expected.items():

@@ -6,11 +6,14 @@
 #include <Eigen/Core>
 
 #include "modalbrake/result.hpp"
+#include "modalbrake/torque_interface.hpp"
 #include "modalbrake/types.hpp"
 
 namespace modalbrake {
 
 /// The model at one state, sized once. All matrices are dofs x dofs, SI units.
+/// `rated_torque`, set by the caller, says whose rate dn_dq_dq serves
+/// (torque_interface.hpp), so that a model computes only the derivative that torque needs.
 template <int N>
 struct ModelState {
   using Jacobian = Eigen::Matrix<double, 3, N, Eigen::ColMajor, 3, max_rows<N, 1>>;
@@ -18,9 +21,12 @@ struct ModelState {
   Matrix<N> M;         ///< mass matrix M(q), symmetric [kg m^2]
   Matrix<N> Mdot;      ///< dM/dt at (q, dq) = C + C^T [kg m^2/s]
   Vector<N> n;         ///< C(q, dq) dq + g(q) [Nm]
-  Vector<N> dn_dq_dq;  ///< dn/dq dq [Nm/s]: the rate of n along the motion at zero acceleration
-  Matrix<N> dn_dv;     ///< dn/d(dq) [Nm s/rad]: the rate of n is dn_dq_dq + dn_dv ddq
-  Vector<N> dg_dq_dq;  ///< dg/dq dq [Nm/s]: the rate of gravity's share of n along the motion
+  /// dn_r/dq dq [Nm/s], n_r the share of n that the rate-limited torque carries: n
+  /// (Actuator), C dq (WithoutGravity) or none (Compensated, zero): the rate of n_r along
+  /// the motion at zero acceleration.
+  Vector<N> dn_dq_dq;
+  Matrix<N> dn_dv;  ///< dn/d(dq) = dn_r/d(dq) [Nm s/rad]: the rate of n_r is dn_dq_dq + dn_dv ddq
+  TorqueInterface rated_torque = TorqueInterface::Actuator;  ///< read by dynamics(), set by the caller
   Eigen::Vector3d ee_position = Eigen::Vector3d::Zero();  ///< end-effector origin, world frame [m]
   Jacobian ee_jacobian;  ///< its translational Jacobian, world axes (LOCAL_WORLD_ALIGNED) [m/rad]
 
@@ -28,12 +34,11 @@ struct ModelState {
   explicit ModelState(Index dofs = (N == Dynamic ? 0 : N))
       : M(Matrix<N>::Identity(checked_dofs<N>(dofs), dofs)), Mdot(Matrix<N>::Zero(dofs, dofs)),
         n(Vector<N>::Zero(dofs)), dn_dq_dq(Vector<N>::Zero(dofs)), dn_dv(Matrix<N>::Zero(dofs, dofs)),
-        dg_dq_dq(Vector<N>::Zero(dofs)),
         ee_jacobian(Jacobian::Zero(3, dofs)) {}
 
   [[nodiscard]] Index dofs() const noexcept { return M.rows(); }
 
-  /// The rate of n at acceleration ddq, dn/dq dq + dn/d(dq) ddq [Nm/s], into `out`.
+  /// The rate of n_r at acceleration ddq, dn_dq_dq + dn_dv ddq [Nm/s], into `out`.
   void nonlinear_effects_rate(const Vector<N>& ddq, Vector<N>& out) const noexcept {
     out = dn_dq_dq;
     out.noalias() += dn_dv * ddq;
@@ -51,7 +56,8 @@ class RobotModel {
   /// Number of moving joints.
   [[nodiscard]] virtual Index dofs() const noexcept = 0;
 
-  /// M, Mdot, n, dn_dq_dq, dn_dv and dg_dq_dq of `out` at (q [rad], dq [rad/s]). Real-time safe.
+  /// M, Mdot, n, dn_dq_dq (for out.rated_torque) and dn_dv of `out` at (q [rad], dq [rad/s]).
+  /// Real-time safe.
   [[nodiscard]] virtual InputError dynamics(const Vector<N>& q, const Vector<N>& dq, ModelState<N>& out) noexcept = 0;
 
   /// ee_position and ee_jacobian of `out` at q [rad]. Real-time safe.
