@@ -9,7 +9,9 @@
 // ModelPass<N> for the block's N, 3 or 7, as a C++ caller who knows its robot writes
 // them; "dynamic": the Eigen::Dynamic ones the Python binding uses), median_us, p99_us,
 // worst_state_us, max_call_us, calls_mean, calls_max, critical (stops that kept the
-// critical structure), failures.
+// critical structure), failures, evaluations_mean, evaluations_max (model evaluations per
+// stop) and evaluation_us: the median time of one model evaluation at the states, timed
+// side by side with the stops, so that the model's share of a stop is read in one run.
 #include <cstdlib>
 #include <cstring>
 
@@ -27,11 +29,14 @@ struct ModelStop {
   mb::CriticalPlanner<N> planner;
   mb::ModelPass<N> pass;
   mb::KnotPlan<N> out;
+  mb::ModelState<N> at;
   std::vector<mb::BrakeInput<N>, Eigen::aligned_allocator<mb::BrakeInput<N>>> inputs;
-  std::vector<int> calls;
+  std::vector<int> calls, evaluations;
 
   explicit ModelStop(const Block& block)
-      : planner(mb::JointLimits<N>(block.limits)), pass(block.dofs), out(block.dofs), calls(block.states.size()) {
+      : planner(mb::JointLimits<N>(block.limits)), pass(block.dofs), out(block.dofs), at(block.dofs),
+        calls(block.states.size()), evaluations(block.states.size()) {
+    at.rated_torque = planner.limits().torque_interface;
     for (const State& s : block.states) {
       mb::BrakeInput<N> in(block.dofs);
       in.q = s.q; in.dq = s.dq; in.ddq = s.ddq; in.M = s.M; in.Mdot = s.Mdot; in.n = s.n;
@@ -43,22 +48,34 @@ struct ModelStop {
     const bool ok = pass.plan(planner, inputs[s], model, out).ok();
     escape(&out);
     calls[s] = pass.planner_calls();
+    evaluations[s] = pass.model_evaluations();
     return ok;
   }
 
-  /// Its CSV row: `t`, and untimed, the planner calls and the stops that kept the
-  /// critical structure.
-  void print(const Timing& t, mb::pinocchio::PinocchioModel& model, const char* size) {
-    double calls_sum = 0.0;
-    int calls_max = 0, critical = 0;
+  /// One model evaluation at state s, as the stop evaluates the model.
+  bool evaluate(std::size_t s, mb::pinocchio::PinocchioModel& model) {
+    const bool ok = model.dynamics(inputs[s].q, inputs[s].dq, at).ok();
+    escape(&at);
+    return ok;
+  }
+
+  /// Its CSV row: `t`, `evaluation` (one model evaluation), and untimed, the planner
+  /// calls, model evaluations and the stops that kept the critical structure.
+  void print(const Timing& t, const Timing& evaluation, mb::pinocchio::PinocchioModel& model, const char* size) {
+    double calls_sum = 0.0, evaluations_sum = 0.0;
+    int calls_max = 0, evaluations_max = 0, critical = 0;
     for (std::size_t s = 0; s < inputs.size(); ++s) {
       (void)pass.plan(planner, inputs[s], model, out);
       critical += out.critical;
       calls_sum += calls[s];
       calls_max = std::max(calls_max, calls[s]);
+      evaluations_sum += evaluations[s];
+      evaluations_max = std::max(evaluations_max, evaluations[s]);
     }
-    std::printf("%ld,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu\n", long(out.dofs()), size, t.median_us, t.p99_us,
-                t.worst_state_us, t.max_call_us, calls_sum / double(inputs.size()), calls_max, critical, t.failures);
+    const double count = double(inputs.size());
+    std::printf("%ld,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu,%.3f,%d,%.3f\n", long(out.dofs()), size, t.median_us,
+                t.p99_us, t.worst_state_us, t.max_call_us, calls_sum / count, calls_max, critical, t.failures,
+                evaluations_sum / count, evaluations_max, evaluation.median_us);
   }
 };
 
@@ -70,12 +87,15 @@ void time_block(const Block& block, mb::pinocchio::PinocchioModel& model, int re
   ModelStop<mb::Dynamic> dynamic(block);
   const auto fixed_plan = [&](std::size_t s, int) { return fixed.plan(s, model); };
   const auto dynamic_plan = [&](std::size_t s, int) { return dynamic.plan(s, model); };
+  const auto fixed_evaluation = [&](std::size_t s, int) { return fixed.evaluate(s, model); };
+  const auto dynamic_evaluation = [&](std::size_t s, int) { return dynamic.evaluate(s, model); };
   warm_up(200, [&] {
     for (std::size_t s = 0; s < fixed.inputs.size(); ++s) fixed_plan(s, 0), dynamic_plan(s, 0);
   });
-  const auto [t_fixed, t_dynamic] = time_calls_side_by_side(fixed.inputs.size(), repeats, fixed_plan, dynamic_plan);
-  fixed.print(t_fixed, model, "fixed");
-  dynamic.print(t_dynamic, model, "dynamic");
+  const auto [t_fixed, t_dynamic, e_fixed, e_dynamic] = time_calls_side_by_side(
+      fixed.inputs.size(), repeats, fixed_plan, dynamic_plan, fixed_evaluation, dynamic_evaluation);
+  fixed.print(t_fixed, e_fixed, model, "fixed");
+  dynamic.print(t_dynamic, e_dynamic, model, "dynamic");
 }
 
 }  // namespace
@@ -89,7 +109,8 @@ int main(int argc, char** argv) {
   int repeats = 20;
   for (int i = 3; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::atoi(argv[i + 1]);
-  std::printf("dofs,size,median_us,p99_us,worst_state_us,max_call_us,calls_mean,calls_max,critical,failures\n");
+  std::printf("dofs,size,median_us,p99_us,worst_state_us,max_call_us,calls_mean,calls_max,critical,failures,"
+              "evaluations_mean,evaluations_max,evaluation_us\n");
   for (const Block& block : read_states(argv[1])) {
     mb::pinocchio::ModelSpec spec;
     if (block.dofs == 3) spec.moving_joints = {1, 2, 4};  // the study's robot; 7: every arm joint

@@ -15,7 +15,9 @@ same process and on the same states: ``robot.plan(planner, state)`` (the dynamic
 call through the binding, argument conversion included), the model pass written in Python on
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
-times on different machines are divided by. Nothing asserts on time.
+times on different machines are divided by. The model's share of the stop is printed
+too: bench_model_stop counts the model evaluations of each stop and times one evaluation
+side by side with the stops. Nothing asserts on time.
 """
 
 from __future__ import annotations
@@ -128,6 +130,13 @@ def main() -> None:
           "the binding;\nPython ref = the model pass in Python on pin (prototypes/python_model_pass.py), median over "
           "its states; Py/C++ = its median over the C++ median;\nRuckig = otg.calculate from Python (velocity "
           "interface).")
+    for n in sorted(rows, reverse=True):
+        c, R = cpp[n, "fixed"], rows[n]["ruckig"]
+        evaluations, one = float(c["evaluations_mean"]), float(c["evaluation_us"])
+        print(f"Model, n = {n}: {evaluations:.1f} evaluations per stop (mean; at most {c['evaluations_max']}) x "
+              f"{one:.2f} us each (median, at the states) = {evaluations * one:.0f} us, "
+              f"about {evaluations * one / float(c['median_us']):.0%} of the median stop; "
+              f"{evaluations * one / R['median']:.0f}x Ruckig alone")
     c7 = cpp.get((7, "fixed"))
     if c7:
         R = rows[7]["ruckig"]
