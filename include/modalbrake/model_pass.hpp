@@ -19,7 +19,9 @@
 ///   instant's rows then hold the robot there. Those instants move with the plan (the
 ///   rest position most), so it is planned again from its own plan until it has the
 ///   kind, instants (within kInstantTolerance of the stop) and rest position (within
-///   kRestPositionTolerance) of the plan it came from, at most kMaxSettlingPasses times;
+///   kRestPositionTolerance) of the plan it came from (the first model pass: the frozen
+///   plan; a plan that has them was planned with the model at its own points), at most
+///   kMaxSettlingPasses times after the first;
 ///   where two plans keep taking turns, the one whose rated torque rate just inside its
 ///   knots is lower is kept.
 /// - Both are then checked with the model between the instants (model_check.hpp): at
@@ -199,6 +201,10 @@ class ModelPass {
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
     rate_beyond_Mddq(trigger_, critical_model_.dtau_shift, critical_model_.dn_dv);
     if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
+    if (same_model_points(*plan, *made_from)) {
+      out = *plan;
+      return {};
+    }
     for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
       std::swap(made_from, plan);
       if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;

@@ -85,7 +85,7 @@ TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
     KnotPlan<Dynamic> out(n), frozen(n);
     const InputError e = pass.plan(planner, c.in, c.model, out);
     ASSERT_TRUE(e.ok()) << message(e);
-    EXPECT_GE(pass.planner_calls(), 3);
+    EXPECT_GE(pass.planner_calls(), 2);  // the frozen plan and a first model pass that settles at once
     EXPECT_LE(pass.planner_calls(), ModelPass<Dynamic>::kMaxPlannerCalls);
     settled += pass.planner_calls() < 2 + ModelPass<Dynamic>::kMaxSettlingPasses;
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());

@@ -187,7 +187,7 @@ void model_pass_without_allocation(int dofs) {
     }
     ASSERT_TRUE(a.ok()) << message(a);
     ASSERT_TRUE(b.ok()) << message(b);
-    EXPECT_GE(calls, 3);  // the critical stop's passes ran
+    EXPECT_GE(calls, 2);  // the frozen plan and at least one model pass ran
   }
 }
 
