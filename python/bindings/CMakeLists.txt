@@ -4,7 +4,9 @@ execute_process(
   OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
 find_package(nanobind CONFIG REQUIRED)
 
-nanobind_add_module(_core NB_STATIC
+# NOMINSIZE: the planners and the model pass are templates compiled into the bindings,
+# and nanobind's default -Os would make every plan from Python slower than from C++.
+nanobind_add_module(_core NB_STATIC NOMINSIZE
   module.cpp
   bind_result.cpp
   bind_modal_limits.cpp
