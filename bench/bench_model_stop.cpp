@@ -12,8 +12,10 @@
 // critical structure), failures, evaluations_mean, evaluations_max (model evaluations per
 // stop) and evaluation_us: the median time of one model evaluation at the states, timed
 // side by side with the stops, so that the model's share of a stop is read in one run.
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <numeric>
 
 #include "bench_common.hpp"
 #include "modalbrake/model_pass.hpp"
@@ -31,11 +33,11 @@ struct ModelStop {
   mb::KnotPlan<N> out;
   mb::ModelState<N> at;
   std::vector<mb::BrakeInput<N>, Eigen::aligned_allocator<mb::BrakeInput<N>>> inputs;
-  std::vector<int> calls, evaluations;
+  std::vector<int> calls, evaluations, critical;
 
   explicit ModelStop(const Block& block)
       : planner(mb::JointLimits<N>(block.limits)), pass(block.dofs), out(block.dofs), at(block.dofs),
-        calls(block.states.size()), evaluations(block.states.size()) {
+        calls(block.states.size()), evaluations(block.states.size()), critical(block.states.size()) {
     at.rated_torque = planner.limits().torque_interface;
     for (const State& s : block.states) {
       mb::BrakeInput<N> in(block.dofs);
@@ -49,6 +51,7 @@ struct ModelStop {
     escape(&out);
     calls[s] = pass.planner_calls();
     evaluations[s] = pass.model_evaluations();
+    critical[s] = out.critical;
     return ok;
   }
 
@@ -59,23 +62,15 @@ struct ModelStop {
     return ok;
   }
 
-  /// Its CSV row: `t`, `evaluation` (one model evaluation), and untimed, the planner
-  /// calls, model evaluations and the stops that kept the critical structure.
-  void print(const Timing& t, const Timing& evaluation, mb::pinocchio::PinocchioModel& model, const char* size) {
-    double calls_sum = 0.0, evaluations_sum = 0.0;
-    int calls_max = 0, evaluations_max = 0, critical = 0;
-    for (std::size_t s = 0; s < inputs.size(); ++s) {
-      (void)pass.plan(planner, inputs[s], model, out);
-      critical += out.critical;
-      calls_sum += calls[s];
-      calls_max = std::max(calls_max, calls[s]);
-      evaluations_sum += evaluations[s];
-      evaluations_max = std::max(evaluations_max, evaluations[s]);
-    }
+  /// Its CSV row: `t`, `evaluation` (one model evaluation), and the planner calls, model
+  /// evaluations and stops that kept the critical structure, as the timed calls left them.
+  void print(const Timing& t, const Timing& evaluation, const char* size) const {
     const double count = double(inputs.size());
+    const auto sum = [](const std::vector<int>& v) { return double(std::accumulate(v.begin(), v.end(), 0)); };
+    const auto largest = [](const std::vector<int>& v) { return *std::max_element(v.begin(), v.end()); };
     std::printf("%ld,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%d,%zu,%.3f,%d,%.3f\n", long(out.dofs()), size, t.median_us,
-                t.p99_us, t.worst_state_us, t.max_call_us, calls_sum / count, calls_max, critical, t.failures,
-                evaluations_sum / count, evaluations_max, evaluation.median_us);
+                t.p99_us, t.worst_state_us, t.max_call_us, sum(calls) / count, largest(calls), int(sum(critical)),
+                t.failures, sum(evaluations) / count, largest(evaluations), evaluation.median_us);
   }
 };
 
@@ -94,8 +89,8 @@ void time_block(const Block& block, mb::pinocchio::PinocchioModel& model, int re
   });
   const auto [t_fixed, t_dynamic, e_fixed, e_dynamic] = time_calls_side_by_side(
       fixed.inputs.size(), repeats, fixed_plan, dynamic_plan, fixed_evaluation, dynamic_evaluation);
-  fixed.print(t_fixed, e_fixed, model, "fixed");
-  dynamic.print(t_dynamic, e_dynamic, model, "dynamic");
+  fixed.print(t_fixed, e_fixed, "fixed");
+  dynamic.print(t_dynamic, e_dynamic, "dynamic");
 }
 
 }  // namespace
