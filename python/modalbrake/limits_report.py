@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from .lower_bounds import kinematic_bound, momentum_bound
 from .modal_limits import MODAL_METHODS, modal_limits
 from .start_state import torque_inside
 
@@ -40,9 +41,8 @@ def limits_report(robot, q, dq, ddq) -> dict:
             "iterations": ml.iterations, "python_call_us": elapsed * 1e6,
             "implied_stop_time": float(np.max(np.abs(dq_Q) / braking)),
         }
-    compensated = np.minimum(L.tau_max - held, held - L.tau_min)
-    report["kinematic_bound"] = float(np.max(np.abs(dq) / L.ddq_max))
-    report["momentum_bound"] = float(np.max(np.abs(M @ dq) / compensated))
+    report["kinematic_bound"] = kinematic_bound(dq, L)
+    report["momentum_bound"] = momentum_bound(M, dq, held, L)
     return report
 
 
@@ -75,6 +75,6 @@ def render_limits_report(r: dict) -> str:
         ]
     lines += [
         f"lower bounds on any stop: kinematic max|dq|/ddq_max = {r['kinematic_bound']:.4f} s, "
-        f"momentum max|M dq|/tau~_max = {r['momentum_bound']:.4f} s",
+        f"momentum max|M dq|/(tau - n against it) = {r['momentum_bound']:.4f} s",
     ]
     return "\n".join(lines)

@@ -9,6 +9,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..lower_bounds import kinematic_bound
 from ..machine import machine
 from ..sim.reference import paper_motions
 from ..sweep import map_jobs, worker_value
@@ -113,8 +114,7 @@ def run_job(job) -> dict:
         success=True, status=status, **extra, computation_time=computation, computation_time_p90=computation_p90,
         simulation_wall_time=wall, trigger_q=state.q.tolist(), trigger_dq=state.dq.tolist(),
         trigger_ddq=state.ddq.tolist(),
-        # The lower bounds of docs/lower_bounds.md at the trigger (frozen M): no stop can be shorter.
-        kinematic_bound=float(np.max(np.abs(state.dq) / limits.ddq_max)),
+        kinematic_bound=kinematic_bound(state.dq, limits),  # no stop can be shorter
         planned_dtau_ratio=_planned_dtau_ratio(stop, limits),
         stop_positions=np.asarray(stop.stop_positions).tolist(), final_q=run.q[-1].tolist(),
         tau_ratio_per_joint=(np.abs(run.tau_command[run.trigger_index:]).max(axis=0) / limits.tau_max).tolist(),
