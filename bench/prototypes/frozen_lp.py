@@ -33,20 +33,29 @@ def _integrators(K: int, h: float, n: int):
     return A_ddq.tocsr(), A_dq.tocsr()
 
 
-def lp_rows(T: float, K: int, state, limits) -> dict:
+def lp_rows(T: float, K: int, state, limits, along=None) -> dict:
     """The LP of a stop at rest at T (M, Mdot and n frozen at the trigger), in the jerks u
     (K n, interval-major): two-sided rows ``lo <= G u <= hi``, equalities ``A_eq u = b_eq``
-    (rest at T) and the jerk bound ``|u| <= u_max``. Sparse G and A_eq."""
+    (rest at T) and the jerk bound ``|u| <= u_max``. Sparse G and A_eq.
+
+    ``along``: instead of the trigger's, node k's own (M, Mdot, n), k = 1..K, as a dict of
+    arrays ``M`` and ``Mdot`` (K, n, n) and ``n`` (K, n), taken along a known path at the
+    fractions k / K of the stop (:func:`path_terms`): the rows of a planner that knew the
+    dynamics along the path it ends up on. Each interval's torque-rate rows take the
+    matrices of the node they are held at (the trigger's at the first interval's start)."""
     n = state.dq.size
     h = T / K
-    M, Mdot = np.asarray(state.M), np.asarray(state.Mdot)
     A_ddq, A_dq = _integrators(K, h, n)
     ddq_0 = np.tile(state.ddq, K)                                   # ddq0 at nodes 1..K
     dq_0 = np.concatenate([state.dq + k * h * state.ddq for k in range(1, K + 1)])
     inner = slice(0, (K - 1) * n)                                   # nodes 1..K-1 (K is rest)
-    MK = sparse.kron(sparse.eye(K), sparse.csr_matrix(M)).tocsr()   # blockdiag(M)
-    MdotK = sparse.kron(sparse.eye(K), sparse.csr_matrix(Mdot)).tocsr()
-    tau_lo, tau_hi = np.tile(limits.tau_min - state.n, K), np.tile(limits.tau_max - state.n, K)
+    M0, Mdot0 = np.asarray(state.M), np.asarray(state.Mdot)
+    Ms = [M0] * K if along is None else list(along["M"])
+    Mdots = [Mdot0] * K if along is None else list(along["Mdot"])
+    n_nodes = np.tile(state.n, K) if along is None else np.concatenate(along["n"])
+    MK, MdotK = _block_diagonal(Ms), _block_diagonal(Mdots)         # node k's, k = 1..K
+    M_start, Mdot_start = _block_diagonal([M0] + Ms[:-1]), _block_diagonal([Mdot0] + Mdots[:-1])
+    tau_lo, tau_hi = np.tile(limits.tau_min, K) - n_nodes, np.tile(limits.tau_max, K) - n_nodes
     speed = np.tile(np.maximum(limits.dq_max, np.abs(state.dq)), K)
     rows, lower, upper = [], [], []
 
@@ -62,18 +71,31 @@ def lp_rows(T: float, K: int, state, limits) -> dict:
     # Torque rate on interval k: M u_k + Mdot ddq at its start (node k, k = 0 is ddq0) and end.
     rate = np.tile(limits.dtau_max, K)
     shift = sparse.vstack([sparse.csr_matrix((n, K * n)), A_ddq[:-n]]).tocsr()  # ddq at node k, minus ddq0
-    start_offset = MdotK @ np.tile(state.ddq, K)
-    box(MK + MdotK @ shift, start_offset, -rate, rate)
+    box(M_start + Mdot_start @ shift, Mdot_start @ ddq_0, -rate, rate)
     box(MK + MdotK @ A_ddq, MdotK @ ddq_0, -rate, rate)
     return dict(G=sparse.vstack(rows).tocsr(), lo=np.concatenate(lower), hi=np.concatenate(upper),
                 A_eq=sparse.vstack([A_ddq[-n:], A_dq[-n:]]).tocsr(),
                 b_eq=-np.concatenate([ddq_0[-n:], dq_0[-n:]]), u_max=np.tile(limits.dddq_max, K))
 
 
-def stop_is_feasible(T: float, K: int, state, limits) -> bool:
+def _block_diagonal(blocks) -> sparse.csr_matrix:
+    return sparse.block_diag([sparse.csr_matrix(b) for b in blocks]).tocsr()
+
+
+def path_terms(robot, stop, K: int) -> dict:
+    """``along`` for :func:`lp_rows`: M, Mdot and n of ``robot`` at the nodes k / K of
+    ``stop`` (anything with ``duration`` and ``sample_many``, such as an optimal stop)."""
+    x = stop.sample_many(np.arange(1, K + 1) / K * stop.duration)
+    return dict(M=np.array([robot.mass_matrix(q) for q in x.q]),
+                Mdot=np.array([robot.mass_matrix_dot(q, dq) for q, dq in zip(x.q, x.dq)]),
+                n=np.array([robot.nonlinear_effects(q, dq) for q, dq in zip(x.q, x.dq)]))
+
+
+def stop_is_feasible(T: float, K: int, state, limits, along=None) -> bool:
     """Whether a piecewise-constant jerk on K intervals of T / K brings ``state`` to rest
-    at T within every limit (M, Mdot and n frozen at the trigger), by SciPy's HiGHS."""
-    lp = lp_rows(T, K, state, limits)
+    at T within every limit (M, Mdot and n frozen at the trigger, or node k's from
+    ``along``: :func:`lp_rows`), by SciPy's HiGHS."""
+    lp = lp_rows(T, K, state, limits, along)
     G = lp["G"]
     result = linprog(np.zeros(G.shape[1]), A_ub=sparse.vstack([G, -G]).tocsr(),
                      b_ub=np.concatenate([lp["hi"], -lp["lo"]]), A_eq=lp["A_eq"], b_eq=lp["b_eq"],
