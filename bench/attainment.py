@@ -3,7 +3,7 @@
     PYTHONPATH=python python -m bench.attainment [--states 200] [--intervals 100] [--ddq along|free|zero]
                                               [--robot NAME [--moving-joints 1,2,4] [--payload KG] | --sweep]
                                               [--torque-bounds trigger|along] [--frozen-lp 40]
-                                              [--critical-first] [--nlp-cache FILE.npz]
+                                              [--critical-first] [--losses] [--nlp-cache FILE.npz]
 
 Without --robot or --sweep: the 3-DoF Panda study (joints 1, 2, 4, no payload), against the
 NLP with n frozen at the trigger unless --torque-bounds along. With --robot NAME (a
@@ -37,6 +37,10 @@ sequence, so a run that changes the states solves only the new ones.
 --frozen-lp and --critical-first add frozen-M rows (M, Mdot, n at the trigger, as the
 planner without the model): the LP bound (prototypes/frozen_lp.py) and the critical-joint-first
 prototype (prototypes/critical_first.py; the shorter of it and direct, as a planner would choose).
+--losses adds `critical` planned with M frozen and lists the states where `critical` through
+robot.plan stays below 97 %, with each frozen-M row there: whether the loss is the model's
+along the stop or the critical-joint structure's (a frozen LP at or above 97 % where the
+frozen critical stop is below).
 """
 
 from __future__ import annotations
@@ -51,13 +55,15 @@ import numpy as np
 
 from modalbrake.optimal.nlp import TORQUE_BOUNDS
 
-from .attainment_report import MODEL_METHODS, TARGET, MethodRow, SettingResult, print_setting, print_summary
+from .attainment_report import (MODEL_METHODS, TARGET, MethodRow, SettingResult, print_losses, print_setting,
+                                print_summary)
 from .attainment_settings import Setting, admitted_states, setting, sweep
 from .common import progress
 from .ruckig_peer import ruckig_input, torque_rate_use
 
 GRID_STEP = 2e-4        # [s]: the 5 kHz grid on which the model checks each plan
 DEFAULT_SETTING = ("panda", (1, 2, 4))
+FROZEN_CRITICAL = "crit., frozen"  # --losses: critical planned with M, Mdot, n at the trigger
 
 
 def ruckig_stop(robot, state) -> tuple:
@@ -152,6 +158,8 @@ def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> Sett
     result = SettingResult(s, robot.dofs, robot.limits.torque_interface, np.array(indices)[solved], redrawn,
                            len(states) - len(solved), int(np.count_nonzero(~clean)), rows)
     print_setting(result)
+    if args.losses:
+        print_losses(result, "critical")
     return result
 
 
@@ -161,13 +169,17 @@ def frozen_rows(states, solved, T_opt, robot, args) -> list:
     from modalbrake.sweep import map_jobs
 
     rows = []
+    if args.losses:
+        critical = mb.BrakePlanner(robot.limits, "critical")
+        rows.append(MethodRow(FROZEN_CRITICAL, T_opt / np.array([critical.plan(states[i]).duration for i in solved]),
+                              frozen=True))
     if args.frozen_lp > 0:
         from .prototypes.frozen_lp import min_stop_time_job
         direct = mb.BrakePlanner(robot.limits, "direct")
         jobs = [(states[i], robot.limits, args.frozen_lp, 1.05 * direct.plan(states[i]).duration) for i in solved]
         T_lp = np.array(map_jobs(min_stop_time_job, jobs, workers=args.workers,
                                  description=f"frozen-M LP (K={args.frozen_lp})"))
-        rows.append(MethodRow(f"frozen LP {args.frozen_lp}", T_opt / T_lp))
+        rows.append(MethodRow(f"frozen LP {args.frozen_lp}", T_opt / T_lp, frozen=True))
     if args.critical_first:
         from .prototypes.critical_first import stop_time_job
         T_cf = np.array(map_jobs(stop_time_job, [(states[i], robot.limits) for i in solved], workers=args.workers,
@@ -176,7 +188,7 @@ def frozen_rows(states, solved, T_opt, robot, args) -> list:
         T_direct = np.array([direct.plan(states[i]).duration for i in solved])
         print(f"critical-first prototype: a stop found for {np.mean(np.isfinite(T_cf)):.1%} of the states; "
               f"shorter than direct (frozen M) on {np.mean(T_cf < T_direct):.1%}")
-        rows.append(MethodRow("crit.-first", T_opt / np.fmin(T_cf, T_direct)))
+        rows.append(MethodRow("crit.-first", T_opt / np.fmin(T_cf, T_direct), frozen=True))
     return rows
 
 
@@ -211,6 +223,8 @@ def main() -> int:
                    help="also the frozen-M LP bound with K jerk intervals (0: off)")
     p.add_argument("--critical-first", action="store_true",
                    help="also the critical-joint-first prototype (critical_first.py), the shorter of it and direct")
+    p.add_argument("--losses", action="store_true",
+                   help="add critical with M frozen and list the states below 97 %% with every frozen-M row")
     p.add_argument("--nlp-seconds", type=float, default=60.0,
                    help="IPOPT's wall-time limit per state [s]: a state it does not solve by then counts as failed")
     p.add_argument("--nlp-cache", type=Path, default=None, metavar="FILE.npz",

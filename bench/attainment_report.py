@@ -26,6 +26,7 @@ class MethodRow:
     flagged_clean: int = 0                  # flagged where the NLP's stop is within every limit
     torque_ratio: Optional[np.ndarray] = None
     rate_ratio: Optional[np.ndarray] = None
+    frozen: bool = False                    # planned with M, Mdot, n at the trigger (no model)
 
 
 @dataclass
@@ -52,6 +53,20 @@ def print_setting(r: SettingResult) -> None:
                  f"{np.max(row.rate_ratio):.4f}" if row.flagged is not None else "")
         print(f"{row.name:<13} {np.median(a):7.3f} {np.percentile(a, 5):7.3f} {np.min(a):7.3f} "
               f"{np.mean(a >= TARGET):8.1%}  {extra:<22}{model}", flush=True)
+
+
+def print_losses(r: SettingResult, method: str) -> None:
+    """Every state where ``method`` stays below TARGET, with every row planned with M frozen
+    at the trigger there, and how many of those states each of them brings to TARGET."""
+    row = next(x for x in r.rows if x.name == method)
+    frozen = [x for x in r.rows if x.frozen]
+    below = np.flatnonzero(row.attainment < TARGET)
+    print(f"\n{method} below {TARGET:.0%} on {below.size} of {row.attainment.size} states; T_opt / T there:")
+    for k in below:
+        print(f"  #{r.indices[k]}: {method} {row.attainment[k]:.3f}"
+              + "".join(f", {x.name} {x.attainment[k]:.3f}" for x in frozen))
+    for x in frozen:
+        print(f"  {x.name} at or above {TARGET:.0%} on {np.count_nonzero(x.attainment[below] >= TARGET)} of them")
 
 
 def largest(row: MethodRow, ratios: np.ndarray) -> str:
