@@ -6,7 +6,9 @@ find_package(nanobind CONFIG REQUIRED)
 
 # NOMINSIZE: the planners and the model pass are templates compiled into the bindings,
 # and nanobind's default -Os would make every plan from Python slower than from C++.
-nanobind_add_module(_core NB_STATIC NOMINSIZE
+# NB_DOMAIN: nanobind's state (types, leak reporting) is this package's own, not shared
+# with other nanobind extensions in the process.
+nanobind_add_module(_core NB_STATIC NOMINSIZE NB_DOMAIN modalbrake
   module.cpp
   bind_result.cpp
   bind_modal_limits.cpp
