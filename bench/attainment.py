@@ -144,6 +144,8 @@ def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> Sett
         plans = [robot.plan(planner, states[i]) for i in solved]
         row = MethodRow(method, T_opt / np.array([p.duration for p in plans]))
         if method in MODEL_METHODS:
+            row.entry_share = np.array([p.core.knot_times[1] / p.duration if p.core.critical else np.nan
+                                        for p in plans])
             row.flagged = np.array([bool(p.flags) for p in plans])
             row.flagged_clean = int(np.count_nonzero(row.flagged & clean))
             ratios = np.array([model_ratios(robot, p) for p in progress(plans, len(plans), f"{method} on the model")])

@@ -27,6 +27,7 @@ class MethodRow:
     torque_ratio: Optional[np.ndarray] = None
     rate_ratio: Optional[np.ndarray] = None
     frozen: bool = False                    # planned with M, Mdot, n at the trigger (no model)
+    entry_share: Optional[np.ndarray] = None  # a critical plan's entry / its duration (NaN: not critical)
 
 
 @dataclass
@@ -56,17 +57,24 @@ def print_setting(r: SettingResult) -> None:
 
 
 def print_losses(r: SettingResult, method: str) -> None:
-    """Every state where ``method`` stays below TARGET, with every row planned with M frozen
-    at the trigger there, and how many of those states each of them brings to TARGET."""
+    """Every state where ``method`` stays below TARGET, with its entry's share of the stop
+    and every row planned with M frozen at the trigger there, and how many of those states
+    each of them brings to TARGET."""
     row = next(x for x in r.rows if x.name == method)
     frozen = [x for x in r.rows if x.frozen]
-    below = np.flatnonzero(row.attainment < TARGET)
-    print(f"\n{method} below {TARGET:.0%} on {below.size} of {row.attainment.size} states; T_opt / T there:")
-    for k in below:
-        print(f"  #{r.indices[k]}: {method} {row.attainment[k]:.3f}"
+    below = row.attainment < TARGET
+    print(f"\n{method} below {TARGET:.0%} on {np.count_nonzero(below)} of {row.attainment.size} states; "
+          f"T_opt / T there:")
+    for k in np.flatnonzero(below):
+        print(f"  #{r.indices[k]}: {method} {row.attainment[k]:.3f} (entry {row.entry_share[k]:.1%} of the stop)"
               + "".join(f", {x.name} {x.attainment[k]:.3f}" for x in frozen))
     for x in frozen:
         print(f"  {x.name} at or above {TARGET:.0%} on {np.count_nonzero(x.attainment[below] >= TARGET)} of them")
+    with np.errstate(invalid="ignore"):
+        shares = [np.nanmedian(row.entry_share[kept]) if np.any(np.isfinite(row.entry_share[kept])) else np.nan
+                  for kept in (below, ~below)]
+    print(f"  the entry's median share of the critical stops: {shares[0]:.1%} below {TARGET:.0%}, "
+          f"{shares[1]:.1%} at or above")
 
 
 def largest(row: MethodRow, ratios: np.ndarray) -> str:

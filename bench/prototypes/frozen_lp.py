@@ -22,6 +22,9 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 
+LP_SECONDS = 30.0  # HiGHS's time limit per LP [s]
+
+
 def _integrators(K: int, h: float, n: int):
     """Sparse maps from the jerks u (K n, interval-major) to ddq and dq at nodes 1..K:
     ddq_k = ddq0 + h sum_{i<k} u_i,  dq_k = dq0 + k h ddq0 + h^2 sum_{i<k} (k - i - 1/2) u_i."""
@@ -94,12 +97,15 @@ def path_terms(robot, stop, K: int) -> dict:
 def stop_is_feasible(T: float, K: int, state, limits, along=None) -> bool:
     """Whether a piecewise-constant jerk on K intervals of T / K brings ``state`` to rest
     at T within every limit (M, Mdot and n frozen at the trigger, or node k's from
-    ``along``: :func:`lp_rows`), by SciPy's HiGHS."""
+    ``along``: :func:`lp_rows`), by SciPy's HiGHS. An LP that HiGHS has not solved within
+    LP_SECONDS (its dual simplex can stall for minutes on a degenerate one) counts as
+    infeasible: the bisection then keeps a longer T, still one with a stop found."""
     lp = lp_rows(T, K, state, limits, along)
     G = lp["G"]
     result = linprog(np.zeros(G.shape[1]), A_ub=sparse.vstack([G, -G]).tocsr(),
                      b_ub=np.concatenate([lp["hi"], -lp["lo"]]), A_eq=lp["A_eq"], b_eq=lp["b_eq"],
-                     bounds=np.column_stack([-lp["u_max"], lp["u_max"]]), method="highs")
+                     bounds=np.column_stack([-lp["u_max"], lp["u_max"]]), method="highs",
+                     options={"time_limit": LP_SECONDS})
     return result.status == 0
 
 
