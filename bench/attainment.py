@@ -144,8 +144,9 @@ def measure(s: Setting, args, torque_bounds: str, cache: Optional[Path]) -> Sett
         plans = [robot.plan(planner, states[i]) for i in solved]
         row = MethodRow(method, T_opt / np.array([p.duration for p in plans]))
         if method in MODEL_METHODS:
-            row.entry_share = np.array([p.core.knot_times[1] / p.duration if p.core.critical else np.nan
-                                        for p in plans])
+            critical = [getattr(p.core, "critical", False) for p in plans]  # a direct plan's core has none
+            row.entry_share = np.array([p.core.knot_times[1] / p.duration if c else np.nan
+                                        for p, c in zip(plans, critical)])
             row.flagged = np.array([bool(p.flags) for p in plans])
             row.flagged_clean = int(np.count_nonzero(row.flagged & clean))
             ratios = np.array([model_ratios(robot, p) for p in progress(plans, len(plans), f"{method} on the model")])
