@@ -38,9 +38,9 @@ sequence, so a run that changes the states solves only the new ones.
 planner without the model): the LP bound (prototypes/frozen_lp.py) and the critical-joint-first
 prototype (prototypes/critical_first.py; the shorter of it and direct, as a planner would choose).
 --losses adds `critical` planned with M frozen and lists the states where `critical` through
-robot.plan stays below 97 %, with each frozen-M row there: whether the loss is the model's
-along the stop or the critical-joint structure's (a frozen LP at or above 97 % where the
-frozen critical stop is below).
+robot.plan stays below 97 %, with its entry's share of the stop and each frozen-M row there:
+whether the loss is the model's along the stop or the critical-joint structure's (a frozen
+LP at or above 97 % where the frozen critical stop is below).
 """
 
 from __future__ import annotations
