@@ -70,9 +70,8 @@ def print_losses(r: SettingResult, method: str) -> None:
               + "".join(f", {x.name} {x.attainment[k]:.3f}" for x in frozen))
     for x in frozen:
         print(f"  {x.name} at or above {TARGET:.0%} on {np.count_nonzero(x.attainment[below] >= TARGET)} of them")
-    with np.errstate(invalid="ignore"):
-        shares = [np.nanmedian(row.entry_share[kept]) if np.any(np.isfinite(row.entry_share[kept])) else np.nan
-                  for kept in (below, ~below)]
+    shares = [np.nanmedian(row.entry_share[kept]) if np.any(np.isfinite(row.entry_share[kept])) else np.nan
+              for kept in (below, ~below)]
     print(f"  the entry's median share of the critical stops: {shares[0]:.1%} below {TARGET:.0%}, "
           f"{shares[1]:.1%} at or above")
 

@@ -200,18 +200,15 @@ class ModelPass {
     critical_model_.timed = true;
     critical_model_.dtau_reserve = kRateMargin * planner.limits().dtau_max;
     rate_beyond_Mddq(trigger_, critical_model_.dtau_shift, critical_model_.dn_dv);
-    if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
-    if (same_model_points(*plan, *made_from)) {
-      out = *plan;
-      return {};
-    }
-    for (int pass = 0; pass < kMaxSettlingPasses; ++pass) {
-      std::swap(made_from, plan);
+    // The first model pass from the frozen plan, then at most kMaxSettlingPasses more.
+    for (int pass = 0;; ++pass) {
       if (auto e = critical_pass(planner, in, model, *made_from, *plan); !e) return e;
       if (same_model_points(*plan, *made_from)) {
         out = *plan;
         return {};
       }
+      if (pass == kMaxSettlingPasses) break;
+      std::swap(made_from, plan);
     }
     double ratio_plan = 0.0, ratio_made_from = 0.0;
     if (auto e = check_.ratio_with_model(*plan, planner.limits(), model, ratio_plan); !e) return e;

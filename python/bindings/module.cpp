@@ -7,9 +7,9 @@ NB_MODULE(_core, m) {
   m.doc() = "Real-time core of modalbrake (C++17 + Eigen), dynamic DoF count.";
   m.attr("__version__") = MODALBRAKE_VERSION_INFO;
 #ifdef NDEBUG
-  // At interpreter exit nanobind reports every instance Python still holds as leaked:
-  // robots and limits kept by module globals and test frameworks' caches, which Python
-  // does not free at exit. A Debug build keeps the report for refcount work.
+  // At interpreter exit nanobind reports as leaked every instance that Python objects
+  // still hold (Python does not free everything at exit). A Debug build keeps the report
+  // for refcount work.
   nb::set_leak_warnings(false);
 #endif
   modalbrake::python::bind_result(m);
