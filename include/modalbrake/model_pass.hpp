@@ -26,8 +26,9 @@
 ///   knots is lower is kept.
 /// - Both are then checked with the model between the instants (model_check.hpp): at
 ///   every knot and at kCheckPoints points inside the long segments. A critical stop
-///   beyond its limits there gives way to the direct stop with the model where that goes
-///   less far beyond; a stop still beyond is flagged kModelLimitExceeded.
+///   beyond its limits there is planned once more with the excess kept free of the torque
+///   rate (backed off), and, still beyond, gives way to the direct stop with the model
+///   where that goes less far beyond; a stop still beyond is flagged kModelLimitExceeded.
 ///
 /// The modal stops keep the paper's frozen M and are not planned here.
 #include <algorithm>
@@ -60,8 +61,8 @@ class ModelPass {
   /// Passes of the critical-joint stop after its first model pass.
   static constexpr int kMaxSettlingPasses = 3;
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
-  /// pass, the settling passes and the direct stop's two.
-  static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 2;
+  /// pass, the settling passes, the backed-off pass and the direct stop's two.
+  static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 1 + 2;
   /// Points inside each segment at which a stop is checked with the model, and the
   /// check's model evaluations at most (model_check.hpp).
   static constexpr int kCheckPoints = ModelCheck<N>::kCheckPoints;
@@ -70,11 +71,12 @@ class ModelPass {
   /// and the check.
   static constexpr int kMaxDirectModelEvaluations = 1 + kMaxModelInstants + kMaxCheckEvaluations;
   /// Model evaluations of the critical stop's plan() at most: the trigger, each pass's
-  /// instants, an unsettled pair's knots, the check, and the direct stop's (reached where
-  /// one plan of the pair keeps the limits at its knots and the check finds it beyond;
-  /// the direct stop an unsettled pair takes is checked at its knots alone).
-  static constexpr int kMaxModelEvaluations = 1 + (1 + kMaxSettlingPasses) * kMaxModelInstants +
-                                              2 * KnotPlan<N>::kMaxKnots + kMaxCheckEvaluations +
+  /// instants, an unsettled pair's knots, the check, the backed-off pass's instants and
+  /// check, and the direct stop's (reached where one plan of the pair keeps the limits at
+  /// its knots and the check finds it beyond; the direct stop an unsettled pair takes is
+  /// checked at its knots alone).
+  static constexpr int kMaxModelEvaluations = 1 + (2 + kMaxSettlingPasses) * kMaxModelInstants +
+                                              2 * KnotPlan<N>::kMaxKnots + 2 * kMaxCheckEvaluations +
                                               kMaxDirectModelEvaluations;
   /// Allocates every workspace for `dofs` joints. Not real-time safe.
   explicit ModelPass(Index dofs)
@@ -144,6 +146,10 @@ class ModelPass {
     double ratio = 0.0;
     if (auto e = check_.checked_ratio(out, planner.limits(), model, ratio); !e) return e;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
+    if (out.critical) {
+      if (auto e = backed_off(planner, in, model, out, ratio); !e) return e;
+      if (ratio <= 1.0 + kModelLimitTolerance) return {};
+    }
     double ratio_direct = 0.0;
     if (!direct_planned_ && direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints).ok() &&
         ratio_direct < ratio) {
@@ -223,6 +229,26 @@ class ModelPass {
     if (direct && ratio_direct < ratio) out = *made_from;
     const double kept = direct ? std::min(ratio, ratio_direct) : ratio;
     if (kept > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
+    return {};
+  }
+
+  /// The critical stop `out`, which the check finds `ratio` of its limits, planned once
+  /// more from itself with that excess (and kRateMargin) kept free of the torque rate at
+  /// every instant: between the instants the robot's torque rate departs from the rows'
+  /// by about as much as at the peak the check found. Kept in `out`, with its checked
+  /// ratio in `ratio`, where it goes less far beyond.
+  template <class Model>
+  [[nodiscard]] InputError backed_off(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                      KnotPlan<N>& out, double& ratio) noexcept {
+    critical_model_.dtau_reserve += (ratio - 1.0 + kRateMargin) * planner.limits().dtau_max;
+    knots_[0] = out;
+    if (auto e = critical_pass(planner, in, model, knots_[0], knots_[1]); !e) return e;
+    double ratio_backed_off = 0.0;
+    if (auto e = check_.checked_ratio(knots_[1], planner.limits(), model, ratio_backed_off); !e) return e;
+    if (ratio_backed_off < ratio) {
+      out = knots_[1];
+      ratio = ratio_backed_off;
+    }
     return {};
   }
 

@@ -136,7 +136,7 @@ TEST(ModelPass, ModelEvaluationsAreCountedAndBounded) {
     EXPECT_LE(counted.evaluations, ModelPass<Dynamic>::kMaxDirectModelEvaluations);
   }
   EXPECT_GT(most, 20);  // the check inside long segments takes its points
-  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 124);  // the bounds docs/api.md and the README state
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 171);  // the bounds docs/api.md and the README state
   EXPECT_EQ(ModelPass<Dynamic>::kMaxDirectModelEvaluations, 48);
 }
 

@@ -141,3 +141,22 @@ def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name
     tau_ratio, _ = _ratios(robot, plan)
     assert tau_ratio > 1 + TOLERANCE, "the state must take the torque beyond its bound for the test to see it"
     assert "model_limit_exceeded" in plan.flags
+
+
+def test_a_critical_stop_a_little_beyond_its_rate_limit_is_backed_off():
+    """The UR10 (actuator torque) in a state of the attainment benchmark's seeded sequence
+    (#38, no payload) whose critical stop with the model goes 0.27 % beyond dtau_max
+    between its instants: planned once more with that excess kept free of the torque
+    rate, it stays critical, within 5 % of the stop with M frozen and within its limits
+    on the fine grid (the direct stop it gave way to takes 24 % longer)."""
+    from bench.attainment_settings import admitted_states, setting
+
+    robot = setting("ur10", None, 0.0, 39).build()
+    states, indices = admitted_states(robot, 39, seed=0, ddq_mode="along")
+    state = states[indices.index(38)]
+    planner = mb.BrakePlanner(robot.limits, "critical")
+    plan = robot.plan(planner, state)
+    assert plan.core.critical and not plan.flags
+    assert plan.duration <= 1.05 * planner.plan(state).duration
+    tau_ratio, rate_ratio = _ratios(robot, plan)
+    assert max(tau_ratio, rate_ratio) <= 1 + TOLERANCE, (tau_ratio, rate_ratio)
