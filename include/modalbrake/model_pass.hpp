@@ -125,7 +125,8 @@ class ModelPass {
   /// where the trigger state takes it beyond the velocity or acceleration limits
   /// (ModelCheck::kBeyondLimitsFlags: a joint accelerating along its motion near its
   /// speed limit, where the rate of n peaks between the instants the rows hold it at). Where it goes
-  /// beyond kModelLimitTolerance there, the direct stop with the model, checked the same
+  /// beyond kModelLimitTolerance there, it is planned once more backed off (backed_off)
+  /// and checked again; still beyond, the direct stop with the model, checked the same
   /// way, is kept where it goes less far beyond (where an unsettled pair keeps neither
   /// plan within the limits at its knots, that comparison is made at the knots, and not
   /// again: the direct stop's two planner calls, once per plan); flagged

@@ -145,7 +145,7 @@ def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name
 
 def test_a_critical_stop_a_little_beyond_its_rate_limit_is_backed_off():
     """The UR10 (actuator torque) in a state of the attainment benchmark's seeded sequence
-    (#38, no payload) whose critical stop with the model goes 0.27 % beyond dtau_max
+    (#38, no payload) whose critical stop with the model goes 0.27 % beyond its limits
     between its instants: planned once more with that excess kept free of the torque
     rate, it stays critical, within 5 % of the stop with M frozen and within its limits
     on the fine grid (the direct stop it gave way to takes 24 % longer)."""
