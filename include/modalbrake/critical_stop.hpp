@@ -74,7 +74,7 @@ class CriticalPlanner {
     if (out.dofs() != limits_.dofs())
       return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(limits_.dofs()));
     const BrakeInput<N>& in = trigger_;
-    if (auto e = direct_.plan(in, model, direct_plan_); !e) return e;
+    if (auto e = direct_.plan_admitted(in, model, direct_plan_); !e) return e;
     out.assign(direct_plan_, in.dq, sample_);
     if (search_.plan(limits_, in, model) && better(search_.candidate(), out)) out = search_.candidate();
     if (search_.budget_exhausted()) out.flags |= kWorkBudgetExhausted;

@@ -128,8 +128,24 @@ class DirectPlanner {
     if (!limits_check_) return limits_check_;
     if (auto e = admit_trigger(raw, n, mass_check_, trigger_); !e) return e;
     if (auto e = validate(model, limits_, mass_check_); !e) return e;
+    return plan_admitted(trigger_, model, out);
+  }
+
+  /// Largest share of the limits the crossing group of a split may take: the others
+  /// keep at least 1 % (a zero share would stop them never).
+  static constexpr double kMaxShare = 0.99;
+  /// Bisection steps for the share (resolution 0.99 / 2^12, 2.4e-4).
+  static constexpr int kShareBisections = 12;
+
+ private:
+  template <int>
+  friend class CriticalPlanner;  // plans its fallback from the trigger and model it has checked
+
+  /// plan() from a trigger that admit_trigger admitted and a model that validate passed,
+  /// for limits that validate passed: what plan() does after its checks.
+  [[nodiscard]] InputError plan_admitted(const BrakeInput<N>& in, const StopModel<N>& model, DirectPlan<N>& out) noexcept {
+    const Index n = limits_.dofs();
     if (out.dofs() != n) return make_error(Result::ErrorWrongSize, Field::None, -1, -1, double(out.dofs()), double(n));
-    const BrakeInput<N>& in = trigger_;
     for (Index j = 0; j < n; ++j)
       bounds_.R[j] = limits_.dtau_max[j] - largest_reserve(model, j) - largest_rate_of_n(model, j);
     bounds_.mass = detail::MassMatrices<N>{&in.M, model.instant, model.instants};
@@ -149,13 +165,6 @@ class DirectPlanner {
     return {};
   }
 
-  /// Largest share of the limits the crossing group of a split may take: the others
-  /// keep at least 1 % (a zero share would stop them never).
-  static constexpr double kMaxShare = 0.99;
-  /// Bisection steps for the share (resolution 0.99 / 2^12, 2.4e-4).
-  static constexpr int kShareBisections = 12;
-
- private:
   /// The trapezoid of the joints that move in `in`, within `share` of the limits.
   [[nodiscard]] InputError plan_group(const BrakeInput<N>& in, double share, DirectRamps<N>& out) noexcept {
     return group_planner_.plan(limits_, bounds_, in, share, out);
