@@ -41,11 +41,14 @@ def timing_arguments(doc: str, target: str, peer_repeats: str, peer_default: int
     p.add_argument("--states", type=int, default=1000, help="random states per robot")
     p.add_argument("--repeats", type=int, default=20, help="timed C++ calls per state")
     p.add_argument(peer_repeats, type=int, default=peer_default, help=peer_help)
+    p.add_argument("--rounds", type=int, default=5,
+                   help="the C++ calls and the peer's timed in turn this many times, each round with its share "
+                        "of the repeats: both see the same load, and each ratio is the median of the rounds'")
     add_build_args(p, target)
 
     def parse(*counts: str) -> argparse.Namespace:
         args = p.parse_args()
-        names = ("states", "repeats", peer_repeats.lstrip("-").replace("-", "_")) + counts
+        names = ("states", "repeats", "rounds", peer_repeats.lstrip("-").replace("-", "_")) + counts
         if min(getattr(args, name) for name in names) < 1:
             p.error("counts must be positive")
         return args
@@ -93,6 +96,33 @@ def progress(iterable, total: int, desc: str):
                 yield x
             print(file=sys.stderr)
         return counter()
+
+
+# ---------------------------------------------------------------------------------------
+# Rounds: the C++ timing and its peer's in turn
+
+def round_share(repeats: int, rounds: int) -> int:
+    """Repeats per round: ``repeats`` over ``rounds``, at least one."""
+    return max(1, -(-repeats // rounds))
+
+
+def over_rounds(rows_per_round: list[list[dict]]) -> list[dict]:
+    """One C++ summary from each round's (the same rows in the same order): a ``*_us`` field
+    is the median over the rounds, ``max_call_us`` the largest; the rest the first round's."""
+    combined = []
+    for rows in zip(*rows_per_round):
+        row = dict(rows[0])
+        for name in row:
+            if name.endswith("_us"):
+                values = [float(r[name]) for r in rows]
+                row[name] = str(max(values) if name == "max_call_us" else float(np.median(values)))
+        combined.append(row)
+    return combined
+
+
+def ratio_over_rounds(cpp_us: list[float], peer_us: list[float]) -> float:
+    """The median over the rounds of each round's C++ time over the peer's in that round."""
+    return float(np.median(np.asarray(cpp_us, dtype=float) / np.asarray(peer_us, dtype=float)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -221,8 +251,9 @@ def executable(args: argparse.Namespace, target: str) -> Path:
 
 
 def run_cpp(exe: Path, states_file: Path, repeats: int, summary: Path,
-            per_state: Path) -> tuple[list[dict], list[dict]]:
-    """Runs a C++ benchmark, echoes its stdout, returns its summary and per-state CSV rows."""
+            per_state: Path, echo: bool = True) -> tuple[list[dict], list[dict]]:
+    """Runs a C++ benchmark, echoes its stdout (with ``echo``), returns its summary and
+    per-state CSV rows."""
     cmd = [str(exe), str(states_file), "--repeats", str(repeats), "--csv", str(summary),
            "--per-state", str(per_state)]
     print("$ " + " ".join(cmd), file=sys.stderr, flush=True)
@@ -230,7 +261,8 @@ def run_cpp(exe: Path, states_file: Path, repeats: int, summary: Path,
     sys.stderr.write(done.stderr)
     if done.returncode != 0:
         sys.exit(f"{exe.name} failed ({done.returncode})")
-    print(done.stdout.rstrip())
+    if echo:
+        print(done.stdout.rstrip())
     with open(summary) as f:
         rows = list(csv.DictReader(f))
     with open(per_state) as f:

@@ -31,7 +31,8 @@ import time
 
 import numpy as np
 
-from .common import begin, draw_blocks, print_header, states_and_executable, timing_arguments
+from .common import (begin, draw_blocks, over_rounds, print_header, ratio_over_rounds, round_share, states_and_executable,
+                     timing_arguments)
 from .prototypes import python_model_pass
 from .ruckig_peer import ruckig_input, ruckig_version
 
@@ -85,12 +86,28 @@ def main() -> None:
     states_file, exe = states_and_executable(args, phase, blocks, "model_stop_states.txt", "bench_model_stop",
                                              "the core and the Pinocchio model: minutes")
     urdf = example_robot_data_file("panda_description/urdf/panda.urdf")
-    done = subprocess.run([str(exe), str(states_file), str(urdf), "--repeats", str(args.repeats)],
-                          capture_output=True, text=True)
-    sys.stderr.write(done.stderr)
-    if done.returncode != 0:
-        sys.exit(f"bench_model_stop failed ({done.returncode})")
-    cpp = {(int(r["dofs"]), r["size"]): r for r in csv.DictReader(io.StringIO(done.stdout))}
+
+    def run_cpp_once(repeats: int) -> list[dict]:
+        done = subprocess.run([str(exe), str(states_file), str(urdf), "--repeats", str(repeats)],
+                              capture_output=True, text=True)
+        sys.stderr.write(done.stderr)
+        if done.returncode != 0:
+            sys.exit(f"bench_model_stop failed ({done.returncode})")
+        return list(csv.DictReader(io.StringIO(done.stdout)))
+
+    # The C++ timing and Ruckig's in turn, so that a slow spell of the machine slows both.
+    rounds_cpp, rounds_ruckig = [], {robot.dofs: [] for robot, _ in blocks}
+    for k in range(args.rounds):
+        phase(f"round {k + 1} of {args.rounds}: bench_model_stop")
+        rounds_cpp.append(run_cpp_once(round_share(args.repeats, args.rounds)))
+        for robot, states in blocks:
+            phase(f"round {k + 1} of {args.rounds}: Ruckig calculate, {robot.dofs}-DoF")
+            otg, trajectory = ruckig.Ruckig(robot.dofs), ruckig.Trajectory(robot.dofs)
+            inputs = [ruckig_input(robot.limits, s) for s in states]
+            rounds_ruckig[robot.dofs].append(time_calls(lambda inp: otg.calculate(inp, trajectory), inputs,
+                                                        round_share(args.python_repeats, args.rounds)))
+    cpp = {(int(r["dofs"]), r["size"]): r for r in over_rounds(rounds_cpp)}
+    per_round = [{(int(r["dofs"]), r["size"]): r for r in rows} for rows in rounds_cpp]
 
     rows = {}
     for robot, states in blocks:
@@ -102,15 +119,17 @@ def main() -> None:
         phase(f"Python reference model pass, {n}-DoF")
         python = stats(time_calls(lambda s: python_model_pass.plan(pin_dynamics(robot), planner, s),
                                   brake_states[:args.reference_states], 1))
-        phase(f"Ruckig calculate, {n}-DoF")
-        otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
-        inputs = [ruckig_input(robot.limits, s) for s in states]
-        ruck = stats(time_calls(lambda inp: otg.calculate(inp, trajectory), inputs, args.python_repeats))
+        ruck = stats(np.hstack(rounds_ruckig[n]))
+        ruck["round_medians"] = [1e6 * float(np.median(c)) for c in rounds_ruckig[n]]
         rows[n] = dict(binding=binding, python=python, ruckig=ruck)
     phase("done")
 
-    print("\n-- Model-checked critical stop (times in us; x = the median's and the slowest state's ratio to Ruckig's "
-          "median calculate in the same run) --")
+    def x_ruckig(n: int, column: str) -> float:
+        """The median over the rounds of the C++ stop's ``column`` over Ruckig's median call."""
+        return ratio_over_rounds([float(r[n, "fixed"][column]) for r in per_round], rows[n]["ruckig"]["round_medians"])
+
+    print("\n-- Model-checked critical stop (times in us, the median over the rounds; x = the median's and the slowest "
+          "state's ratio to Ruckig's median calculate, each round's in turn, the median over the rounds) --")
     header = (f"{'n':>2} {'C++ med':>8} {'worst':>8} {'x med':>6} {'x worst':>7} {'calls':>5} {'dynamic':>8} "
               f"{'worst':>8} {'robot.plan':>10} {'worst':>8} {'Python ref':>10} {'worst':>8} {'Py/C++':>6} "
               f"{'Ruckig':>7} {'worst':>7}")
@@ -119,7 +138,7 @@ def main() -> None:
         c, d, r = cpp[n, "fixed"], cpp[n, "dynamic"], rows[n]
         med, worst = float(c["median_us"]), float(c["worst_state_us"])
         R = r["ruckig"]
-        print(f"{n:>2} {med:8.1f} {worst:8.1f} {med / R['median']:6.1f} {worst / R['median']:7.1f} "
+        print(f"{n:>2} {med:8.1f} {worst:8.1f} {x_ruckig(n, 'median_us'):6.1f} {x_ruckig(n, 'worst_state_us'):7.1f} "
               f"{float(c['calls_mean']):5.2f} {float(d['median_us']):8.1f} {float(d['worst_state_us']):8.1f} "
               f"{r['binding']['median']:10.1f} {r['binding']['worst']:8.1f} "
               f"{r['python']['median']:10.0f} {r['python']['worst']:8.0f} {r['python']['median'] / med:6.0f} "
@@ -140,8 +159,8 @@ def main() -> None:
     c7 = cpp.get((7, "fixed"))
     if c7:
         R = rows[7]["ruckig"]
-        print(f"Target, n = 7: median <= 25x Ruckig (measured {float(c7['median_us']) / R['median']:.1f}x), "
-              f"slowest state <= 75x (measured {float(c7['worst_state_us']) / R['median']:.1f}x), >= 20x faster "
+        print(f"Target, n = 7: median <= 25x Ruckig (measured {x_ruckig(7, 'median_us'):.1f}x), "
+              f"slowest state <= 75x (measured {x_ruckig(7, 'worst_state_us'):.1f}x), >= 20x faster "
               f"than the Python path (measured {rows[7]['python']['median'] / float(c7['median_us']):.0f}x)")
 
 

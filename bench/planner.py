@@ -25,8 +25,8 @@ import time
 
 import numpy as np
 
-from .common import (PLAN_METHODS as METHODS, begin, by_operation, draw_blocks, print_header, progress, run_cpp,
-                     states_and_executable, timing_arguments, warn_failures)
+from .common import (PLAN_METHODS as METHODS, begin, by_operation, draw_blocks, over_rounds, print_header, progress,
+                     ratio_over_rounds, round_share, run_cpp, states_and_executable, timing_arguments, warn_failures)
 from .ruckig_peer import CHECK_STEP, ruckig_input, ruckig_version, torque_rate_use
 
 
@@ -60,20 +60,17 @@ def check_plans(robot):
 # ---------------------------------------------------------------------------------------
 # Ruckig
 
-def run_ruckig(robot, states: list[dict], repeats: int) -> dict:
-    """Times ``otg.calculate`` per call from Python (and Ruckig's own C++ calculation time
-    via ``update``), then checks every stop: duration, torque-rate use."""
+def ruckig_calls(robot, states: list[dict], repeats: int) -> tuple[np.ndarray, int]:
+    """Times ``otg.calculate`` per call from Python: seconds [state, repeat], and the
+    count of failed calls."""
     import ruckig
-    L = robot.limits
     n = robot.dofs
-    inputs = [ruckig_input(L, s) for s in states]
+    inputs = [ruckig_input(robot.limits, s) for s in states]
     ok = (ruckig.Result.Working, ruckig.Result.Finished)
     otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
     for inp in inputs:  # warm-up
         otg.calculate(inp, trajectory)
-
-    count = len(states)
-    calls = np.empty((count, repeats))
+    calls = np.empty((len(states), repeats))
     failures = 0
     for r in progress(range(repeats), repeats, f"Ruckig calculate {n}-DoF, repeats"):
         for i, inp in enumerate(inputs):
@@ -81,6 +78,20 @@ def run_ruckig(robot, states: list[dict], repeats: int) -> dict:
             result = otg.calculate(inp, trajectory)
             calls[i, r] = time.perf_counter() - t0
             failures += result not in ok
+    return calls, failures
+
+
+def run_ruckig(robot, states: list[dict], calls: np.ndarray, failures: int) -> dict:
+    """The statistics of Ruckig's ``calls`` [state, repeat] (ruckig_calls), Ruckig's own C++
+    calculation time via ``update``, and the check of every stop: duration, torque-rate use."""
+    import ruckig
+    L = robot.limits
+    n = robot.dofs
+    repeats = calls.shape[1]
+    inputs = [ruckig_input(L, s) for s in states]
+    ok = (ruckig.Result.Working, ruckig.Result.Finished)
+    otg = ruckig.Ruckig(n)
+    count = len(states)
 
     # Ruckig's own measurement (std::chrono inside the C++ update(), no Python call overhead).
     own = []
@@ -121,10 +132,22 @@ def main() -> None:
 
     states_file, exe = states_and_executable(args, phase, blocks, "planner_states.txt", "bench_planner")
 
-    print("\n-- C++ (bench_planner) --")
-    cpp_rows, cpp_states = run_cpp(exe, states_file, args.repeats, args.build_dir / "planner_summary.csv",
-                                   args.build_dir / "planner_per_state.csv")
+    # The C++ timing and Ruckig's in turn, so that a slow spell of the machine slows both.
+    print(f"\n-- C++ (bench_planner), the first of {args.rounds} rounds --")
+    rounds_cpp, rounds_ruckig = [], {robot.dofs: [] for robot, _ in blocks}
+    for k in range(args.rounds):
+        phase(f"round {k + 1} of {args.rounds}: bench_planner")
+        cpp_rows, cpp_states = run_cpp(exe, states_file, round_share(args.repeats, args.rounds),
+                                       args.build_dir / "planner_summary.csv",
+                                       args.build_dir / "planner_per_state.csv", echo=k == 0)
+        rounds_cpp.append(cpp_rows)
+        for robot, states in blocks:
+            phase(f"round {k + 1} of {args.rounds}: Ruckig, {robot.dofs}-DoF")
+            rounds_ruckig[robot.dofs].append(ruckig_calls(robot, states, round_share(args.ruckig_repeats,
+                                                                                    args.rounds)))
+    cpp_rows = over_rounds(rounds_cpp)
     cpp = by_operation(cpp_rows)
+    per_round = [by_operation(rows) for rows in rounds_cpp]
     per = {}  # (dofs, method) -> dict of arrays over states
     for r in cpp_states:
         d = per.setdefault((int(r["dofs"]), r["method"]), dict(duration=[], dtau=[], flags=[], used=[], code=[]))
@@ -137,19 +160,28 @@ def main() -> None:
 
     ruck = {}
     for robot, states in blocks:
-        phase(f"Ruckig, {robot.dofs}-DoF")
-        ruck[robot.dofs] = run_ruckig(robot, states, args.ruckig_repeats)
+        phase(f"Ruckig, {robot.dofs}-DoF: its own time and its stops")
+        rounds = rounds_ruckig[robot.dofs]
+        ruck[robot.dofs] = run_ruckig(robot, states, np.hstack([c for c, _ in rounds]), sum(f for _, f in rounds))
+        ruck[robot.dofs]["round_medians"] = [1e6 * float(np.median(c)) for c, _ in rounds]
     phase("done")
+
+    def x_ruckig(dofs: int, method: str, column: str) -> float:
+        """The median over the rounds of the C++ plan's ``column`` over Ruckig's median call."""
+        return ratio_over_rounds([float(r[(dofs, "fixed", f"plan/{method}")][column]) for r in per_round],
+                                 ruck[dofs]["round_medians"])
 
     print("\n-- Side by side (C++ fixed-size instantiation; times in us, stop durations in ms) --")
     print("plan = ModalPlanner<N>::plan, the whole plan (validation, decomposition, limits, profiles, "
           "synchronisation).\nRuckig = otg.calculate from Python (velocity interface, target velocity 0), "
           "Python call overhead included.\ndtau use = max_t max_j |M(q0) dddq(t)|_j / dtau_max_j, sampled "
-          "every 1 ms, median over states (> 1: the torque-rate limit is broken).")
+          "every 1 ms, median over states (> 1: the torque-rate limit is broken).\n"
+          f"Times: the median over {args.rounds} rounds; x R = the C++ median's and slowest state's ratio to Ruckig's "
+          "median call, each round's in turn, the median over the rounds.")
     header = (f"{'n':>2} {'method':<13} {'median':>7} {'p99':>7} {'worst':>7} {'T med':>7} "
-              f"{'Ruckig':>7} {'T_R med':>7} {'T_R/T':>6} {'dtau use':>8} {'Ruckig':>7}")
+              f"{'Ruckig':>7} {'T_R med':>7} {'T_R/T':>6} {'dtau use':>8} {'Ruckig':>7} {'x R':>6} {'x R':>6}")
     print(f"{'':16} {'--- C++ plan [us] ---':^23} {'[ms]':>7} {'[us]':>7} {'[ms]':>7} {'med':>6} "
-          f"{'method':>8} {'dtau':>7}")
+          f"{'method':>8} {'dtau':>7} {'med':>6} {'worst':>6}")
     print_header(header)
     for robot, _ in blocks:
         dofs = robot.dofs
@@ -161,9 +193,15 @@ def main() -> None:
             print(f"{dofs:>2} {method:<13} {float(r['median_us']):7.2f} {float(r['p99_us']):7.2f} "
                   f"{float(r['worst_state_us']):7.2f} {1e3 * np.nanmedian(d['duration']):7.1f} "
                   f"{R['median']:7.2f} {1e3 * np.nanmedian(R['durations']):7.1f} {np.nanmedian(ratio):6.3f} "
-                  f"{np.nanmedian(d['dtau']):8.3f} {np.nanmedian(R['torque_rate']):7.2f}")
+                  f"{np.nanmedian(d['dtau']):8.3f} {np.nanmedian(R['torque_rate']):7.2f} "
+                  f"{x_ruckig(dofs, method, 'median_us'):6.2f} {x_ruckig(dofs, method, 'worst_state_us'):6.2f}")
     print("worst = slowest state (its median over the repeats); T med = median planned stop duration; "
           "T_R/T med = median over states of T_ruckig / T_method.")
+    for robot, _ in blocks:
+        medians = ", ".join(f"{m:.2f}" for m in ruck[robot.dofs]["round_medians"])
+        ratios = ", ".join(f"{float(r[(robot.dofs, 'fixed', 'plan/critical')]['median_us']) / m:.1f}"
+                           for r, m in zip(per_round, ruck[robot.dofs]["round_medians"]))
+        print(f"{robot.dofs}-DoF rounds: Ruckig's median call {medians} us; critical / Ruckig {ratios}")
 
     print("\n-- Details --")
     header = (f"{'n':>2} {'operation':<18} {'median':>7} {'p99':>7} {'worst':>7} {'max-call':>8} "

@@ -150,7 +150,7 @@ def fields(table: str, *first: str) -> list:
 
 def readme_timing(planner_table: str, model_table: str, machines: str) -> str:
     """The README's plan-time table (n = 7) from the planner and model-stop tables of one
-    run: each time beside its ratio to Ruckig's median call in the same benchmark, the
+    run: each time beside its ratio to Ruckig's median call (timed in turn in rounds), the
     issue's targets in brackets. The columns are those the two benchmarks print."""
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     rows = []
@@ -159,7 +159,7 @@ def readme_timing(planner_table: str, model_table: str, machines: str) -> str:
         f = fields(planner_table, "7", method)
         median, slowest = float(f[2]), float(f[4])
         rows.append((f"`{method}`, frozen M (C++)", median, slowest,
-                     f"{ratio_cell(median / ruckig_planner)}, {ratio_cell(slowest / ruckig_planner)}{targets}"))
+                     f"{ratio_cell(float(f[11]))}, {ratio_cell(float(f[12]))}{targets}"))  # as bench/planner.py printed them
     m = [float(x) for x in fields(model_table, "7")]
     ruckig_model = m[13]
     rows += [("`critical` with the Pinocchio model (C++ `ModelPass<7>`)", m[1], m[2],
@@ -171,8 +171,9 @@ def readme_timing(planner_table: str, model_table: str, machines: str) -> str:
     lines = ["<!-- results_page: readme_timing -->",
              f"Written by `bench/results_page.py --readme` on {date} from `bench/planner.py` and "
              f"`bench/model_stop.py` ({machines}): n = 7, 1000 seeded Panda states; x Ruckig = the median's and "
-             f"the slowest state's ratio to Ruckig's median `calculate` call from Python in the same benchmark "
-             f"({time_cell(ruckig_planner)} and {time_cell(ruckig_model)}), the targets in brackets:",
+             f"the slowest state's ratio to Ruckig's median `calculate` call from Python, timed in turn with it in "
+             f"rounds, the median of the rounds' ratios (Ruckig's median call {time_cell(ruckig_planner)} and "
+             f"{time_cell(ruckig_model)}), the targets in brackets:",
              "",
              "| n = 7 | median | slowest state | x Ruckig |",
              "|---|---|---|---|"]

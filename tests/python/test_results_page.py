@@ -69,12 +69,17 @@ Target, n = 7: ..."""
 
 
 def test_the_readme_timing_table_takes_each_time_and_its_ratio_to_its_own_runs_ruckig():
+    # The ratios are the benchmark's own (the median of its rounds'), not the medians' quotient.
     planner = results_page.table(results_page.BENCHMARKS["planner"], OUTPUT.replace(
-        " 7 critical        19.23   51.42   58.53", " 7 critical        19.23   51.42   58.53   149.4    1.28"))
+        " 7 direct           0.74    7.49   23.25",
+        " 7 direct           0.74    7.49   23.25   159.6    1.28   143.5  0.916    1.000   13.33   0.61  17.90").replace(
+        " 7 critical        19.23   51.42   58.53",
+        " 7 critical        19.23   51.42   58.53   149.4    1.28   143.5  0.997    1.000   13.33  12.40  40.00"))
     timing = results_page.readme_timing(planner, MODEL_TABLE, "the machine")
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")[1:]]
             for line in timing.splitlines() if line.startswith("| `") or line.startswith("| the")}
-    assert rows["`critical`, frozen M (C++)"] == ["19 us", "59 us", "15, 46 (5, 20)"]  # 19.23 / 1.28, 58.53 / 1.28
+    assert rows["`critical`, frozen M (C++)"] == ["19 us", "59 us", "12, 40 (5, 20)"]  # not 19.23 / 1.28
+    assert rows["`direct`, frozen M (C++)"] == ["0.74 us", "23 us", "0.61, 18"]
     assert rows["`critical` with the Pinocchio model (C++ `ModelPass<7>`)"] == ["200 us", "736 us", "85, 312 (25, 75)"]
     assert rows["the same from Python (`robot.plan`)"] == ["455 us", "1605 us", ""]
     assert rows["the model pass written in Python (the reference)"][2] == "6 times the C++ median (20)"
