@@ -6,7 +6,6 @@ one), give the planner those values at instants of the stop instead: mb.StopMode
 """
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 import modalbrake as mb
 from modalbrake.plan_torques import plan_torques
@@ -18,21 +17,14 @@ state = robot.state(robot.neutral(), dq=0.6 * robot.limits.dq_max)
 frozen = planner.plan(state)  # M, Mdot and n frozen at the trigger
 
 
-def rate_of_n(q: ArrayLike, dq: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """The rate of n that the Panda's torque interface rates (its command leaves gravity
-    out: docs/limits.md), as dtau_shift + dn_dv ddq."""
-    dn_dq, dn_dv = robot.nonlinear_effects_derivatives(q, dq)
-    return (dn_dq - robot.gravity_derivative(q)) @ dq, dn_dv
-
-
 # Your model at instants of that plan: a third in, two thirds in, and at rest.
 instants = []
 for t in (frozen.duration / 3, 2 * frozen.duration / 3, frozen.duration):
     s = frozen.sample(t)
-    shift, slope = rate_of_n(s.q, s.dq)
+    shift, slope = robot.rate_of_n(s.q, s.dq)  # the rate of n its torque interface rates
     instants.append(mb.ModelInstant(robot.mass_matrix(s.q), t=t, Mdot=robot.mass_matrix_dot(s.q, s.dq),
                                     n=robot.nonlinear_effects(s.q, s.dq), dtau_shift=shift, dn_dv=slope))
-shift, slope = rate_of_n(state.q, state.dq)
+shift, slope = robot.rate_of_n(state.q, state.dq)
 reserve = 1e-3 * robot.limits.dtau_max  # torque rate kept free for what the instants do not see
 own = planner.plan(state, mb.StopModel(instants, dtau_reserve=reserve, dtau_shift=shift, dn_dv=slope))
 settled = robot.plan(planner, state)  # the same, with Pinocchio's passes

@@ -256,13 +256,24 @@ class Robot:
         dg/dq dq (the command without gravity) for "without_gravity"."""
         q, dq = finite_vector(q, "q", self.dofs), finite_vector(dq, "dq", self.dofs)
         ddq = finite_vector(ddq, "ddq", self.dofs)
-        rate = self.mass_matrix(q) @ finite_vector(dddq, "dddq", self.dofs) + self.mass_matrix_dot(q, dq) @ ddq
+        shift, slope = self.rate_of_n(q, dq)
+        return (self.mass_matrix(q) @ finite_vector(dddq, "dddq", self.dofs) + self.mass_matrix_dot(q, dq) @ ddq
+                + shift + slope @ ddq)
+
+    def rate_of_n(self, q: ArrayLike, dq: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
+        """The part of n's rate that the limits' torque interface rates, as (dtau_shift
+        [Nm/s], dn_dv [Nm s/rad]): its rate is dtau_shift + dn_dv ddq, the form mb.StopModel
+        and mb.ModelInstant take. dn/dq dq and dn/d(dq) for "actuator"; for
+        "without_gravity" (the robot adds gravity itself) dn/dq less dg/dq; zero for
+        "compensated"."""
+        q, dq = finite_vector(q, "q", self.dofs), finite_vector(dq, "dq", self.dofs)
         interface = self._limits.torque_interface
-        if interface != "compensated":
-            rate += self.nonlinear_effects_rate(q, dq, ddq)
+        if interface == "compensated":
+            return np.zeros(self.dofs), np.zeros((self.dofs, self.dofs))
+        dn_dq, dn_dv = self.nonlinear_effects_derivatives(q, dq)
         if interface == "without_gravity":
-            rate -= self.gravity_derivative(q) @ dq
-        return rate
+            dn_dq = dn_dq - self.gravity_derivative(q)
+        return dn_dq @ dq, dn_dv
 
     def gravity_derivative(self, q: ArrayLike) -> np.ndarray:
         """dg/dq (dofs x dofs) [Nm/rad]: the rate of gravity along a motion is dg/dq dq."""

@@ -160,3 +160,29 @@ def test_a_critical_stop_a_little_beyond_its_rate_limit_is_backed_off():
     assert plan.duration <= 1.05 * planner.plan(state).duration
     tau_ratio, rate_ratio = _ratios(robot, plan)
     assert max(tau_ratio, rate_ratio) <= 1 + TOLERANCE, (tau_ratio, rate_ratio)
+
+
+@pytest.mark.parametrize("interface", ["without_gravity", "actuator", "compensated"])
+def test_the_rated_torque_rate_is_the_time_derivative_of_the_rated_torque(interface, rng):
+    """torque_rate and rate_of_n against a central difference of rate_limited_torque along a
+    cubic motion of the loaded 7-joint Panda: gravity's share is what the interfaces differ by."""
+    robot = mb.Robot.panda(payload=mb.Payload(3.0))
+    robot = robot.with_limits(robot.limits.with_torque_interface(interface))
+    q0, dq, ddq, dddq = (robot.neutral() + rng.uniform(-0.5, 0.5, 7), rng.uniform(-1.5, 1.5, 7),
+                         rng.uniform(-5, 5, 7), rng.uniform(-100, 100, 7))
+
+    def rated(t):
+        q, v, a = q0 + dq * t + ddq * t**2 / 2 + dddq * t**3 / 6, dq + ddq * t + dddq * t**2 / 2, ddq + dddq * t
+        return robot.limits.rate_limited_torque(robot.inverse_dynamics(q, v, a), robot.nonlinear_effects(q, v),
+                                                robot.gravity(q))
+
+    h = 1e-6
+    expected = (rated(h) - rated(-h)) / (2 * h)
+    np.testing.assert_allclose(robot.torque_rate(q0, dq, ddq, dddq), expected, rtol=1e-5, atol=1e-4)
+    shift, slope = robot.rate_of_n(q0, dq)
+    M_rate = robot.mass_matrix(q0) @ dddq + robot.mass_matrix_dot(q0, dq) @ ddq
+    np.testing.assert_allclose(M_rate + shift + slope @ ddq, expected, rtol=1e-5, atol=1e-4)
+    if interface == "compensated":
+        assert not shift.any() and not slope.any()
+    else:  # n moves with the speed: its rate is there
+        assert np.abs(shift).max() > 1.0
