@@ -15,7 +15,8 @@ same process and on the same states: ``robot.plan(planner, state)`` (the dynamic
 call through the binding, argument conversion included), the model pass written in Python on
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
-times on different machines are divided by. The model's share of the stop is printed
+times on different machines are divided by (the C++ run and Ruckig's calls take turns,
+--rounds times, and each ratio is the median of the rounds' own). The model's share of the stop is printed
 too: bench_model_stop counts the model evaluations of each stop and times one evaluation
 side by side with the stops. Nothing asserts on time.
 """

@@ -15,7 +15,9 @@ plan the same stops with Ruckig (velocity interface, target velocity and acceler
 the robot's velocity, acceleration and jerk limits, time synchronisation), time
 ``otg.calculate`` from Python, and check Ruckig's trajectory against the torque-rate
 limit, max |M(q0) dddq(t)| / dtau_max sampled every 1 ms with M frozen (Ruckig knows no
-dynamics). Print everything side by side. Nothing asserts on time.
+dynamics). The C++ run and Ruckig's calls take turns, --rounds times, and each ratio to
+Ruckig is the median of the rounds' own (bench/README.md). Print everything side by side.
+Nothing asserts on time.
 """
 
 from __future__ import annotations
