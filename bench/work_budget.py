@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The critical stop's work budget: a search for the slowest states beside random ones.
 
-    PYTHONPATH=python python -m bench.work_budget [--random 1000] [--search 400] [--repeats 30] [--budget LPS PIVOTS]
+    PYTHONPATH=python python -m bench.work_budget [--random 1000] [--search 400] [--repeats 30] [--rounds 5]
+                                                  [--budget LPS PIVOTS]
 
 The critical-joint stop spends its time in the ramp LPs, so its work is counted in LP
 solves and simplex pivots (include/modalbrake/critical_budget.hpp); the counts are
@@ -16,10 +17,11 @@ deterministic, unlike a time. Steps, for the 7-joint Panda:
    perturbed and kept where the work grows (a random local search).
 3. The slowest states of each kind (by pivots without a budget) timed from Python, with
    the budget and without one, beside Ruckig's stop on the same states in the
-   same run (``otg.calculate``): medians and the slowest state, and each as a ratio to
-   Ruckig. Also: how many states of each set the budget (the core's, or ``--budget``)
-   cuts (flagged work_budget_exhausted), and the attainment it keeps there (duration
-   without the budget / with it).
+   same run (``otg.calculate``), in ``--rounds`` rounds that take turns: medians and the
+   slowest state, and each as the median of the rounds' ratios to Ruckig. Also: how
+   many states of each set the budget (the core's, or ``--budget``) cuts (flagged
+   work_budget_exhausted), and the attainment it keeps there (duration without the
+   budget / with it).
 
 Nothing asserts on time.
 """
@@ -31,7 +33,7 @@ import time
 
 import numpy as np
 
-from .common import begin, draw_states, print_header
+from .common import begin, draw_states, print_header, ratio_over_rounds, round_share
 from .ruckig_peer import ruckig_input, ruckig_version
 
 UNLIMITED = (10 ** 6, 10 ** 8)  # LP solves, pivots: more than any plan spends
@@ -44,11 +46,13 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--refine", type=int, default=200, help="local-search steps on the slowest states")
     p.add_argument("--timed", type=int, default=20, help="slowest states of each kind that are timed")
     p.add_argument("--repeats", type=int, default=30, help="timed calls per state")
+    p.add_argument("--rounds", type=int, default=5,
+                   help="the planners and Ruckig timed in turn, each round with its share of the repeats")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--budget", type=int, nargs=2, metavar=("LP_SOLVES", "PIVOTS"),
                    help="the budget measured beside none (default: the core's, CRITICAL_BUDGET)")
     args = p.parse_args()
-    if min(args.random, args.search, args.timed, args.repeats) < 1 or args.refine < 0:
+    if min(args.random, args.search, args.timed, args.repeats, args.rounds) < 1 or args.refine < 0:
         p.error("counts must be positive")
     return args
 
@@ -125,7 +129,8 @@ def main() -> None:
 
     phase = begin("critical stop work budget", f"Ruckig {ruckig_version()}",
                   f"7-DoF Panda, {args.random} random states, {args.search} draws per family, {args.refine} "
-                  f"local-search steps, the {args.timed} slowest of each kind timed {args.repeats} times (seed {args.seed})")
+                  f"local-search steps, the {args.timed} slowest of each kind timed {args.repeats} times in "
+                  f"{args.rounds} rounds (seed {args.seed})")
     robot = mb.Robot.panda()
     L = robot.limits
     budget = tuple(args.budget) if args.budget else _core.CRITICAL_BUDGET
@@ -168,13 +173,21 @@ def main() -> None:
     def ruckig_call(s):
         otg.calculate(ruckig_input(L, s), trajectory)
 
+    planners = ((f"budget {budget[0]}/{budget[1]}", default), ("no budget", unlimited))
+    share = round_share(args.repeats, args.rounds)
     rows = []
     for kind, states in (("random (slowest by work)", slow_random), ("adversarial search", adversarial)):
-        ruck = timed_calls(ruckig_call, states, args.repeats)
-        for name, planner in ((f"budget {budget[0]}/{budget[1]}", default), ("no budget", unlimited)):
-            us = timed_calls(plan_with(planner), states, args.repeats)
+        # Per round, the per-state medians of Ruckig and of each planner, timed in turn:
+        # the ratios are each round's own, so a change of the machine's speed between rounds cancels.
+        rounds = [[timed_calls(call, states, share) for call in [ruckig_call] + [plan_with(p) for _, p in planners]]
+                  for _ in range(args.rounds)]
+        ruck = np.array([r[0] for r in rounds])
+        for k, (name, planner) in enumerate(planners, start=1):
+            us = np.array([r[k] for r in rounds])
             w = np.array([work(planner, s)[:2] for s in states])
-            rows.append((kind, name, float(np.median(us)), float(np.max(us)), float(np.median(ruck)),
+            rows.append((kind, name, float(np.median(np.median(us, axis=0))), float(np.max(np.median(us, axis=0))),
+                         float(np.median(ruck)), ratio_over_rounds(np.median(us, axis=1), np.median(ruck, axis=1)),
+                         ratio_over_rounds(np.max(us, axis=1), np.median(ruck, axis=1)),
                          int(w[:, 0].max()), int(w[:, 1].max())))
 
     print(f"\nWork of the critical stop without a budget, {args.random} random states: LP solves median "
@@ -187,9 +200,11 @@ def main() -> None:
     print("\n-- Side by side (Python calls, us; ratio to Ruckig's calculate on the same states) --")
     print_header(f"{'states':<26} {'critical stop':<17} {'median':>8} {'slowest':>8} {'Ruckig':>7} "
                  f"{'med/R':>6} {'slow/R':>7} {'LPs':>5} {'pivots':>7}")
-    for kind, name, med, slow, ruck, lps, piv in rows:
-        print(f"{kind:<26} {name:<17} {med:8.1f} {slow:8.1f} {ruck:7.1f} {med / ruck:6.1f} {slow / ruck:7.1f} "
+    for kind, name, med, slow, ruck, med_ratio, slow_ratio, lps, piv in rows:
+        print(f"{kind:<26} {name:<17} {med:8.1f} {slow:8.1f} {ruck:7.1f} {med_ratio:6.1f} {slow_ratio:7.1f} "
               f"{lps:5d} {piv:7d}")
+    print(f"Times: per state the median over {args.rounds} rounds of its calls' median; med/R, slow/R: the median "
+          "over the rounds of each round's ratio to Ruckig's median call in that round.")
     print("LPs, pivots: the most one state of the set spent. Python call overhead is in every time.")
 
 
