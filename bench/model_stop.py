@@ -15,8 +15,8 @@ same process and on the same states: ``robot.plan(planner, state)`` (the dynamic
 call through the binding, argument conversion included), the model pass written in Python on
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
-times on different machines are divided by (the C++ run and Ruckig's calls take turns,
---rounds times, and each ratio is the median of the rounds' own). The model's share of the stop is printed
+times on different machines are divided by (the C++ run, Ruckig's calls and robot.plan's
+take turns, --rounds times, and each ratio is the median of the rounds' own). The model's share of the stop is printed
 too: bench_model_stop counts the model evaluations of each stop and times one evaluation
 side by side with the stops. Nothing asserts on time.
 """
@@ -96,33 +96,34 @@ def main() -> None:
             sys.exit(f"bench_model_stop failed ({done.returncode})")
         return list(csv.DictReader(io.StringIO(done.stdout)))
 
-    # The C++ timing and Ruckig's in turn, so that a slow spell of the machine slows both.
-    rounds_cpp, rounds_ruckig = [], {robot.dofs: [] for robot, _ in blocks}
+    planners = {robot.dofs: mb.BrakePlanner(robot.limits, "critical") for robot, _ in blocks}
+    brake_states = {robot.dofs: [mb.BrakeState(**s) for s in states] for robot, states in blocks}
+    # The C++ timing, Ruckig's and robot.plan's in turn: a slow spell of the machine slows all three.
+    rounds_cpp = []
+    rounds_ruckig, rounds_binding = ({robot.dofs: [] for robot, _ in blocks} for _ in range(2))
+    python_share = round_share(args.python_repeats, args.rounds)
     for k in range(args.rounds):
         phase(f"round {k + 1} of {args.rounds}: bench_model_stop")
         rounds_cpp.append(run_cpp_once(round_share(args.repeats, args.rounds)))
         for robot, states in blocks:
-            phase(f"round {k + 1} of {args.rounds}: Ruckig calculate, {robot.dofs}-DoF")
-            otg, trajectory = ruckig.Ruckig(robot.dofs), ruckig.Trajectory(robot.dofs)
+            n = robot.dofs
+            phase(f"round {k + 1} of {args.rounds}: Ruckig calculate and robot.plan, {n}-DoF")
+            otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
             inputs = [ruckig_input(robot.limits, s) for s in states]
-            rounds_ruckig[robot.dofs].append(time_calls(lambda inp: otg.calculate(inp, trajectory), inputs,
-                                                        round_share(args.python_repeats, args.rounds)))
+            rounds_ruckig[n].append(time_calls(lambda inp: otg.calculate(inp, trajectory), inputs, python_share))
+            rounds_binding[n].append(time_calls(lambda s: robot.plan(planners[n], s), brake_states[n], python_share))
     cpp = {(int(r["dofs"]), r["size"]): r for r in over_rounds(rounds_cpp)}
     per_round = [{(int(r["dofs"]), r["size"]): r for r in rows} for rows in rounds_cpp]
 
     rows = {}
     for robot, states in blocks:
         n = robot.dofs
-        planner = mb.BrakePlanner(robot.limits, "critical")
-        brake_states = [mb.BrakeState(**s) for s in states]
-        phase(f"robot.plan from Python, {n}-DoF")
-        binding = stats(time_calls(lambda s: robot.plan(planner, s), brake_states, args.python_repeats))
         phase(f"Python reference model pass, {n}-DoF")
-        python = stats(time_calls(lambda s: python_model_pass.plan(pin_dynamics(robot), planner, s),
-                                  brake_states[:args.reference_states], 1))
+        python = stats(time_calls(lambda s: python_model_pass.plan(pin_dynamics(robot), planners[n], s),
+                                  brake_states[n][:args.reference_states], 1))
         ruck = stats(np.hstack(rounds_ruckig[n]))
         ruck["round_medians"] = [1e6 * float(np.median(c)) for c in rounds_ruckig[n]]
-        rows[n] = dict(binding=binding, python=python, ruckig=ruck)
+        rows[n] = dict(binding=stats(np.hstack(rounds_binding[n])), python=python, ruckig=ruck)
     phase("done")
 
     def x_ruckig(n: int, column: str) -> float:
