@@ -16,9 +16,9 @@ call through the binding, argument conversion included), the model pass written 
 pin (bench/prototypes/python_model_pass.py, the policy Robot.plan had in Python), and Ruckig's
 velocity-interface stop (``otg.calculate`` from Python) as the yardstick that absolute
 times on different machines are divided by (the C++ run, Ruckig's calls and robot.plan's
-take turns, --rounds times, and each ratio is the median of the rounds' own). The model's share of the stop is printed
-too: bench_model_stop counts the model evaluations of each stop and times one evaluation
-side by side with the stops. Nothing asserts on time.
+take turns, --rounds times, and each ratio is the median of the rounds' own). The model's
+share of the stop is printed too: bench_model_stop counts the model evaluations of each
+stop and times one evaluation side by side with the stops. Nothing asserts on time.
 """
 
 from __future__ import annotations
