@@ -32,14 +32,19 @@ void rate_beyond_Mddq(const ModelState<N>& at, Vector<N>& shift, Matrix<N>& slop
 template <int N>
 class ModelCheck {
  public:
-  /// Points inside each segment at which a stop is checked with the model.
+  /// Points inside each long segment at which a stop is checked with the model, at least.
   static constexpr int kCheckPoints = 5;
   /// A segment longer than this share of the stop is checked inside too, in every stop
   /// with the model: the instants hold the limits at points of the stop, and along a
   /// long plateau gravity (with a payload, most) can peak between them.
   static constexpr double kLongSegmentShare = 0.1;
+  /// Along a segment that travels far, the points inside it are as many more as keep each
+  /// joint within this much motion of the next point [rad]: gravity and M change with q,
+  /// and a torque peak between two points 0.1 rad apart is missed by about 1 - cos(0.05),
+  /// 0.1 % of gravity's amplitude.
+  static constexpr double kCheckTravel = 0.1;
   /// Model evaluations of the check of one stop at most: one per knot, and kCheckPoints
-  /// inside every segment.
+  /// per segment of the longest plan inside its segments (interior_points).
   static constexpr int kMaxEvaluations = KnotPlan<N>::kMaxKnots + kCheckPoints * (KnotPlan<N>::kMaxKnots - 1);
   /// The flags of a stop that its trigger state takes beyond the velocity or acceleration limits.
   static constexpr unsigned kBeyondLimitsFlags =
@@ -60,8 +65,9 @@ class ModelCheck {
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
   /// M(q) ddq + n(q, dq) and its rate) of `p` at its knots, with the jerk on either side
   /// (the model once per knot, just inside the segment after it: 1e-9 of the stop), and
-  /// at `interior` points inside each segment longer than `longer_than` [s], into
-  /// `ratio`. The points are Chebyshev-spaced, closer together near the segment's ends:
+  /// at `interior` points inside each segment longer than `longer_than` [s] (more where it
+  /// travels far: interior_points), into `ratio`. The points are Chebyshev-spaced,
+  /// closer together near the segment's ends:
   /// the rows hold the plan at the knots, and where the rate of n moves fast after one
   /// (an accelerating trigger's entry) the peak lies a tenth into the segment. Real-time
   /// safe.
@@ -71,6 +77,8 @@ class ModelCheck {
     ratio = 0.0;
     at_.rated_torque = limits.torque_interface;
     const double eps = 1e-9 * p.duration;
+    int points[KnotPlan<N>::kMaxKnots] = {};
+    interior_points(p, interior, longer_than, points);
     for (int k = 0; k < p.knots; ++k) {
       const bool after = k + 1 < p.knots;
       p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
@@ -80,9 +88,9 @@ class ModelCheck {
         p.sample(p.t[k] - eps, before_);
         ratio = std::max(ratio, ratio_here(limits, before_));
       }
-      if (!after || !(p.t[k + 1] - p.t[k] > longer_than)) continue;
-      for (int i = 1; i <= interior; ++i) {
-        const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(interior + 1)));
+      if (!after) continue;
+      for (int i = 1; i <= points[k]; ++i) {
+        const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(points[k] + 1)));
         p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_);
         if (auto e = evaluate(model, sample_); !e) return e;
         ratio = std::max(ratio, ratio_here(limits, sample_));
@@ -108,6 +116,36 @@ class ModelCheck {
 
  private:
   static constexpr double kPi = 3.14159265358979323846;
+
+  /// How many points inside segment k of `p` the check evaluates, into points[k]: none in
+  /// a segment not longer than `longer_than`, at least `interior` in the others, and in a
+  /// segment that travels far (a joint's largest speed over it times its length, the
+  /// largest gap between Chebyshev points pi / (2 (m + 1)) of it) as many as keep the
+  /// gaps within kCheckTravel, the extra points shared out in proportion to the need
+  /// within a budget of `interior` per segment of the longest plan, so that the check's
+  /// evaluations stay within kMaxEvaluations.
+  void interior_points(const KnotPlan<N>& p, int interior, double longer_than,
+                       int points[KnotPlan<N>::kMaxKnots]) const noexcept {
+    int base = 0;
+    double wanted = 0.0;  // extra points the far-travelling segments would take
+    double extra[KnotPlan<N>::kMaxKnots] = {};
+    for (int k = 0; k + 1 < p.knots; ++k) {
+      const double length = p.t[k + 1] - p.t[k];
+      points[k] = 0;
+      if (!(length > longer_than) || interior <= 0) continue;
+      points[k] = interior;
+      base += interior;
+      const double speed = p.dq[k].cwiseAbs().cwiseMax(p.dq[k + 1].cwiseAbs()).maxCoeff() +
+                           0.5 * length * p.ddq[k].cwiseAbs().cwiseMax(p.ddq[k + 1].cwiseAbs()).maxCoeff();
+      const double needed = std::ceil(0.5 * kPi * speed * length / kCheckTravel) - 1.0;
+      extra[k] = std::max(0.0, needed - double(interior));
+      wanted += extra[k];
+    }
+    const double budget = double(interior * (KnotPlan<N>::kMaxKnots - 1) - base);
+    if (!(wanted > 0.0)) return;
+    const double share = std::min(1.0, budget / wanted);
+    for (int k = 0; k + 1 < p.knots; ++k) points[k] += int(std::floor(extra[k] * share));
+  }
 
   template <class Model>
   [[nodiscard]] InputError evaluate(Model& model, const BrakeSample<N>& x) noexcept {

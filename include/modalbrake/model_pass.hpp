@@ -25,7 +25,8 @@
 ///   where two plans keep taking turns, the one whose rated torque rate just inside its
 ///   knots is lower is kept.
 /// - Both are then checked with the model between the instants (model_check.hpp): at
-///   every knot and at kCheckPoints points inside the long segments. A critical stop
+///   every knot and at kCheckPoints points inside the long segments (more inside one
+///   that travels far, within the same bound of evaluations). A critical stop
 ///   beyond its limits there is planned once more with the excess kept free of the torque
 ///   rate (backed off), and, still beyond, gives way to the direct stop with the model
 ///   where that goes less far beyond; a stop still beyond is flagged kModelLimitExceeded.

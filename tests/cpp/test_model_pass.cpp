@@ -4,6 +4,7 @@
 // come back as result codes, and the stop keeps the robot's real torque rate.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -138,6 +139,62 @@ TEST(ModelPass, ModelEvaluationsAreCountedAndBounded) {
   EXPECT_GT(most, 20);  // the check inside long segments takes its points
   EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 171);  // the bounds docs/api.md and the README state
   EXPECT_EQ(ModelPass<Dynamic>::kMaxDirectModelEvaluations, 48);
+}
+
+/// A pendulum: M = 0.1 kg m^2, n = 9 Nm sin(q), so its torque peaks near q = pi / 2.
+struct Pendulum {
+  static constexpr double kInertia = 0.1;  // [kg m^2]
+  static constexpr double kGravity = 9.0;  // [Nm]
+  [[nodiscard]] Index dofs() const noexcept { return 1; }
+  [[nodiscard]] InputError dynamics(const Vector<Dynamic>& q, const Vector<Dynamic>& dq,
+                                    ModelState<Dynamic>& out) noexcept {
+    out.M(0, 0) = kInertia;
+    out.Mdot.setZero();
+    out.n[0] = kGravity * std::sin(q[0]);
+    out.dn_dq_dq[0] = kGravity * std::cos(q[0]) * dq[0];
+    out.dn_dv.setZero();
+    return {};
+  }
+};
+
+TEST(ModelCheck, ASegmentThatTravelsFarIsCheckedAlongItsWholeMotion) {
+  // One long braking ramp from 3 rad/s to rest over 2 s (2 rad of travel) through the
+  // pendulum's torque peak: five points inside it leave up to 0.6 rad between them.
+  KnotPlan<Dynamic> p(1);
+  p.knots = 3;
+  const double t[] = {0.0, 0.02, 2.0}, a = -3.0;
+  for (int k = 0; k < 3; ++k) p.t[k] = t[k];
+  p.ddq[1][0] = a;
+  p.dq[0][0] = -a * 0.5 * t[2];
+  p.q0[0] = 0.1;
+  p.integrate();
+  JointLimits<Dynamic> L(1);
+  L.q_min << -10.0;
+  L.q_max << 10.0;
+  L.dq_max << 5.0;
+  L.ddq_max << 10.0;
+  L.dddq_max << 1000.0;
+  L.tau_min << -10.0;
+  L.tau_max << 10.0;
+  L.dtau_max << 1e4;  // the torque binds, not its rate
+  Pendulum model;
+  ModelCheck<Dynamic> check(1);
+  double checked = 0.0, five = 0.0;
+  ASSERT_TRUE(check.ratio_with_model(p, L, model, checked, ModelCheck<Dynamic>::kCheckPoints, 0.1 * p.duration).ok());
+  EXPECT_LE(check.evaluations(), ModelCheck<Dynamic>::kMaxEvaluations);
+  // The truth, densely sampled, and what five Chebyshev points inside the ramp find.
+  BrakeSample<Dynamic> x(1);
+  const auto torque_ratio = [&](double time) {
+    p.sample(time, x);
+    return (Pendulum::kInertia * x.ddq[0] + Pendulum::kGravity * std::sin(x.q[0])) / L.tau_max[0];
+  };
+  double truth = 0.0;
+  for (int i = 0; i <= 20000; ++i) truth = std::max(truth, torque_ratio(p.duration * i / 20000.0));
+  for (int i = 1; i <= 5; ++i)
+    five = std::max(five, torque_ratio(p.t[1] + (p.t[2] - p.t[1]) * 0.5 * (1.0 - std::cos(M_PI * i / 6.0))));
+  EXPECT_LT(five, truth - 0.02) << "the test's ramp must put the peak between the five points";
+  EXPECT_LE(checked, truth * (1.0 + 1e-9));
+  EXPECT_GE(checked, truth * (1.0 - 2e-3)) << "the check misses the torque peak along the ramp";
 }
 
 TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {

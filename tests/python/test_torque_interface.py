@@ -127,12 +127,16 @@ def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
 
 
 @pytest.mark.parametrize("robot_name, joints, index, method", [
-    ("panda", (1, 2, 4), 22, "critical"), ("panda", (1, 2, 4), 40, "direct"), ("xarm7", None, 25, "direct")])
+    ("panda", (1, 2, 4), 22, "critical"), ("panda", (1, 2, 4), 40, "direct"), ("xarm7", None, 25, "direct"),
+    ("xarm7", None, 25, "critical")])
 def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name, joints, index, method):
     """With 3 kg, states of the attainment benchmark's seeded sequence (bench/attainment.py)
     whose stop brakes along a long plateau: gravity peaks between the instants where the
     model pass holds the torque bound (the xArm 7 ends where gravity alone is beyond it).
-    The check inside long segments flags them."""
+    The check inside long segments flags them; `critical` on the xArm 7 gives way to a
+    direct stop whose 2.6 s plateau swings joint 2 through 2.8 rad, past its peak of gravity
+    at 0.43 s, between the plateau's first two points of five (more where a segment
+    travels far)."""
     from bench.attainment_settings import admitted_states, setting
 
     robot = setting(robot_name, joints, 3.0, index + 1).build()
