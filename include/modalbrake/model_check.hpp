@@ -126,6 +126,7 @@ class ModelCheck {
   /// evaluations stay within kMaxEvaluations.
   void interior_points(const KnotPlan<N>& p, int interior, double longer_than,
                        int points[KnotPlan<N>::kMaxKnots]) const noexcept {
+    const double most = double(interior * (KnotPlan<N>::kMaxKnots - 1));
     int base = 0;
     double wanted = 0.0;  // extra points the far-travelling segments would take
     double extra[KnotPlan<N>::kMaxKnots] = {};
@@ -138,10 +139,10 @@ class ModelCheck {
       const double speed = p.dq[k].cwiseAbs().cwiseMax(p.dq[k + 1].cwiseAbs()).maxCoeff() +
                            0.5 * length * p.ddq[k].cwiseAbs().cwiseMax(p.ddq[k + 1].cwiseAbs()).maxCoeff();
       const double needed = std::ceil(0.5 * kPi * speed * length / kCheckTravel) - 1.0;
-      extra[k] = std::max(0.0, needed - double(interior));
+      extra[k] = std::min(std::max(0.0, needed - double(interior)), most);  // 0 for a NaN need
       wanted += extra[k];
     }
-    const double budget = double(interior * (KnotPlan<N>::kMaxKnots - 1) - base);
+    const double budget = most - double(base);
     if (!(wanted > 0.0)) return;
     const double share = std::min(1.0, budget / wanted);
     for (int k = 0; k + 1 < p.knots; ++k) points[k] += int(std::floor(extra[k] * share));
