@@ -120,6 +120,11 @@ def over_rounds(rows_per_round: list[list[dict]]) -> list[dict]:
     return combined
 
 
+def round_medians_us(calls_per_round) -> list[float]:
+    """Each round's median call [us], from its calls' times [s]."""
+    return [1e6 * float(np.median(calls)) for calls in calls_per_round]
+
+
 def ratio_over_rounds(cpp_us: list[float], peer_us: list[float]) -> float:
     """The median over the rounds of each round's C++ time over the peer's in that round."""
     return float(np.median(np.asarray(cpp_us, dtype=float) / np.asarray(peer_us, dtype=float)))

@@ -32,8 +32,8 @@ import time
 
 import numpy as np
 
-from .common import (begin, draw_blocks, over_rounds, print_header, ratio_over_rounds, round_share, states_and_executable,
-                     timing_arguments)
+from .common import (begin, draw_blocks, over_rounds, print_header, ratio_over_rounds, round_medians_us, round_share,
+                     states_and_executable, timing_arguments)
 from .prototypes import python_model_pass
 from .ruckig_peer import ruckig_input, ruckig_version
 
@@ -122,7 +122,7 @@ def main() -> None:
         python = stats(time_calls(lambda s: python_model_pass.plan(pin_dynamics(robot), planners[n], s),
                                   brake_states[n][:args.reference_states], 1))
         ruck = stats(np.hstack(rounds_ruckig[n]))
-        ruck["round_medians"] = [1e6 * float(np.median(c)) for c in rounds_ruckig[n]]
+        ruck["round_medians"] = round_medians_us(rounds_ruckig[n])
         rows[n] = dict(binding=stats(np.hstack(rounds_binding[n])), python=python, ruckig=ruck)
     phase("done")
 

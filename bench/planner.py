@@ -28,8 +28,9 @@ import time
 import numpy as np
 
 from .common import (PLAN_METHODS as METHODS, begin, by_operation, draw_blocks, over_rounds, print_header, progress,
-                     ratio_over_rounds, round_share, run_cpp, states_and_executable, timing_arguments, warn_failures)
-from .ruckig_peer import CHECK_STEP, ruckig_input, ruckig_version, torque_rate_use
+                     ratio_over_rounds, round_medians_us, round_share, run_cpp, states_and_executable, timing_arguments,
+                     warn_failures)
+from .ruckig_peer import CHECK_STEP, ruckig_stop_inputs, ruckig_version, torque_rate_use
 
 
 
@@ -67,8 +68,7 @@ def ruckig_calls(robot, states: list[dict], repeats: int) -> tuple[np.ndarray, i
     count of failed calls."""
     import ruckig
     n = robot.dofs
-    inputs = [ruckig_input(robot.limits, s) for s in states]
-    ok = (ruckig.Result.Working, ruckig.Result.Finished)
+    inputs, ok = ruckig_stop_inputs(robot.limits, states)
     otg, trajectory = ruckig.Ruckig(n), ruckig.Trajectory(n)
     for inp in inputs:  # warm-up
         otg.calculate(inp, trajectory)
@@ -90,8 +90,7 @@ def run_ruckig(robot, states: list[dict], calls: np.ndarray, failures: int) -> d
     L = robot.limits
     n = robot.dofs
     repeats = calls.shape[1]
-    inputs = [ruckig_input(L, s) for s in states]
-    ok = (ruckig.Result.Working, ruckig.Result.Finished)
+    inputs, ok = ruckig_stop_inputs(L, states)
     otg = ruckig.Ruckig(n)
     count = len(states)
 
@@ -165,13 +164,16 @@ def main() -> None:
         phase(f"Ruckig, {robot.dofs}-DoF: its own time and its stops")
         rounds = rounds_ruckig[robot.dofs]
         ruck[robot.dofs] = run_ruckig(robot, states, np.hstack([c for c, _ in rounds]), sum(f for _, f in rounds))
-        ruck[robot.dofs]["round_medians"] = [1e6 * float(np.median(c)) for c, _ in rounds]
+        ruck[robot.dofs]["round_medians"] = round_medians_us(c for c, _ in rounds)
     phase("done")
+
+    def per_round_us(dofs: int, method: str, column: str) -> list[float]:
+        """The C++ plan's ``column`` in each round."""
+        return [float(r[(dofs, "fixed", f"plan/{method}")][column]) for r in per_round]
 
     def x_ruckig(dofs: int, method: str, column: str) -> float:
         """The median over the rounds of the C++ plan's ``column`` over Ruckig's median call."""
-        return ratio_over_rounds([float(r[(dofs, "fixed", f"plan/{method}")][column]) for r in per_round],
-                                 ruck[dofs]["round_medians"])
+        return ratio_over_rounds(per_round_us(dofs, method, column), ruck[dofs]["round_medians"])
 
     print("\n-- Side by side (C++ fixed-size instantiation; times in us, stop durations in ms) --")
     print("plan = ModalPlanner<N>::plan, the whole plan (validation, decomposition, limits, profiles, "
@@ -200,9 +202,9 @@ def main() -> None:
     print("worst = slowest state (its median over the repeats); T med = median planned stop duration; "
           "T_R/T med = median over states of T_ruckig / T_method.")
     for robot, _ in blocks:
-        medians = ", ".join(f"{m:.2f}" for m in ruck[robot.dofs]["round_medians"])
-        ratios = ", ".join(f"{float(r[(robot.dofs, 'fixed', 'plan/critical')]['median_us']) / m:.1f}"
-                           for r, m in zip(per_round, ruck[robot.dofs]["round_medians"]))
+        peer = ruck[robot.dofs]["round_medians"]
+        medians = ", ".join(f"{m:.2f}" for m in peer)
+        ratios = ", ".join(f"{c / m:.1f}" for c, m in zip(per_round_us(robot.dofs, "critical", "median_us"), peer))
         print(f"{robot.dofs}-DoF rounds: Ruckig's median call {medians} us; critical / Ruckig {ratios}")
 
     print("\n-- Details --")

@@ -35,6 +35,13 @@ def ruckig_input(limits, state: dict):
     return inp
 
 
+def ruckig_stop_inputs(limits, states: list[dict]) -> tuple[list, tuple]:
+    """The stop's input for each of ``states`` (ruckig_input), and the results of a call
+    that succeeded."""
+    import ruckig
+    return [ruckig_input(limits, s) for s in states], (ruckig.Result.Working, ruckig.Result.Finished)
+
+
 def torque_rate_use(trajectory, M: np.ndarray, dtau_max: np.ndarray) -> float:
     """max over t = 0, 1 ms, ... < duration and joints j of |(M dddq(t))_j| / dtau_max_j.
 
