@@ -60,6 +60,10 @@ class ModelCheck {
   void start() noexcept { evaluations_ = 0; }
   /// How many times the model was evaluated since start().
   [[nodiscard]] int evaluations() const noexcept { return evaluations_; }
+  /// Of the last ratio_with_model: the largest ratio of the bounded torque alone to its
+  /// limit, and when along the stop it was found [s].
+  [[nodiscard]] double torque_ratio() const noexcept { return torque_ratio_; }
+  [[nodiscard]] double torque_peak_time() const noexcept { return torque_peak_time_; }
 
   /// The largest ratio to its limit, with the model, of the bounded torque and of the
   /// rate of the rate-limited torque (torque_interface.hpp; for the actuator torque
@@ -75,25 +79,29 @@ class ModelCheck {
   [[nodiscard]] InputError ratio_with_model(const KnotPlan<N>& p, const JointLimits<N>& limits, Model& model,
                                             double& ratio, int interior = 0, double longer_than = -1.0) noexcept {
     ratio = 0.0;
+    torque_ratio_ = 0.0;
+    torque_peak_time_ = 0.0;
     at_.rated_torque = limits.torque_interface;
     const double eps = 1e-9 * p.duration;
     int points[KnotPlan<N>::kMaxKnots] = {};
     interior_points(p, interior, longer_than, points);
+    // At time t: p sampled into x, the model evaluated there unless `evaluated` (at_ is).
+    const auto at = [&](double t, BrakeSample<N>& x, bool evaluated) {
+      p.sample(t, x);
+      if (!evaluated) {
+        if (auto e = evaluate(model, x); !e) return e;
+      }
+      ratio = std::max(ratio, ratio_here(limits, x, t));
+      return InputError{};
+    };
     for (int k = 0; k < p.knots; ++k) {
       const bool after = k + 1 < p.knots;
-      p.sample(after ? p.t[k] + eps : p.t[k] - eps, sample_);
-      if (auto e = evaluate(model, sample_); !e) return e;
-      ratio = std::max(ratio, ratio_here(limits, sample_));
-      if (k > 0 && after) {  // the segment before ends here with its own jerk
-        p.sample(p.t[k] - eps, before_);
-        ratio = std::max(ratio, ratio_here(limits, before_));
-      }
+      if (auto e = at(after ? p.t[k] + eps : p.t[k] - eps, sample_, false); !e) return e;
+      if (k > 0 && after) (void)at(p.t[k] - eps, before_, true);  // the segment before ends here with its own jerk
       if (!after) continue;
       for (int i = 1; i <= points[k]; ++i) {
         const double share = 0.5 * (1.0 - std::cos(kPi * double(i) / double(points[k] + 1)));
-        p.sample(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_);
-        if (auto e = evaluate(model, sample_); !e) return e;
-        ratio = std::max(ratio, ratio_here(limits, sample_));
+        if (auto e = at(p.t[k] + (p.t[k + 1] - p.t[k]) * share, sample_, false); !e) return e;
       }
     }
     return {};
@@ -155,13 +163,18 @@ class ModelCheck {
   }
 
   /// The largest ratio to its limit of the bounded torque and of the rated torque rate at
-  /// `x`, with the model evaluated into at_ there.
-  [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x) noexcept {
+  /// `x`, time t of the stop, with the model evaluated into at_ there; the torque's peak
+  /// kept (torque_ratio).
+  [[nodiscard]] double ratio_here(const JointLimits<N>& limits, const BrakeSample<N>& x, double t) noexcept {
     double ratio = 0.0;
     const bool carries_n = bound_carries_n(limits.torque_interface);
     for (Index j = 0; j < dofs(); ++j) {
       const double torque = at_.M.row(j).dot(x.ddq) + (carries_n ? at_.n[j] : 0.0);
       ratio = std::max(ratio, torque >= 0.0 ? torque / limits.tau_max[j] : torque / limits.tau_min[j]);
+    }
+    if (ratio > torque_ratio_) {
+      torque_ratio_ = ratio;
+      torque_peak_time_ = t;
     }
     rate_beyond_Mddq(at_, shift_, slope_);
     rate_ = shift_;
@@ -176,6 +189,7 @@ class ModelCheck {
   Vector<N> rate_, shift_;
   Matrix<N> slope_;
   int evaluations_ = 0;
+  double torque_ratio_ = 0.0, torque_peak_time_ = 0.0;
 };
 
 }  // namespace modalbrake

@@ -11,8 +11,9 @@
 
 namespace modalbrake {
 
-/// Most instants along one stop: those of a StopModel.
-constexpr int kMaxModelInstants = StopModel<Dynamic>::kMaxInstants;
+/// Most instants along one stop.
+constexpr int kMaxModelInstants = 4;
+static_assert(kMaxModelInstants <= StopModel<Dynamic>::kMaxInstants);
 /// How far apart the model instants (share of the stop) and rest positions [rad] of a
 /// critical-joint stop and of the plan it was planned from may be for it to be kept.
 constexpr double kInstantTolerance = 1e-3;

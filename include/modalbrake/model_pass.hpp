@@ -12,7 +12,10 @@
 ///   every torque and torque-rate limit held under each; the
 ///   rate of n kept free, as its largest magnitude at the trigger state with the
 ///   accelerations it reaches first (ddq0 and the plateau: n's rate is linear in ddq),
-///   plus kRateMargin.
+///   plus kRateMargin. Where the check (below) finds its torque beyond its bound, it is
+///   planned again with the model at that torque's peak as one more instant, at most
+///   kMaxTorquePeaks times: along a long plateau gravity is not linear in q, and its peak
+///   can lie between the instants.
 /// - Critical-joint stop: at its first three inner knots (the entry's end and the
 ///   middle's ramp ends, where the torque rate peaks at speed) and rest, M, Mdot, n and
 ///   the rate of n, signed (dn/dq dq and dn/d(dq)), there and at the trigger; each
@@ -29,7 +32,8 @@
 ///   that travels far, within the same bound of evaluations). A critical stop
 ///   beyond its limits there is planned once more with the excess kept free of the torque
 ///   rate (backed off), and, still beyond, gives way to the direct stop with the model
-///   where that goes less far beyond; a stop still beyond is flagged kModelLimitExceeded.
+///   (its torque peaks held) where that goes less far beyond; a stop still beyond is
+///   flagged kModelLimitExceeded.
 ///
 /// The modal stops keep the paper's frozen M and are not planned here.
 #include <algorithm>
@@ -61,21 +65,26 @@ class ModelPass {
  public:
   /// Passes of the critical-joint stop after its first model pass.
   static constexpr int kMaxSettlingPasses = 3;
+  /// Times the direct stop with the model is planned again with a torque peak its check
+  /// found as one more instant (hold_torque_peaks).
+  static constexpr int kMaxTorquePeaks = StopModel<N>::kMaxInstants - kMaxModelInstants;
   /// Planner calls of the critical-joint stop at most: the frozen plan, the first model
-  /// pass, the settling passes, the backed-off pass and the direct stop's two.
-  static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 1 + 2;
+  /// pass, the settling passes, the backed-off pass and the direct stop's two and its
+  /// torque peaks'.
+  static constexpr int kMaxPlannerCalls = 2 + kMaxSettlingPasses + 1 + 2 + kMaxTorquePeaks;
   /// Points inside each segment at which a stop is checked with the model, and the
   /// check's model evaluations at most (model_check.hpp).
   static constexpr int kCheckPoints = ModelCheck<N>::kCheckPoints;
   static constexpr int kMaxCheckEvaluations = ModelCheck<N>::kMaxEvaluations;
   /// Model evaluations of the direct stop's plan() at most: the trigger, the instants
-  /// and the check.
-  static constexpr int kMaxDirectModelEvaluations = 1 + kMaxModelInstants + kMaxCheckEvaluations;
+  /// and the check, and each torque peak's instant and check.
+  static constexpr int kMaxDirectModelEvaluations =
+      1 + kMaxModelInstants + kMaxCheckEvaluations + kMaxTorquePeaks * (1 + kMaxCheckEvaluations);
   /// Model evaluations of the critical stop's plan() at most: the trigger, each pass's
   /// instants, an unsettled pair's knots, the check, the backed-off pass's instants and
   /// check, and the direct stop's (reached where one plan of the pair keeps the limits at
-  /// its knots and the check finds it beyond; the direct stop an unsettled pair takes is
-  /// checked at its knots alone).
+  /// its knots and the check finds it beyond; where neither does, the direct stop the
+  /// pair gives way to is checked once more as the stop kept, and no pass is backed off).
   static constexpr int kMaxModelEvaluations = 1 + (2 + kMaxSettlingPasses) * kMaxModelInstants +
                                               2 * KnotPlan<N>::kMaxKnots + 2 * kMaxCheckEvaluations +
                                               kMaxDirectModelEvaluations;
@@ -98,8 +107,9 @@ class ModelPass {
   /// It is checked with the model just inside the ends of its segments and at
   /// kCheckPoints points inside those longer than ModelCheck::kLongSegmentShare of the
   /// stop (inside every one where the trigger state takes it beyond the velocity or
-  /// acceleration limits, as the critical stop), and flagged kModelLimitExceeded where it
-  /// goes beyond kModelLimitTolerance there.
+  /// acceleration limits, as the critical stop); where its torque goes beyond
+  /// kModelLimitTolerance there, its torque peaks are held (hold_torque_peaks), and the
+  /// stop is flagged kModelLimitExceeded where it is still beyond.
   template <class Model>
   [[nodiscard]] InputError plan(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
                                 DirectPlan<N>& out) noexcept {
@@ -113,6 +123,7 @@ class ModelPass {
       knots_[0].assign(direct_[1], in.dq, sample_);
       double ratio = 0.0;
       if (auto e = check_.checked_ratio(knots_[0], planner.limits(), model, ratio); !e) return e;
+      if (auto e = hold_torque_peaks(planner, in, model, ratio); !e) return e;
       if (ratio > 1.0 + kModelLimitTolerance) direct_[1].flags |= kModelLimitExceeded;
     }
     out = direct_[1];
@@ -128,9 +139,10 @@ class ModelPass {
   /// speed limit, where the rate of n peaks between the instants the rows hold it at). Where it goes
   /// beyond kModelLimitTolerance there, it is planned once more backed off (backed_off)
   /// and checked again; still beyond, the direct stop with the model, checked the same
-  /// way, is kept where it goes less far beyond (where an unsettled pair keeps neither
-  /// plan within the limits at its knots, that comparison is made at the knots, and not
-  /// again: the direct stop's two planner calls, once per plan); flagged
+  /// way and its torque peaks held (hold_torque_peaks), is kept where it goes less far
+  /// beyond (where an unsettled pair keeps neither plan within the limits at its knots,
+  /// against the better of the pair there, and not again: the direct stop is planned
+  /// once per plan); flagged
   /// kModelLimitExceeded where the stop kept is beyond. A direct stop refused with the
   /// model (its reserve of the rate of n at its largest leaves no torque rate) or a model
   /// error along it leaves the critical stop, flagged.
@@ -153,7 +165,7 @@ class ModelPass {
       if (ratio <= 1.0 + kModelLimitTolerance) return {};
     }
     double ratio_direct = 0.0;
-    if (!direct_planned_ && direct_with_model(planner, in, model, knots_[0], ratio_direct, kCheckPoints).ok() &&
+    if (!direct_planned_ && direct_with_model(planner, in, model, ratio_direct).ok() &&
         ratio_direct < ratio) {
       out = knots_[0];
       ratio = ratio_direct;
@@ -225,10 +237,11 @@ class ModelPass {
     out = ratio_plan < ratio_made_from ? *plan : *made_from;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
     // Neither keeps the limits at its own knots: the direct stop with the model, whose
-    // one pass holds the rate of n everywhere, where it does better.
+    // one pass holds the rate of n everywhere, checked as a stop is and its torque peaks
+    // held, where it does better.
     double ratio_direct = 0.0;
-    const bool direct = direct_with_model(planner, in, model, *made_from, ratio_direct, 0).ok();
-    if (direct && ratio_direct < ratio) out = *made_from;
+    const bool direct = direct_with_model(planner, in, model, ratio_direct).ok();
+    if (direct && ratio_direct < ratio) out = knots_[0];
     const double kept = direct ? std::min(ratio, ratio_direct) : ratio;
     if (kept > 1.0 + kModelLimitTolerance) out.flags |= kModelLimitExceeded;
     return {};
@@ -254,17 +267,49 @@ class ModelPass {
     return {};
   }
 
-  /// The direct stop with the model as a knot plan into `plan`, and its ratio with the
-  /// model (ModelCheck::ratio_with_model with `interior` points inside the segments
-  /// checked_longer_than picks) into `ratio`.
+  /// The direct stop with the model as a knot plan into knots_[0], and its ratio with
+  /// the model as a stop is checked (ModelCheck::checked_ratio) into `ratio`, its torque
+  /// peaks held (hold_torque_peaks).
   template <class Model>
   [[nodiscard]] InputError direct_with_model(CriticalPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
-                                             KnotPlan<N>& plan, double& ratio, int interior) noexcept {
+                                             double& ratio) noexcept {
     direct_planned_ = true;
     if (auto e = plan_direct(planner.direct_planner(), in, model, direct_[1]); !e) return e;
-    plan.assign(direct_[1], in.dq, sample_);
-    return check_.ratio_with_model(plan, planner.limits(), model, ratio, interior,
-                                   ModelCheck<N>::checked_longer_than(plan));
+    knots_[0].assign(direct_[1], in.dq, sample_);
+    if (auto e = check_.checked_ratio(knots_[0], planner.limits(), model, ratio); !e) return e;
+    return hold_torque_peaks(planner.direct_planner(), in, model, ratio);
+  }
+
+  /// The direct stop with the model in direct_[1] and its knots in knots_[0], which the
+  /// check (checked_ratio) found `ratio` of its limits: while its torque is
+  /// beyond its bound there, planned again with the model at the torque's peak as one more
+  /// instant of direct_model_ (the instants hold M and n where they are; gravity is not
+  /// linear in q between them), at most kMaxTorquePeaks times. The plan that goes least far
+  /// beyond is kept in both, its ratio in `ratio`; a peak the planner refuses ends the search.
+  template <class Model>
+  [[nodiscard]] InputError hold_torque_peaks(DirectPlanner<N>& planner, const BrakeInput<N>& in, Model& model,
+                                             double& ratio) noexcept {
+    const KnotPlan<N>* checked = &knots_[0];  // the plan the check ran on last
+    for (int peak = 0; peak < kMaxTorquePeaks; ++peak) {
+      if (ratio <= 1.0 + kModelLimitTolerance || check_.torque_ratio() <= 1.0 + kModelLimitTolerance) return {};
+      const double t = check_.torque_peak_time();
+      checked->sample(t, sample_);
+      if (auto e = evaluate(model, sample_, at_); !e) return e;
+      ModelInstant<N>& at = *direct_model_.add(t, at_.M, in);  // kMaxModelInstants + kMaxTorquePeaks fit
+      at.Mdot = at_.Mdot;
+      at.n = at_.n;
+      if (!call(planner, in, direct_model_, direct_[0]).ok()) return {};
+      knots_[1].assign(direct_[0], in.dq, sample_);
+      double candidate = 0.0;
+      if (auto e = check_.checked_ratio(knots_[1], planner.limits(), model, candidate); !e) return e;
+      checked = &knots_[1];
+      if (candidate < ratio) {
+        ratio = candidate;
+        direct_[1] = direct_[0];
+        knots_[0] = knots_[1];
+      }
+    }
+    return {};
   }
 
   template <class Model, class Plan>

@@ -52,7 +52,9 @@ struct ModelInstant {
 ///   trigger's Mdot + dn_dv: its one time scale has no phases to hold them in.
 template <int N>
 struct StopModel {
-  static constexpr int kMaxInstants = 4;
+  /// The instants of one model pass along a plan (kMaxModelInstants, model_instants.hpp)
+  /// and the direct stop's torque peaks that the check finds between them (model_pass.hpp).
+  static constexpr int kMaxInstants = 6;
   ModelInstant<N> instant[kMaxInstants];
   int instants = 0;    ///< how many of `instant` are used
   bool timed = false;  ///< whether each instant holds around its t, or anywhere

@@ -13,7 +13,7 @@ void bind_stop_model(nanobind::module_& m) {
   using namespace nanobind::literals;
   using Model = StopModel<Eigen::Dynamic>;
   nb::class_<Model>(m, "CoreStopModel",
-                    "What a robot model adds to a joint-space stop (C++ StopModel): up to 4 instants "
+                    "What a robot model adds to a joint-space stop (C++ StopModel): up to 6 instants "
                     "and the rate of n and the reserve at the trigger.")
       .def(nb::init<Index>(), "dofs"_a)
       .def(

@@ -45,7 +45,7 @@ class ModelInstant:
 
 @dataclass(frozen=True)
 class StopModel:
-    """Up to four :class:`ModelInstant` and, at the trigger, the torque rate kept free
+    """Up to six :class:`ModelInstant` and, at the trigger, the torque rate kept free
     (``dtau_reserve`` [Nm/s]) and the rate of n (``dtau_shift`` [Nm/s], ``dn_dv``
     [Nm s/rad]); None: zero.
 

@@ -1,5 +1,6 @@
 // The model pass (model_pass.hpp) on an analytic robot: the direct stop is one pass of
-// the planner with the model along the frozen plan, the critical stop settles within
+// the planner with the model along the frozen plan, and holds the torque peaks its check
+// finds beyond a bound between the instants; the critical stop settles within
 // its bounded passes or takes the lower torque rate, refused inputs and model errors
 // come back as result codes, and the stop keeps the robot's real torque rate.
 #include <gtest/gtest.h>
@@ -34,8 +35,39 @@ Case make_case(std::mt19937& rng, int dofs) {
   return c;
 }
 
+/// The direct stop with `robot` as one model pass plans it, by hand, into `out`: M and n
+/// at the frozen plan's instants, the rate of n at the trigger (ddq0 and the plateau)
+/// kept free.
+template <class Robot>
+void one_pass_direct(DirectPlanner<Dynamic>& planner, const BrakeInput<Dynamic>& in, Robot& robot,
+                     DirectPlan<Dynamic>& out) {
+  const Index n = in.q.size();
+  DirectPlan<Dynamic> frozen(n);
+  ASSERT_TRUE(planner.plan(in, frozen).ok());
+  StopModel<Dynamic> model(n);
+  ModelState<Dynamic> at(n), trigger(n);
+  ASSERT_TRUE(robot.dynamics(in.q, in.dq, trigger).ok());
+  Eigen::VectorXd plateau = frozen.group[0].ddq_p;
+  if (frozen.groups > 1) plateau += frozen.group[1].ddq_p;
+  const Eigen::VectorXd at_ddq0 = trigger.dn_dq_dq + trigger.dn_dv * in.ddq,
+                        at_plateau = trigger.dn_dq_dq + trigger.dn_dv * plateau;
+  model.dtau_reserve = at_ddq0.cwiseAbs().cwiseMax(at_plateau.cwiseAbs()) + kRateMargin * planner.limits().dtau_max;
+  double t[kMaxModelInstants];
+  const int count = model_instants(frozen, t);
+  BrakeSample<Dynamic> x(n);
+  for (int k = 0; k < count; ++k) {
+    frozen.sample(t[k], x);
+    ASSERT_TRUE(robot.dynamics(x.q, x.dq, at).ok());
+    ModelInstant<Dynamic>* instant = model.add(t[k], at.M, in);
+    instant->Mdot = at.Mdot;
+    instant->n = at.n;
+  }
+  ASSERT_TRUE(planner.plan(in, model, out).ok());
+}
+
 TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
   std::mt19937 rng(options().seed);
+  int one_pass = 0, peaks = 0;
   for (int trial = 0; trial < 100; ++trial) {
     Case c = make_case(rng, 3 + trial % 5);
     const Index n = c.in.q.size();
@@ -44,33 +76,35 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     DirectPlan<Dynamic> out(n), frozen(n), expected(n);
     const InputError e = pass.plan(planner, c.in, c.model, out);
     ASSERT_TRUE(e.ok()) << message(e);
-    EXPECT_EQ(pass.planner_calls(), 2);
-    // By hand: M and n at the frozen plan's instants, the rate of n at the trigger (ddq0
-    // and the plateau) kept free.
+    EXPECT_GE(pass.planner_calls(), 2);
+    EXPECT_LE(pass.planner_calls(), 2 + ModelPass<Dynamic>::kMaxTorquePeaks);
+    one_pass_direct(planner, c.in, c.model, expected);
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
-    StopModel<Dynamic> model(n);
-    ModelState<Dynamic> at(n), trigger(n);
-    ASSERT_TRUE(c.model.dynamics(c.in.q, c.in.dq, trigger).ok());
-    const Eigen::MatrixXd dn_dq_dq = trigger.dn_dq_dq, dn_dv = trigger.dn_dv;
-    Eigen::VectorXd plateau = frozen.group[0].ddq_p;
-    if (frozen.groups > 1) plateau += frozen.group[1].ddq_p;
-    const Eigen::VectorXd at_ddq0 = dn_dq_dq + dn_dv * c.s.ddq, at_plateau = dn_dq_dq + dn_dv * plateau;
-    model.dtau_reserve = at_ddq0.cwiseAbs().cwiseMax(at_plateau.cwiseAbs()) + kRateMargin * c.s.L.dtau_max;
-    double t[4];
-    const int count = model_instants(frozen, t);
-    BrakeSample<Dynamic> x(n);
-    for (int k = 0; k < count; ++k) {
-      frozen.sample(t[k], x);
-      ASSERT_TRUE(c.model.dynamics(x.q, x.dq, at).ok());
-      ModelInstant<Dynamic>* instant = model.add(t[k], at.M, c.in);
-      instant->Mdot = at.Mdot;
-      instant->n = at.n;
-    }
-    ASSERT_TRUE(planner.plan(c.in, model, expected).ok());
-    EXPECT_EQ(out.duration, expected.duration);
-    EXPECT_EQ(out.q_stop, expected.q_stop);
     EXPECT_GE(out.duration, frozen.duration);  // the reserve never shortens it
+    // One pass where its check finds the torque within its bounds; else the torque peaks
+    // it found, held, and kept only where they take it less far beyond.
+    KnotPlan<Dynamic> knots(n), kept(n);
+    BrakeSample<Dynamic> scratch(n);
+    knots.assign(expected, c.in.dq, scratch);
+    kept.assign(out, c.in.dq, scratch);
+    ModelCheck<Dynamic> check(n);
+    double ratio = 0.0, kept_ratio = 0.0;
+    ASSERT_TRUE(check.checked_ratio(knots, planner.limits(), c.model, ratio).ok());
+    if (pass.planner_calls() == 2) {
+      ++one_pass;
+      EXPECT_EQ(out.duration, expected.duration);
+      EXPECT_EQ(out.q_stop, expected.q_stop);
+      EXPECT_TRUE(ratio <= 1.0 + kModelLimitTolerance || check.torque_ratio() <= 1.0 + kModelLimitTolerance);
+      continue;
+    }
+    ++peaks;
+    EXPECT_GT(check.torque_ratio(), 1.0 + kModelLimitTolerance) << "trial " << trial;
+    ASSERT_TRUE(check.checked_ratio(kept, planner.limits(), c.model, kept_ratio).ok());
+    EXPECT_LE(kept_ratio, ratio) << "trial " << trial;
+    EXPECT_EQ((out.flags & kModelLimitExceeded) != 0u, kept_ratio > 1.0 + kModelLimitTolerance) << "trial " << trial;
   }
+  EXPECT_GT(one_pass, 50);
+  EXPECT_GT(peaks, 0);  // the toy model's n moves enough along some stops to pass a bound
 }
 
 TEST(ModelPass, CriticalSettlesWithinItsPassesAndKeepsTheRobotsTorqueAndRate) {
@@ -137,8 +171,8 @@ TEST(ModelPass, ModelEvaluationsAreCountedAndBounded) {
     EXPECT_LE(counted.evaluations, ModelPass<Dynamic>::kMaxDirectModelEvaluations);
   }
   EXPECT_GT(most, 20);  // the check inside long segments takes its points
-  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 171);  // the bounds docs/api.md and the README state
-  EXPECT_EQ(ModelPass<Dynamic>::kMaxDirectModelEvaluations, 48);
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxModelEvaluations, 259);  // the bounds docs/api.md and the README state
+  EXPECT_EQ(ModelPass<Dynamic>::kMaxDirectModelEvaluations, 136);
 }
 
 /// A pendulum: M = 0.1 kg m^2, n = 9 Nm sin(q), so its torque peaks near q = pi / 2.
@@ -195,6 +229,51 @@ TEST(ModelCheck, ASegmentThatTravelsFarIsCheckedAlongItsWholeMotion) {
   EXPECT_LT(five, truth - 0.02) << "the test's ramp must put the peak between the five points";
   EXPECT_LE(checked, truth * (1.0 + 1e-9));
   EXPECT_GE(checked, truth * (1.0 - 2e-3)) << "the check misses the torque peak along the ramp";
+}
+
+TEST(ModelPass, DirectHoldsTheTorquePeakItsCheckFinds) {
+  // The pendulum braked on a plateau through its peak of gravity (q = -pi/2, where n is
+  // -9 Nm against tau_min = -9.2 Nm): the four instants hold the torque bound where they
+  // are, and between them the torque passes it.
+  JointLimits<Dynamic> L(1);
+  L.q_min << -10.0;
+  L.q_max << 10.0;
+  L.dq_max << 5.0;
+  L.ddq_max << 4.0;
+  L.dddq_max << 1000.0;
+  L.tau_min << -9.2;
+  L.tau_max << 10.0;
+  L.dtau_max << 1e4;  // the torque binds, not its rate
+  Pendulum model;
+  BrakeInput<Dynamic> in(1);
+  in.q << -2.2;
+  in.dq << 2.0;
+  in.ddq << 0.0;
+  ModelState<Dynamic> at(1);
+  ASSERT_TRUE(model.dynamics(in.q, in.dq, at).ok());
+  in.M = at.M;
+  in.Mdot = at.Mdot;
+  in.n = at.n;
+  const auto torque_ratio = [&](const DirectPlan<Dynamic>& p) {
+    BrakeSample<Dynamic> x(1);
+    double most = 0.0;
+    for (int i = 0; i <= 20000; ++i) {
+      p.sample(p.duration * i / 20000.0, x);
+      const double torque = Pendulum::kInertia * x.ddq[0] + Pendulum::kGravity * std::sin(x.q[0]);
+      most = std::max(most, torque >= 0.0 ? torque / L.tau_max[0] : torque / L.tau_min[0]);
+    }
+    return most;
+  };
+  DirectPlanner<Dynamic> planner(L);
+  DirectPlan<Dynamic> one_pass(1), out(1);
+  one_pass_direct(planner, in, model, one_pass);
+  ASSERT_GT(torque_ratio(one_pass), 1.0 + kModelLimitTolerance) << "the test's stop must pass the bound between the instants";
+  ModelPass<Dynamic> pass(1);
+  ASSERT_TRUE(pass.plan(planner, in, model, out).ok());
+  EXPECT_GT(pass.planner_calls(), 2);
+  EXPECT_EQ(out.flags & kModelLimitExceeded, 0u);
+  EXPECT_LE(torque_ratio(out), 1.0 + kModelLimitTolerance);
+  EXPECT_GT(out.duration, one_pass.duration);  // less braking torque where gravity peaks
 }
 
 TEST(ModelPass, SameModelPointsComparesKindInstantsAndRest) {

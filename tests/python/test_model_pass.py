@@ -35,7 +35,8 @@ def test_the_model_pass_calls_the_planner_a_bounded_number_of_times(name, method
         assert plan.method == method and plan.duration > 0.0
         if method == "direct":  # the model's M, n and rates only narrow the frozen stop's limits
             assert plan.duration >= planner.plan(state).duration
-    assert calls == {2} if method == "direct" else calls <= set(range(2, 9))  # ModelPass::kMaxPlannerCalls
+    # One pass and the torque peaks it holds (2 + ModelPass::kMaxTorquePeaks); ModelPass::kMaxPlannerCalls
+    assert calls <= ({2, 3, 4} if method == "direct" else set(range(2, 11)))
 
 
 def test_the_modal_methods_keep_the_frozen_mass_matrix(rng):

@@ -127,7 +127,7 @@ def test_a_stop_beyond_the_rate_limit_with_the_model_says_so():
 
 
 @pytest.mark.parametrize("robot_name, joints, index, method", [
-    ("panda", (1, 2, 4), 22, "critical"), ("panda", (1, 2, 4), 40, "direct"), ("xarm7", None, 25, "direct"),
+    ("panda", (1, 2, 4), 40, "critical"), ("panda", (1, 2, 4), 40, "direct"), ("xarm7", None, 25, "direct"),
     ("xarm7", None, 25, "critical")])
 def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name, joints, index, method):
     """With 3 kg, states of the attainment benchmark's seeded sequence (bench/attainment.py)
@@ -145,6 +145,28 @@ def test_a_stop_whose_torque_peaks_between_the_model_instants_says_so(robot_name
     tau_ratio, _ = _ratios(robot, plan)
     assert tau_ratio > 1 + TOLERANCE, "the state must take the torque beyond its bound for the test to see it"
     assert "model_limit_exceeded" in plan.flags
+
+
+@pytest.mark.parametrize("robot_name, joints, index, method", [
+    ("panda", (1, 2, 4), 22, "direct"), ("panda", (1, 2, 4), 22, "critical"), ("panda", None, 13, "critical"),
+    ("xarm7", None, 61, "critical"), ("xarm7", None, 33, "critical")])
+def test_a_direct_stop_holds_the_torque_peak_its_check_finds(robot_name, joints, index, method):
+    """With 3 kg, states of the attainment benchmark's seeded sequence whose direct stop
+    with the model passes a torque bound between its instants (gravity peaks along its
+    plateau; through `critical`, the stop it gives way to): planned again with the model at
+    the peak the check found as one more instant, it keeps the torque and its rate within
+    their limits on the fine grid, unflagged. The xArm 7's #33 is a pair of critical
+    stops that take turns, each beyond its limits at its knots."""
+    from bench.attainment_settings import admitted_states, setting
+
+    robot = setting(robot_name, joints, 3.0, index + 1).build()
+    states, indices = admitted_states(robot, index + 1, seed=0, ddq_mode="along")
+    plan = robot.plan(mb.BrakePlanner(robot.limits, method), states[indices.index(index)])
+    if method == "critical":
+        assert not plan.core.critical  # the direct stop it gave way to
+    assert "model_limit_exceeded" not in plan.flags
+    tau_ratio, rate_ratio = _ratios(robot, plan)
+    assert max(tau_ratio, rate_ratio) <= 1 + TOLERANCE, (tau_ratio, rate_ratio)
 
 
 def test_a_critical_stop_a_little_beyond_its_rate_limit_is_backed_off():
