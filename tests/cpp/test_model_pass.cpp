@@ -189,7 +189,26 @@ struct Pendulum {
     out.dn_dv.setZero();
     return {};
   }
+  /// The torque's ratio to its bound (of its sign) at `x`.
+  [[nodiscard]] static double torque_ratio(const BrakeSample<Dynamic>& x, const JointLimits<Dynamic>& L) {
+    const double torque = kInertia * x.ddq[0] + kGravity * std::sin(x.q[0]);
+    return torque >= 0.0 ? torque / L.tau_max[0] : torque / L.tau_min[0];
+  }
 };
+
+/// The pendulum's limits, where the torque binds, not its rate.
+JointLimits<Dynamic> pendulum_limits(double ddq_max, double tau_min) {
+  JointLimits<Dynamic> L(1);
+  L.q_min << -10.0;
+  L.q_max << 10.0;
+  L.dq_max << 5.0;
+  L.ddq_max << ddq_max;
+  L.dddq_max << 1000.0;
+  L.tau_min << tau_min;
+  L.tau_max << 10.0;
+  L.dtau_max << 1e4;
+  return L;
+}
 
 TEST(ModelCheck, ASegmentThatTravelsFarIsCheckedAlongItsWholeMotion) {
   // One long braking ramp from 3 rad/s to rest over 2 s (2 rad of travel) through the
@@ -202,15 +221,7 @@ TEST(ModelCheck, ASegmentThatTravelsFarIsCheckedAlongItsWholeMotion) {
   p.dq[0][0] = -a * 0.5 * t[2];
   p.q0[0] = 0.1;
   p.integrate();
-  JointLimits<Dynamic> L(1);
-  L.q_min << -10.0;
-  L.q_max << 10.0;
-  L.dq_max << 5.0;
-  L.ddq_max << 10.0;
-  L.dddq_max << 1000.0;
-  L.tau_min << -10.0;
-  L.tau_max << 10.0;
-  L.dtau_max << 1e4;  // the torque binds, not its rate
+  const JointLimits<Dynamic> L = pendulum_limits(10.0, -10.0);
   Pendulum model;
   ModelCheck<Dynamic> check(1);
   double checked = 0.0, five = 0.0;
@@ -220,7 +231,7 @@ TEST(ModelCheck, ASegmentThatTravelsFarIsCheckedAlongItsWholeMotion) {
   BrakeSample<Dynamic> x(1);
   const auto torque_ratio = [&](double time) {
     p.sample(time, x);
-    return (Pendulum::kInertia * x.ddq[0] + Pendulum::kGravity * std::sin(x.q[0])) / L.tau_max[0];
+    return Pendulum::torque_ratio(x, L);
   };
   double truth = 0.0;
   for (int i = 0; i <= 20000; ++i) truth = std::max(truth, torque_ratio(p.duration * i / 20000.0));
@@ -235,15 +246,7 @@ TEST(ModelPass, DirectHoldsTheTorquePeakItsCheckFinds) {
   // The pendulum braked on a plateau through its peak of gravity (q = -pi/2, where n is
   // -9 Nm against tau_min = -9.2 Nm): the four instants hold the torque bound where they
   // are, and between them the torque passes it.
-  JointLimits<Dynamic> L(1);
-  L.q_min << -10.0;
-  L.q_max << 10.0;
-  L.dq_max << 5.0;
-  L.ddq_max << 4.0;
-  L.dddq_max << 1000.0;
-  L.tau_min << -9.2;
-  L.tau_max << 10.0;
-  L.dtau_max << 1e4;  // the torque binds, not its rate
+  const JointLimits<Dynamic> L = pendulum_limits(4.0, -9.2);
   Pendulum model;
   BrakeInput<Dynamic> in(1);
   in.q << -2.2;
@@ -259,8 +262,7 @@ TEST(ModelPass, DirectHoldsTheTorquePeakItsCheckFinds) {
     double most = 0.0;
     for (int i = 0; i <= 20000; ++i) {
       p.sample(p.duration * i / 20000.0, x);
-      const double torque = Pendulum::kInertia * x.ddq[0] + Pendulum::kGravity * std::sin(x.q[0]);
-      most = std::max(most, torque >= 0.0 ? torque / L.tau_max[0] : torque / L.tau_min[0]);
+      most = std::max(most, Pendulum::torque_ratio(x, L));
     }
     return most;
   };
