@@ -292,12 +292,8 @@ class ModelPass {
     const KnotPlan<N>* checked = &knots_[0];  // the plan the check ran on last
     for (int peak = 0; peak < kMaxTorquePeaks; ++peak) {
       if (ratio <= 1.0 + kModelLimitTolerance || check_.torque_ratio() <= 1.0 + kModelLimitTolerance) return {};
-      const double t = check_.torque_peak_time();
-      checked->sample(t, sample_);
-      if (auto e = evaluate(model, sample_, at_); !e) return e;
-      ModelInstant<N>& at = *direct_model_.add(t, at_.M, in);  // kMaxModelInstants + kMaxTorquePeaks fit
-      at.Mdot = at_.Mdot;
-      at.n = at_.n;
+      // kMaxModelInstants + kMaxTorquePeaks fit
+      if (auto e = add_instant(*checked, check_.torque_peak_time(), in, model, false, direct_model_); !e) return e;
       if (!call(planner, in, direct_model_, direct_[0]).ok()) return {};
       knots_[1].assign(direct_[0], in.dq, sample_);
       double candidate = 0.0;
@@ -355,14 +351,23 @@ class ModelPass {
     double t[kMaxModelInstants];
     const int count = model_instants(p, t);
     m.instants = 0;
-    for (int k = 0; k < count; ++k) {
-      p.sample(t[k], sample_);
-      if (auto e = evaluate(model, sample_, at_); !e) return e;
-      ModelInstant<N>& at = *m.add(t[k], at_.M, in);  // count <= kMaxModelInstants
-      at.Mdot = at_.Mdot;
-      at.n = at_.n;
-      if (signed_rates) rate_beyond_Mddq(at_, at.dtau_shift, at.dn_dv);
-    }
+    for (int k = 0; k < count; ++k)  // count <= kMaxModelInstants
+      if (auto e = add_instant(p, t[k], in, model, signed_rates, m); !e) return e;
+    return {};
+  }
+
+  /// The model at time t of `p` appended to `m` as an instant: M, Mdot and n there and,
+  /// with `signed_rates`, the signed rate of n there (else the rates and reserve of `m`
+  /// at the trigger). `m` has room for it.
+  template <class Model, class Plan>
+  [[nodiscard]] InputError add_instant(const Plan& p, double t, const BrakeInput<N>& in, Model& model,
+                                       bool signed_rates, StopModel<N>& m) noexcept {
+    p.sample(t, sample_);
+    if (auto e = evaluate(model, sample_, at_); !e) return e;
+    ModelInstant<N>& at = *m.add(t, at_.M, in);
+    at.Mdot = at_.Mdot;
+    at.n = at_.n;
+    if (signed_rates) rate_beyond_Mddq(at_, at.dtau_shift, at.dn_dv);
     return {};
   }
 

@@ -78,7 +78,7 @@ TEST(ModelPass, DirectIsOnePassWithTheModelAlongTheFrozenPlan) {
     ASSERT_TRUE(e.ok()) << message(e);
     EXPECT_GE(pass.planner_calls(), 2);
     EXPECT_LE(pass.planner_calls(), 2 + ModelPass<Dynamic>::kMaxTorquePeaks);
-    one_pass_direct(planner, c.in, c.model, expected);
+    ASSERT_NO_FATAL_FAILURE(one_pass_direct(planner, c.in, c.model, expected));
     ASSERT_TRUE(planner.plan(c.in, frozen).ok());
     EXPECT_GE(out.duration, frozen.duration);  // the reserve never shortens it
     // One pass where its check finds the torque within its bounds; else the torque peaks
@@ -268,7 +268,7 @@ TEST(ModelPass, DirectHoldsTheTorquePeakItsCheckFinds) {
   };
   DirectPlanner<Dynamic> planner(L);
   DirectPlan<Dynamic> one_pass(1), out(1);
-  one_pass_direct(planner, in, model, one_pass);
+  ASSERT_NO_FATAL_FAILURE(one_pass_direct(planner, in, model, one_pass));
   ASSERT_GT(torque_ratio(one_pass), 1.0 + kModelLimitTolerance) << "the test's stop must pass the bound between the instants";
   ModelPass<Dynamic> pass(1);
   ASSERT_TRUE(pass.plan(planner, in, model, out).ok());
