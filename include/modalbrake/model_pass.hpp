@@ -83,8 +83,8 @@ class ModelPass {
   /// Model evaluations of the critical stop's plan() at most: the trigger, each pass's
   /// instants, an unsettled pair's knots, the check, the backed-off pass's instants and
   /// check, and the direct stop's (reached where one plan of the pair keeps the limits at
-  /// its knots and the check finds it beyond; where neither does, the direct stop the
-  /// pair gives way to is checked once more as the stop kept, and no pass is backed off).
+  /// its knots and the check finds it beyond; where neither does, the pair gives way to
+  /// the direct stop with its own check, and nothing is checked or backed off after it).
   static constexpr int kMaxModelEvaluations = 1 + (2 + kMaxSettlingPasses) * kMaxModelInstants +
                                               2 * KnotPlan<N>::kMaxKnots + 2 * kMaxCheckEvaluations +
                                               kMaxDirectModelEvaluations;
@@ -141,8 +141,8 @@ class ModelPass {
   /// and checked again; still beyond, the direct stop with the model, checked the same
   /// way and its torque peaks held (hold_torque_peaks), is kept where it goes less far
   /// beyond (where an unsettled pair keeps neither plan within the limits at its knots,
-  /// against the better of the pair there, and not again: the direct stop is planned
-  /// once per plan); flagged
+  /// against the better of the pair there, and that choice is final: the direct stop is
+  /// planned and checked once per plan); flagged
   /// kModelLimitExceeded where the stop kept is beyond. A direct stop refused with the
   /// model (its reserve of the rate of n at its largest leaves no torque rate) or a model
   /// error along it leaves the critical stop, flagged.
@@ -156,7 +156,7 @@ class ModelPass {
     if (auto e = check_sizes(planner.limits(), model, out); !e) return e;
     rate_for(planner.limits().torque_interface);
     if (auto e = plan_critical(planner, in, model, out); !e) return e;
-    if (out.duration == 0.0 || (out.flags & kModelLimitExceeded)) return {};
+    if (out.duration == 0.0 || (out.flags & kModelLimitExceeded) || direct_planned_) return {};
     double ratio = 0.0;
     if (auto e = check_.checked_ratio(out, planner.limits(), model, ratio); !e) return e;
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
@@ -165,8 +165,7 @@ class ModelPass {
       if (ratio <= 1.0 + kModelLimitTolerance) return {};
     }
     double ratio_direct = 0.0;
-    if (!direct_planned_ && direct_with_model(planner, in, model, ratio_direct).ok() &&
-        ratio_direct < ratio) {
+    if (direct_with_model(planner, in, model, ratio_direct).ok() && ratio_direct < ratio) {
       out = knots_[0];
       ratio = ratio_direct;
     }
@@ -238,7 +237,8 @@ class ModelPass {
     if (ratio <= 1.0 + kModelLimitTolerance) return {};
     // Neither keeps the limits at its own knots: the direct stop with the model, whose
     // one pass holds the rate of n everywhere, checked as a stop is and its torque peaks
-    // held, where it does better.
+    // held, where it does better. The stop kept is then final: the direct stop is
+    // checked, and the pair's plan beyond its limits is flagged.
     double ratio_direct = 0.0;
     const bool direct = direct_with_model(planner, in, model, ratio_direct).ok();
     if (direct && ratio_direct < ratio) out = knots_[0];
@@ -381,7 +381,7 @@ class ModelPass {
   Matrix<N> slope_;
   int calls_ = 0;
   int evaluations_ = 0;
-  bool direct_planned_ = false;  // whether this plan() has planned the direct stop with the model
+  bool direct_planned_ = false;  // whether this plan() has planned (and checked) the direct stop with the model
 };
 
 }  // namespace modalbrake

@@ -113,6 +113,7 @@ void bind_robot_model(nb::module_& m) {
   auto pass = nb::class_<Pass>(m, "CoreModelPass", "The joint-space stops planned with the robot model (model_pass.hpp).")
                   .def(nb::init<Index>(), "dofs"_a)
                   .def_prop_ro("planner_calls", &Pass::planner_calls, "planner calls of the last plan")
+                  .def_prop_ro("model_evaluations", &Pass::model_evaluations, "model evaluations of the last plan")
                   .def_static(
                       "instants",
                       [](const KnotPlan<Dynamic>& p) {

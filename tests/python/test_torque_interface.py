@@ -169,6 +169,28 @@ def test_a_direct_stop_holds_the_torque_peak_its_check_finds(robot_name, joints,
     assert max(tau_ratio, rate_ratio) <= 1 + TOLERANCE, (tau_ratio, rate_ratio)
 
 
+def test_an_unsettled_pair_that_gives_way_to_the_direct_stop_checks_it_once():
+    """The loaded xArm 7's #33: its critical passes alternate between two plans, neither
+    within its limits at its knots, and the direct stop with the model (its torque peaks
+    held) is kept, unflagged. That stop's own check is its last: the critical stop's model
+    evaluations are those of the direct stop planned alone plus the trigger, the four
+    passes' instants and the pair's knots, no second check of it (at least its knots and
+    the points inside its plateau)."""
+    from bench.attainment_settings import admitted_states, setting
+
+    robot = setting("xarm7", None, 3.0, 34).build()
+    states, indices = admitted_states(robot, 34, seed=0, ddq_mode="along")
+    state = states[indices.index(33)]
+    critical = robot.plan(mb.BrakePlanner(robot.limits, "critical"), state)
+    assert not critical.core.critical and not critical.flags
+    critical_evaluations = robot._model_pass.model_evaluations
+    direct = robot.plan(mb.BrakePlanner(robot.limits, "direct"), state)
+    assert direct.duration == critical.duration  # the same stop
+    passes, most_knots = 4, 8  # ModelPass: the first and kMaxSettlingPasses; KnotPlan::kMaxKnots
+    pair = critical_evaluations - robot._model_pass.model_evaluations - 1 - 4 * passes
+    assert 0 < pair <= 2 * most_knots
+
+
 def test_a_critical_stop_a_little_beyond_its_rate_limit_is_backed_off():
     """The UR10 (actuator torque) in a state of the attainment benchmark's seeded sequence
     (#38, no payload) whose critical stop with the model goes 0.27 % beyond its limits
