@@ -258,6 +258,37 @@ TEST(Critical, RateOfNGrowingWithTheAccelerationIsHeld) {
   EXPECT_GT(broken_without, critical / 3);
 }
 
+TEST(Critical, AJointTheTriggerSpeedsAlongItsMotionStaysWithinItsSpeedLimit) {
+  // A 3-DoF Panda state (bench/attainment.py, seed 0, state 75): joint 4 at 0.999 of
+  // dq_max, accelerating along its motion at 0.28 of ddq_max, is c. The first search's
+  // entry is long enough for its speed to peak past the limit before its acceleration
+  // turns; held back, c's fixed acceleration bounds the entry's length (speed_room).
+  const JointLimits<Dynamic> L = panda3_limits(TorqueInterface::WithoutGravity);
+  BrakeInput<Dynamic> in(3);
+  in.q << 0.7596638660277173, 0.20123644215396286, -1.834756289913129;
+  in.dq << 0.9449980859353956, -0.06736134597205112, 2.1728308823180664;
+  in.ddq << 1.5006309587910553, -0.10696796395247479, 3.450395655559757;
+  in.n << 1.5463742497807746, -39.411144999206606, 21.077057239433074;
+  in.M << 1.7059690872582576, -0.026365770124880568, -0.008382950727603049, -0.026365770124880568,
+      2.317471047735406, -1.0783705514972652, -0.008382950727603049, -1.0783705514972652, 0.9561124200124651;
+  in.Mdot << 1.5290437824165377, -0.04542021606308011, 0.04527330497642429, -0.04542021606308011,
+      3.190560599500218, -1.59528029975011, 0.04527330497642429, -1.59528029975011, 0.0;
+  CriticalPlanner<Dynamic> planner(L);
+  KnotPlan<Dynamic> plan(3);
+  const InputError e = planner.plan(in, plan);
+  ASSERT_TRUE(e.ok()) << message(e);
+  EXPECT_TRUE(plan.critical);
+  EXPECT_EQ(plan.critical_joint, 2);
+  EXPECT_EQ(plan.flags & kVelocityLimitExceeded, 0u);
+  BrakeSample<Dynamic> x(3);
+  double fastest = 0.0;
+  for (int i = 0; i <= 4000; ++i) {
+    plan.sample(plan.duration * i / 4000.0, x);
+    fastest = std::max(fastest, (x.dq.cwiseAbs().array() / L.dq_max.array()).maxCoeff());
+  }
+  EXPECT_LE(fastest, 1.0 + 1e-9);
+}
+
 TEST(Critical, PositionRangeIsExact) {
   // The exact range contains every sampled position and is reached by one of them
   // (to the sampling's resolution).

@@ -410,15 +410,7 @@ TEST(Direct, SlowlyOscillatingFixedPointSettles) {
   // A 3-DoF Panda state (bench/attainment.py, seed 0, state 211) on which the plain
   // fixed point r1 <- needed(r1) oscillates with factor -0.6 and had not settled after
   // 30 steps (ErrorNumerical); the secant step settles it.
-  JointLimits<Dynamic> L(3);
-  L.q_min << -2.8973, -1.7628, -3.0718;
-  L.q_max << 2.8973, 1.7628, -0.0698;
-  L.dq_max.setConstant(2.175);
-  L.ddq_max << 15, 7.5, 12.5;
-  L.dddq_max << 7500, 3750, 6250;
-  L.tau_min.setConstant(-87);
-  L.tau_max.setConstant(87);
-  L.dtau_max.setConstant(1000);
+  const JointLimits<Dynamic> L = panda3_limits();
   BrakeInput<Dynamic> in(3);
   in.q << -1.2024878130314425, 0.6417993328705688, -1.1335201757746514;
   in.dq << -0.12730550150352873, 0.23392817613130854, -0.2470224161673654;

@@ -96,4 +96,20 @@ inline BrakeInput<Eigen::Dynamic> trigger_input(const RandomState& s) {
   return in;
 }
 
+/// The Panda's limits on joints 1, 2 and 4 (Limits.panda, python/modalbrake/limits.py),
+/// in the actuator torque's interface unless `torque_interface` says otherwise.
+inline JointLimits<Eigen::Dynamic> panda3_limits(TorqueInterface torque_interface = TorqueInterface::Actuator) {
+  JointLimits<Eigen::Dynamic> L(3);
+  L.q_min << -2.8973, -1.7628, -3.0718;
+  L.q_max << 2.8973, 1.7628, -0.0698;
+  L.dq_max.setConstant(2.175);
+  L.ddq_max << 15, 7.5, 12.5;
+  L.dddq_max << 7500, 3750, 6250;
+  L.tau_min.setConstant(-87);
+  L.tau_max.setConstant(87);
+  L.dtau_max.setConstant(1000);
+  L.torque_interface = torque_interface;
+  return L;
+}
+
 }  // namespace modalbrake::test

@@ -157,6 +157,24 @@ def test_a_position_limit_the_critical_stop_would_cross_gets_the_direct_split(pa
     assert np.all(s.q[:, j] <= q_max[j] + 1e-12)
 
 
+def test_a_joint_the_trigger_speeds_along_its_motion_is_braked_within_its_speed_limit(panda3):
+    """State #75 of the attainment benchmark's seeded sequence (joint 4 at 0.999 of dq_max,
+    the trigger accelerating it along its motion at 0.28 of ddq_max; joint 4 is c): the
+    first search's entry is long enough for joint 4's speed to peak past its limit
+    before its acceleration turns. Held back, c's fixed acceleration bounds the entry's
+    length instead, and the stop keeps the limit, with M frozen and with the model."""
+    from bench.attainment_settings import admitted_states
+
+    states, indices = admitted_states(panda3, 76, seed=0, ddq_mode="along")
+    state = states[indices.index(75)]
+    L = panda3.limits
+    planner = mb.BrakePlanner(L, "critical")
+    for plan in (planner.plan(state), panda3.plan(planner, state)):
+        assert plan.core.critical and "velocity_limit_exceeded" not in plan.flags
+        s = plan.sample_many(np.linspace(0.0, plan.duration, GRID))
+        assert np.max(np.abs(s.dq) / L.dq_max) <= 1.0 + 1e-9
+
+
 def test_critical_plan_exposes_its_knots(panda3):
     L = panda3.limits
     state = panda3.state(panda3.neutral(), 0.5 * L.dq_max)

@@ -56,8 +56,9 @@ class RampLps {
   }
 
   /// Rows of the largest LP: per mass matrix, torque rate at both ends and torque (2 n
-  /// each), plus the jerk (2 n - 1, when t is a variable) and the upper bounds (n - 1).
-  static Index max_rows(Index n) { return (1 + StopModel<N>::kMaxInstants) * 6 * n + 3 * n; }
+  /// each), plus, when t is a variable, the jerk (2 n - 1) and the held-back joints' speed
+  /// (n), and the upper bounds (n - 1).
+  static Index max_rows(Index n) { return (1 + StopModel<N>::kMaxInstants) * 6 * n + 4 * n; }
 
   /// Starts a plan's budget: the LPs after this spend it, and fail once it is spent.
   void start() noexcept {
@@ -238,7 +239,19 @@ class RampLps {
         if (!row(along_M_, 1.0, 0.0, hi, hi) || !row(along_M_, -1.0, 0.0, -lo, -lo)) return false;
       }
     }
-    if (exact) return true;  // the jerk is then a bound on each a_j (set_box)
+    if (exact) return true;  // the jerk and a held-back joint's speed are then bounds on each a_j (set_box)
+    if (phase == Phase::Entry) {
+      for (Index j = 0; j < n; ++j) {
+        if (!(f.held_back & (1u << j)) || !(in.ddq[j] * in.dq[j] > 0.0)) continue;
+        // Its speed peaks within its limit: s a_j + per_second t <= bound, s the motion's sign.
+        const SpeedRoom room = speed_room(L, in, j);
+        if (room.per_second == 0.0) continue;  // the box's s a_j <= 0 is all
+        g_.setZero();
+        g_[j] = 1.0;
+        direction(g_, along_exact_);
+        if (!row(along_exact_, in.dq[j] > 0.0 ? 1.0 : -1.0, room.per_second, room.bound, L.ddq_max[j])) return false;
+      }
+    }
     for (Index j = 0; j < n; ++j) {
       // Jerk: |a_j - start_j| <= J_j t (start: ddq0 for the entry, rest for the exit).
       const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
@@ -256,6 +269,22 @@ class RampLps {
     return true;
   }
 
+  /// A joint that the trigger accelerates along its motion, ramped linearly from ddq0 to
+  /// a over the entry's t: its speed peaks where the acceleration crosses zero, by
+  /// ddq0^2 t / (2 (ddq0 - a)) (along the motion, s = sign(dq0)), and stays within
+  /// dq_max while s a <= bound - per_second t, bound = s ddq0 and per_second =
+  /// ddq0^2 / (2 (dq_max - |dq0|)). Linear in (a, t); where a stays along the motion the
+  /// speed peaks at the entry's end instead, and the bound holds it there too. A joint at
+  /// or beyond its limit has no room: then s a <= 0 alone (per_second 0).
+  struct SpeedRoom {
+    double bound, per_second;
+  };
+  static SpeedRoom speed_room(const JointLimits<N>& L, const BrakeInput<N>& in, Index j) noexcept {
+    const double room = L.dq_max[j] - std::abs(in.dq[j]);
+    if (!(room > 0.0)) return {0.0, 0.0};
+    return {std::abs(in.ddq[j]), in.ddq[j] * in.ddq[j] / (2.0 * room)};
+  }
+
   /// The box [lower, upper] of the others' a in the LPs of `phase` into `box`: the
   /// acceleration limits, and a held-back joint's sign. With t > 0 also the jerk over a ramp of t
   /// (and c's own, which no a can change), and, from the side of `a` (the last
@@ -267,8 +296,19 @@ class RampLps {
       const double start = phase == Phase::Entry ? in.ddq[j] : 0.0;
       if (t > 0.0 && j == f.c && std::abs(f.a_c - start) > L.dddq_max[j] * t * (1.0 + kJerkRounding)) return false;
       double lo = -L.ddq_max[j], hi = L.ddq_max[j];
-      // A held-back joint's entry ends not accelerating along its motion.
-      if (phase == Phase::Entry && (f.held_back & (1u << j)) && in.dq[j] != 0.0) (in.dq[j] > 0.0 ? hi : lo) = 0.0;
+      // A held-back joint's entry ends not accelerating along its motion, and where the
+      // trigger accelerates it along its motion, braking enough that its speed peaks
+      // within its limit (speed_room).
+      if (phase == Phase::Entry && (f.held_back & (1u << j)) && in.dq[j] != 0.0) {
+        double along = 0.0;  // the bound on a_j along the motion
+        if (t > 0.0 && in.ddq[j] * in.dq[j] > 0.0) {
+          const SpeedRoom room = speed_room(L, in, j);
+          along = std::min(along, room.bound - room.per_second * t);
+        }
+        if (in.dq[j] > 0.0) hi = std::min(hi, along); else lo = std::max(lo, -along);
+        // c's own a is fixed: its speed bounds the entry's length instead.
+        if (j == f.c && (in.dq[j] > 0.0 ? f.a_c > hi : f.a_c < lo)) return false;
+      }
       if (t > 0.0) {
         lo = std::max(lo, start - L.dddq_max[j] * t);
         hi = std::min(hi, start + L.dddq_max[j] * t);
@@ -340,13 +380,13 @@ class RampLps {
     return fate != RowFate::Infeasible;
   }
 
-  /// Number of rows of ramp_rows: per mass matrix used, 2 n torque-rate rows at each
-  /// end (the entry's trigger end only where at_trigger) and 2 n torque rows, and
-  /// without t_known the jerk's 2 n - 1.
+  /// Number of rows of ramp_rows at most: per mass matrix used, 2 n torque-rate rows at
+  /// each end (the entry's trigger end only where at_trigger) and 2 n torque rows, and
+  /// without t_known the jerk's 2 n - 1 and, for the entry, a held-back joint's speed.
   Index count_rows(const CriticalFrame<N>& f, Phase phase, double t_known) noexcept {
     const Index n = f.limits.dofs();
     const PhaseRows<N>& phase_rows = f.rates.rows(phase);
-    Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
+    Index rows = t_known > 0.0 ? 0 : 2 * n - 1 + (phase == Phase::Entry ? n : 0);
     for (int k = 0; k < phase_rows.count; ++k)
       if (phase_rows.used[k]) rows += (phase == Phase::Entry && !f.rates.at_trigger(k) ? 4 : 6) * n;
     return rows;

@@ -33,7 +33,7 @@ class CriticalSearch {
   /// Allocates for `dofs` joints; `budget`: what each plan may spend on its LPs. Not
   /// real-time safe.
   explicit CriticalSearch(Index dofs, const CriticalBudget& budget = {})
-      : rates_(dofs), ramps_(dofs, budget), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs),
+      : rates_(dofs), ramps_(dofs, budget), middle_(dofs), check_(dofs), candidate_(dofs), best_(dofs), first_(dofs),
         target_(Vector<N>::Zero(dofs)), a_in_(Vector<N>::Zero(dofs)), a_pre_(Vector<N>::Zero(dofs)),
         short_in_(Vector<N>::Zero(dofs)), short_pre_(Vector<N>::Zero(dofs)) {
     middle_ramps_.b = Vector<N>::Zero(dofs);
@@ -52,11 +52,17 @@ class CriticalSearch {
       if (std::abs(in.dq[j]) / L.ddq_max[j] > std::abs(in.dq[c]) / L.ddq_max[c]) c = j;
     if (in.dq[c] == 0.0) return false;
     // A joint that the entry speeds up past its velocity limit (it helps c's ramp by
-    // accelerating along its motion) is held back in a second search: its acceleration
-    // at the entry's end may not point along its motion.
+    // accelerating along its motion, or the trigger accelerates it so) is held back in a
+    // second search: its acceleration at the entry's end may not point along its motion,
+    // and brakes it enough that its speed peaks within the limit (RampLps::speed_room).
     if (!search(L, in, t_ref, c, 0u)) return false;
     if (speeding_ == 0u) return true;
-    return search(L, in, t_ref, c, speeding_);
+    // The first candidate stays where none holds those joints back, or where the one
+    // found still speeds and is not shorter.
+    first_ = candidate_;
+    if (!search(L, in, t_ref, c, speeding_) || (speeding_ != 0u && candidate_.duration >= first_.duration))
+      candidate_ = first_;
+    return true;
   }
 
   [[nodiscard]] const KnotPlan<N>& candidate() const noexcept { return candidate_; }
@@ -141,7 +147,7 @@ class CriticalSearch {
   RampLps<N> ramps_;
   CriticalMiddle<N> middle_;
   CriticalCheck<N> check_;
-  KnotPlan<N> candidate_, best_;
+  KnotPlan<N> candidate_, best_, first_;  // first_: the candidate of the search that holds no joint back
   unsigned speeding_ = 0u, best_speeding_ = 0u;  // bit masks of joints: candidate_'s, best_'s
   Vector<N> target_, a_in_, a_pre_, short_in_, short_pre_;
   MiddleRamps<N> middle_ramps_;
