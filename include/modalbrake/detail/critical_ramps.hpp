@@ -273,9 +273,8 @@ class RampLps {
   /// a over the entry's t: its speed peaks where the acceleration crosses zero, by
   /// ddq0^2 t / (2 (ddq0 - a)) (along the motion, s = sign(dq0)), and stays within
   /// dq_max while s a <= bound - per_second t, bound = s ddq0 and per_second =
-  /// ddq0^2 / (2 (dq_max - |dq0|)). Linear in (a, t); where a stays along the motion the
-  /// speed peaks at the entry's end instead, and the bound holds it there too. A joint at
-  /// or beyond its limit has no room: then s a <= 0 alone (per_second 0).
+  /// ddq0^2 / (2 (dq_max - |dq0|)): linear in (a, t). A joint at or beyond its limit has
+  /// no room: then s a <= 0 alone (per_second 0).
   struct SpeedRoom {
     double bound, per_second;
   };
@@ -286,7 +285,7 @@ class RampLps {
   }
 
   /// The box [lower, upper] of the others' a in the LPs of `phase` into `box`: the
-  /// acceleration limits, and a held-back joint's sign. With t > 0 also the jerk over a ramp of t
+  /// acceleration limits, and a held-back joint's sign (and, with t > 0, its speed). With t > 0 also the jerk over a ramp of t
   /// (and c's own, which no a can change), and, from the side of `a` (the last
   /// solution), f.target (see closest()). False if it is empty.
   static bool set_box(const CriticalFrame<N>& f, Phase phase, double t, const Vector<N>& a, LpBox<N>& box) noexcept {
