@@ -242,7 +242,7 @@ class RampLps {
     if (exact) return true;  // the jerk and a held-back joint's speed are then bounds on each a_j (set_box)
     if (phase == Phase::Entry) {
       for (Index j = 0; j < n; ++j) {
-        if (!(f.held_back & (1u << j)) || !(in.ddq[j] * in.dq[j] > 0.0)) continue;
+        if (!speeds_up_held_back(f, j)) continue;
         // Its speed peaks within its limit: s a_j + per_second t <= bound, s the motion's sign.
         const SpeedRoom room = speed_room(L, in, j);
         if (room.per_second == 0.0) continue;  // the box's s a_j <= 0 is all
@@ -278,6 +278,10 @@ class RampLps {
   struct SpeedRoom {
     double bound, per_second;
   };
+  /// Whether joint j is held back and the trigger accelerates it along its motion.
+  [[nodiscard]] static bool speeds_up_held_back(const CriticalFrame<N>& f, Index j) noexcept {
+    return (f.held_back & (1u << j)) && f.in.ddq[j] * f.in.dq[j] > 0.0;
+  }
   static SpeedRoom speed_room(const JointLimits<N>& L, const BrakeInput<N>& in, Index j) noexcept {
     const double room = L.dq_max[j] - std::abs(in.dq[j]);
     if (!(room > 0.0)) return {0.0, 0.0};
@@ -300,7 +304,7 @@ class RampLps {
       // within its limit (speed_room).
       if (phase == Phase::Entry && (f.held_back & (1u << j)) && in.dq[j] != 0.0) {
         double along = 0.0;  // the bound on a_j along the motion
-        if (t > 0.0 && in.ddq[j] * in.dq[j] > 0.0) {
+        if (t > 0.0 && speeds_up_held_back(f, j)) {
           const SpeedRoom room = speed_room(L, in, j);
           along = std::min(along, room.bound - room.per_second * t);
         }
@@ -385,7 +389,9 @@ class RampLps {
   Index count_rows(const CriticalFrame<N>& f, Phase phase, double t_known) noexcept {
     const Index n = f.limits.dofs();
     const PhaseRows<N>& phase_rows = f.rates.rows(phase);
-    Index rows = t_known > 0.0 ? 0 : 2 * n - 1 + (phase == Phase::Entry ? n : 0);
+    Index rows = t_known > 0.0 ? 0 : 2 * n - 1;
+    if (!(t_known > 0.0) && phase == Phase::Entry)
+      for (Index j = 0; j < n; ++j) rows += speeds_up_held_back(f, j);
     for (int k = 0; k < phase_rows.count; ++k)
       if (phase_rows.used[k]) rows += (phase == Phase::Entry && !f.rates.at_trigger(k) ? 4 : 6) * n;
     return rows;
